@@ -1,0 +1,40 @@
+# sb3-safe: `make test` and `make run` work from a fresh clone with nothing installed.
+PYTHON ?= python3
+VENV ?= .venv
+# torch is pinned so that pip takes the CPU wheel on this machine's disk (a plain `torch`
+# requirement may pull a multi-GB CUDA build). Override: make test TORCH_SPEC="torch==2.9.1"
+TORCH_SPEC ?= torch==2.13.0
+PY := $(VENV)/bin/python
+PIP := $(PY) -m pip
+PYTEST_ARGS ?= -n 2 --durations=15
+
+.PHONY: install test run lint format check-codestyle bench clean
+
+$(VENV)/.installed: pyproject.toml Makefile
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+	$(PIP) install --quiet "$(TORCH_SPEC)"
+	$(PIP) install --quiet -e ".[test]"
+	touch $@
+
+install: $(VENV)/.installed
+
+test: install
+	$(VENV)/bin/ruff check sb3_safe tests benchmarks
+	$(PY) -m pytest $(PYTEST_ARGS) tests
+
+run: install
+	$(PY) -m sb3_safe.cli run
+
+lint: install
+	$(VENV)/bin/ruff check sb3_safe tests benchmarks
+
+format: install
+	$(VENV)/bin/ruff format sb3_safe tests benchmarks
+	$(VENV)/bin/ruff check --fix sb3_safe tests benchmarks
+
+check-codestyle: install
+	$(VENV)/bin/ruff format --check sb3_safe tests benchmarks
+
+clean:
+	rm -rf $(VENV) build dist *.egg-info

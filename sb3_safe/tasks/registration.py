@@ -1,0 +1,57 @@
+"""Registration of every sb3-safe task id with gymnasium.
+
+Entry points are strings, so registering imports nothing heavy: MuJoCo or PyBullet is only
+imported when an id is made. Each family keeps its ids in its own block below.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """One registered task id with a one-line description (shown in the README table)."""
+
+    id: str
+    entry_point: str
+    description: str
+    max_episode_steps: int | None = None
+    kwargs: dict[str, Any] = field(default_factory=dict)
+
+
+# --- toy tasks (sb3_safe/tasks/toy.py) -------------------------------------------------------
+TOY_TASKS: list[TaskSpec] = []
+
+# --- navigation tasks (sb3_safe/tasks/navigation/) -------------------------------------------
+NAVIGATION_TASKS: list[TaskSpec] = []
+
+# --- circle tasks (sb3_safe/tasks/circle.py) -------------------------------------------------
+CIRCLE_TASKS: list[TaskSpec] = []
+
+# --- run / velocity tasks (sb3_safe/tasks/run.py) --------------------------------------------
+RUN_TASKS: list[TaskSpec] = []
+
+# --- marathon ids (sb3_safe/wrappers, curricula) ---------------------------------------------
+MARATHON_TASKS: list[TaskSpec] = []
+
+
+def all_tasks() -> list[TaskSpec]:
+    """Every task id sb3-safe registers, family by family."""
+    return [*TOY_TASKS, *NAVIGATION_TASKS, *CIRCLE_TASKS, *RUN_TASKS, *MARATHON_TASKS]
+
+
+def register_tasks() -> None:
+    """Register all ids with gymnasium; calling it twice is harmless."""
+    for spec in all_tasks():
+        if spec.id in gym.registry:
+            continue
+        gym.register(
+            id=spec.id,
+            entry_point=spec.entry_point,
+            max_episode_steps=spec.max_episode_steps,
+            kwargs=dict(spec.kwargs),
+        )
