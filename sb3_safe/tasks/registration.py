@@ -36,7 +36,17 @@ CIRCLE_TASKS: list[TaskSpec] = []
 RUN_TASKS: list[TaskSpec] = []
 
 # --- marathon ids (sb3_safe/wrappers, curricula) ---------------------------------------------
-MARATHON_TASKS: list[TaskSpec] = []
+# MutableStepLimit (initial limit 1000, env_kwargs `limit=...`) around a base id built without TimeLimit.
+MARATHON_TASKS: list[TaskSpec] = [
+    TaskSpec(
+        id=f"Marathon{robot}-{version}",
+        entry_point="sb3_safe.wrappers.step_limit:marathon_entry_point",
+        description=f"{robot}-{version} with a mutable step limit (curricula, long unlimited evaluation)",
+        kwargs={"base_env_id": f"{robot}-{version}", "limit": 1000},
+    )
+    for robot in ("Hopper", "Walker2d", "HalfCheetah", "Ant", "Humanoid")
+    for version in ("v4", "v5")
+]
 
 
 def all_tasks() -> list[TaskSpec]:
