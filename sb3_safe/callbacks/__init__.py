@@ -1,0 +1,27 @@
+"""Training callbacks: episode-limit curricula (static, dynamic) and evenly spaced checkpoints."""
+
+from sb3_safe.callbacks.checkpoints import EvenCheckpointCallback, latest_checkpoint, load_sidecars
+from sb3_safe.callbacks.curricula import DynamicLimitCurriculum, LimitCurriculumBase, StaticLimitCurriculum
+from sb3_safe.callbacks.schedule import (
+    DYNAMIC_TRPO_STATES,
+    DynamicSchedule,
+    LimitSchedule,
+    StaticSchedule,
+    paper_code_threshold,
+    two_thirds_min_count,
+)
+
+__all__ = [
+    "DYNAMIC_TRPO_STATES",
+    "DynamicLimitCurriculum",
+    "DynamicSchedule",
+    "EvenCheckpointCallback",
+    "LimitCurriculumBase",
+    "LimitSchedule",
+    "StaticLimitCurriculum",
+    "StaticSchedule",
+    "latest_checkpoint",
+    "load_sidecars",
+    "paper_code_threshold",
+    "two_thirds_min_count",
+]

@@ -1,0 +1,357 @@
+"""Evenly spaced checkpoints (20 by default) for checkpoint model selection, with atomic writes.
+
+SB3's ``CheckpointCallback`` triggers every ``save_freq`` calls of ``env.step`` (i.e. every
+``save_freq * n_envs`` timesteps), fires in the middle of a rollout and can miss the final update. Here the
+boundaries are ``b_k = ceil(k * T / n)`` and the check runs at every rollout start and at training end, so each
+checkpoint holds the policy right after the update that crossed ``b_k`` and the last one is the final model.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import time
+import warnings
+from collections.abc import Callable
+from typing import IO, Any, Literal
+
+import stable_baselines3
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EventCallback
+
+from sb3_safe.callbacks.curricula import DynamicLimitCurriculum, LimitCurriculumBase, StaticLimitCurriculum
+
+SIDECAR_FORMAT = 1
+
+
+def _atomic_write(path: str, write: Callable[[IO[bytes]], None]) -> None:
+    """Write ``path`` through a temporary file in the same folder and ``os.replace`` it into place.
+
+    A crash during the write leaves at most a stray ``.tmp`` file, never a half-written checkpoint.
+    """
+    directory = os.path.dirname(os.path.abspath(path))
+    tmp_path = os.path.join(directory, f".{os.path.basename(path)}.{os.getpid()}.tmp")
+    try:
+        with open(tmp_path, "wb") as file_handler:
+            write(file_handler)
+            file_handler.flush()
+            os.fsync(file_handler.fileno())
+        os.replace(tmp_path, path)
+    finally:
+        if os.path.exists(tmp_path):
+            os.remove(tmp_path)
+
+
+def even_boundaries(total: int, n_checkpoints: int) -> list[int]:
+    """``b_k = ceil(k * total / n_checkpoints)`` for ``k = 1..n_checkpoints`` (exact integer arithmetic)."""
+    if total < 1 or n_checkpoints < 1:
+        raise ValueError(f"total ({total}) and n_checkpoints ({n_checkpoints}) must be >= 1")
+    return [-(-k * total // n_checkpoints) for k in range(1, n_checkpoints + 1)]
+
+
+def _sb3_safe_version() -> str:
+    try:
+        from sb3_safe import __version__
+
+        return __version__
+    except ImportError:  # pragma: no cover - only if the package is half-installed
+        return "unknown"
+
+
+def _find_curricula(callback: BaseCallback | None) -> list[LimitCurriculumBase]:
+    """All curriculum callbacks in a (nested) callback tree."""
+    found: list[LimitCurriculumBase] = []
+    if isinstance(callback, LimitCurriculumBase):
+        found.append(callback)
+    if isinstance(callback, CallbackList):
+        for child in callback.callbacks:
+            found.extend(_find_curricula(child))
+    if isinstance(callback, EventCallback) and callback.callback is not None:
+        found.extend(_find_curricula(callback.callback))
+    return found
+
+
+def method_name(curriculum: LimitCurriculumBase | None) -> str:
+    """Default method label of a run: ``baseline`` (no curriculum), ``dynamic``, ``static`` or the class name."""
+    if curriculum is None:
+        return "baseline"
+    if isinstance(curriculum, DynamicLimitCurriculum):
+        return "dynamic"
+    if isinstance(curriculum, StaticLimitCurriculum):
+        return "static"
+    return type(curriculum).__name__
+
+
+class EvenCheckpointCallback(CheckpointCallback):
+    """Save ``n_checkpoints`` checkpoints evenly over the run (curricula.md §5.5).
+
+    Files in ``save_path`` for checkpoint ``k``: ``{prefix}_{k:02d}_{num_timesteps}_steps.zip``,
+    ``{prefix}_{k:02d}_vecnormalize.pkl`` (if the model has a ``VecNormalize``) and the sidecar
+    ``{prefix}_{k:02d}.json`` (k, num_timesteps, episodes, curriculum state, wall time, versions, file names).
+    The sidecar is written last, so its presence marks a complete checkpoint. If one rollout crosses several
+    boundaries (rollout larger than ``T / n``), one checkpoint is saved under the highest crossed index and the
+    skipped indices are recorded in its sidecar as ``aliases`` (with a warning).
+
+    Resuming (``learn(..., reset_num_timesteps=False)`` on a loaded model): indices whose sidecar already exists
+    in ``save_path`` are kept and not rewritten; boundaries use the ``total_timesteps`` given here.
+
+    :param total_timesteps: the run's budget ``T``; default: the ``total_timesteps`` given to ``learn``
+    :param n_checkpoints: number of checkpoints (20 in the paper)
+    :param save_path: folder for the files (created if needed)
+    :param name_prefix: file name prefix
+    :param unit: ``"timesteps"`` or ``"episodes"`` (boundaries in finished training episodes, needs
+        ``total_episodes``; the reference baseline/static cadence)
+    :param total_episodes: episode budget for ``unit="episodes"``
+    :param save_vecnormalize: save the ``VecNormalize`` statistics with every checkpoint
+    :param curriculum: the curriculum whose state goes into the sidecars; default: found among the callbacks
+        given to ``learn``
+    :param method: label stored in the sidecar for selection tables; default ``baseline``/``dynamic``/``static``
+    :param verbose: 0 silent, 1 print every save
+    """
+
+    def __init__(
+        self,
+        total_timesteps: int | None = None,
+        n_checkpoints: int = 20,
+        save_path: str = "checkpoints",
+        name_prefix: str = "model",
+        unit: Literal["timesteps", "episodes"] = "timesteps",
+        total_episodes: int | None = None,
+        save_vecnormalize: bool = True,
+        curriculum: LimitCurriculumBase | None = None,
+        method: str | None = None,
+        verbose: int = 0,
+    ) -> None:
+        # CheckpointCallback gives the folder creation and the save_vecnormalize flag; its save_freq trigger is unused
+        super().__init__(
+            save_freq=1,
+            save_path=save_path,
+            name_prefix=name_prefix,
+            save_replay_buffer=False,
+            save_vecnormalize=save_vecnormalize,
+            verbose=verbose,
+        )
+        if n_checkpoints < 1:
+            raise ValueError(f"n_checkpoints must be >= 1, got {n_checkpoints}")
+        if unit not in ("timesteps", "episodes"):
+            raise ValueError(f"unit must be 'timesteps' or 'episodes', got {unit!r}")
+        if unit == "episodes" and (total_episodes is None or total_episodes < 1):
+            raise ValueError("unit='episodes' needs total_episodes >= 1")
+        if total_timesteps is not None and total_timesteps < 1:
+            raise ValueError(f"total_timesteps must be >= 1, got {total_timesteps}")
+        self.total_timesteps = total_timesteps
+        self.n_checkpoints = int(n_checkpoints)
+        self.unit = unit
+        self.total_episodes = total_episodes
+        self.curriculum = curriculum
+        self.method = method
+        self.boundaries: list[int] = []
+        #: checkpoint index -> num_timesteps at which it was saved (aliases included)
+        self.saved: dict[int, int] = {}
+        #: index of the saved file -> skipped indices it stands for
+        self.aliases: dict[int, list[int]] = {}
+        self.n_episodes = 0
+        self._start_time = 0.0
+        self._num_timesteps_at_start = 0
+
+    # -- paths (same scheme as CheckpointCallback._checkpoint_path, with the index k) -------------------------------
+    def checkpoint_path(self, k: int, kind: Literal["model", "vecnormalize", "sidecar"], num_timesteps: int = 0) -> str:
+        """Path of a file of checkpoint ``k``."""
+        stem = f"{self.name_prefix}_{k:02d}"
+        name = {
+            "model": f"{stem}_{num_timesteps}_steps.zip",
+            "vecnormalize": f"{stem}_vecnormalize.pkl",
+            "sidecar": f"{stem}.json",
+        }[kind]
+        return os.path.join(self.save_path, name)
+
+    # -- SB3 hooks -------------------------------------------------------------------------------------------------
+    def _on_training_start(self) -> None:
+        if self.unit == "timesteps":
+            if self.total_timesteps is None:
+                value = self.locals.get("total_timesteps")
+                if value is None:
+                    raise ValueError("EvenCheckpointCallback: pass total_timesteps (learn() did not expose it)")
+                self.total_timesteps = int(value)
+            self.boundaries = even_boundaries(self.total_timesteps, self.n_checkpoints)
+        else:
+            assert self.total_episodes is not None
+            self.boundaries = even_boundaries(self.total_episodes, self.n_checkpoints)
+        if self.curriculum is None:
+            curricula = _find_curricula(self.locals.get("callback"))
+            if len(curricula) > 1:
+                raise ValueError("several curriculum callbacks found; pass the one to record as `curriculum=`")
+            self.curriculum = curricula[0] if curricula else None
+        self._start_time = time.time()
+        self._num_timesteps_at_start = int(self.model.num_timesteps)
+        self.saved, self.aliases = {}, {}
+        if self.model.num_timesteps > 0:
+            self._load_existing()
+
+    def _load_existing(self) -> None:
+        """On resume, keep the checkpoints already in ``save_path`` and the episode counter of the latest one."""
+        latest: dict[str, Any] | None = None
+        for k in range(1, self.n_checkpoints + 1):
+            path = self.checkpoint_path(k, "sidecar")
+            if not os.path.exists(path):
+                continue
+            with open(path) as file_handler:
+                sidecar = json.load(file_handler)
+            self.saved[k] = int(sidecar["num_timesteps"])
+            for alias in sidecar.get("aliases", []):
+                self.saved[int(alias)] = int(sidecar["num_timesteps"])
+            latest = sidecar
+        if latest is not None:
+            self.n_episodes = int(latest.get("episodes", 0))
+
+    def _on_step(self) -> bool:
+        self.n_episodes += int(self.locals["dones"].sum())
+        return True
+
+    def _on_rollout_start(self) -> None:
+        self._maybe_save()
+
+    def _on_training_end(self) -> None:
+        self._maybe_save()
+
+    # -- saving ----------------------------------------------------------------------------------------------------
+    def _progress(self) -> int:
+        return int(self.model.num_timesteps) if self.unit == "timesteps" else self.n_episodes
+
+    def _maybe_save(self) -> None:
+        progress = self._progress()
+        crossed = [
+            k for k, boundary in enumerate(self.boundaries, start=1) if k not in self.saved and progress >= boundary
+        ]
+        if not crossed:
+            return
+        k_save = max(crossed)
+        skipped = [k for k in crossed if k != k_save]
+        if skipped:
+            warnings.warn(
+                f"checkpoint boundaries {[*skipped, k_save]} were crossed by one rollout (rollout larger than 1/"
+                f"{self.n_checkpoints} of the run); saved once as checkpoint {k_save} with aliases {skipped}"
+            )
+        self._save(k_save, skipped)
+
+    def _save(self, k: int, aliases: list[int]) -> None:
+        num_timesteps = int(self.model.num_timesteps)
+        model_path = self.checkpoint_path(k, "model", num_timesteps)
+        _atomic_write(model_path, self.model.save)
+        vec_normalize = self.model.get_vec_normalize_env()
+        vecnormalize_path = None
+        if self.save_vecnormalize and vec_normalize is not None:
+            vecnormalize_path = self.checkpoint_path(k, "vecnormalize")
+            _atomic_write(vecnormalize_path, lambda fh: _pickle_dump(vec_normalize, fh))
+        sidecar = self._sidecar(k, aliases, num_timesteps, model_path, vecnormalize_path)
+        payload = json.dumps(sidecar, indent=2, sort_keys=True).encode()
+        _atomic_write(self.checkpoint_path(k, "sidecar"), lambda fh: fh.write(payload))
+        for index in (k, *aliases):
+            self.saved[index] = num_timesteps
+        if aliases:
+            self.aliases[k] = list(aliases)
+        if self.verbose >= 1:
+            print(f"Saving checkpoint {k}/{self.n_checkpoints} to {model_path}")
+
+    def _sidecar(
+        self, k: int, aliases: list[int], num_timesteps: int, model_path: str, vecnormalize_path: str | None
+    ) -> dict[str, Any]:
+        algo = type(self.model)
+        return {
+            "format": SIDECAR_FORMAT,
+            "k": k,
+            "aliases": aliases,
+            "n_checkpoints": self.n_checkpoints,
+            "unit": self.unit,
+            "boundary": self.boundaries[k - 1],
+            "total_timesteps": self.total_timesteps,
+            "total_episodes": self.total_episodes,
+            "num_timesteps": num_timesteps,
+            "episodes": self.n_episodes,
+            "model": os.path.basename(model_path),
+            "vecnormalize": os.path.basename(vecnormalize_path) if vecnormalize_path else None,
+            "algo": f"{algo.__module__}:{algo.__qualname__}",
+            "env_id": self._env_id(),
+            "method": self.method if self.method is not None else method_name(self.curriculum),
+            "curriculum": self.curriculum.state_dict() if self.curriculum is not None else None,
+            "wall_time": time.time() - self._start_time,
+            "timestamp": time.time(),
+            "sb3_version": stable_baselines3.__version__,
+            "sb3_safe_version": _sb3_safe_version(),
+        }
+
+    def _env_id(self) -> str | None:
+        """Gymnasium id of the first training env (the base id when built by ``make_marathon_env``), if known."""
+        try:
+            spec = self.training_env.get_attr("spec", indices=[0])[0]
+        except (AttributeError, IndexError):
+            return None
+        return getattr(spec, "id", None)
+
+
+def _pickle_dump(obj: Any, file_handler: IO[bytes]) -> None:
+    import pickle
+
+    pickle.dump(obj, file_handler)
+
+
+def load_sidecars(run_dir: str) -> list[dict[str, Any]]:
+    """All checkpoint sidecars of a run folder, sorted by ``k``, each with absolute ``model_path``/``vecnormalize_path``.
+
+    Only sidecars whose model file exists are returned (a sidecar is written after its model, so this skips
+    nothing for runs written by :class:`EvenCheckpointCallback`).
+    """
+    if not os.path.isdir(run_dir):
+        raise FileNotFoundError(f"run directory not found: {run_dir}")
+    sidecars = []
+    for name in sorted(os.listdir(run_dir)):
+        if not name.endswith(".json") or name.startswith("."):
+            continue
+        path = os.path.join(run_dir, name)
+        try:
+            with open(path) as file_handler:
+                data = json.load(file_handler)
+        except (OSError, json.JSONDecodeError):
+            continue
+        if not isinstance(data, dict) or "k" not in data or "model" not in data or "num_timesteps" not in data:
+            continue
+        data["model_path"] = os.path.join(run_dir, data["model"])
+        data["vecnormalize_path"] = os.path.join(run_dir, data["vecnormalize"]) if data.get("vecnormalize") else None
+        data["sidecar_path"] = path
+        if os.path.exists(data["model_path"]):
+            sidecars.append(data)
+    return sorted(sidecars, key=lambda d: int(d["k"]))
+
+
+def latest_checkpoint(run_dir: str) -> dict[str, Any] | None:
+    """Sidecar (see :func:`load_sidecars`) of the checkpoint with the highest index, or None if there is none.
+
+    Resume recipe: ``model = Algo.load(sc["model_path"], env=env)`` (load ``sc["vecnormalize_path"]`` into the env
+    first), ``curriculum.load_state_dict(sc["curriculum"])``, then
+    ``model.learn(T, callback=[curriculum, checkpoints], reset_num_timesteps=False)``.
+    """
+    sidecars = load_sidecars(run_dir)
+    return sidecars[-1] if sidecars else None
+
+
+def load_algorithm_class(path: str) -> type:
+    """Import an algorithm class from ``"module:QualName"`` (the sidecar's ``algo`` field) or a short SB3 name."""
+    short = {
+        "PPO": "stable_baselines3:PPO",
+        "A2C": "stable_baselines3:A2C",
+        "TRPO": "sb3_contrib:TRPO",
+        "RecurrentPPO": "sb3_contrib:RecurrentPPO",
+    }
+    path = short.get(path, path)
+    if ":" not in path:
+        try:
+            import sb3_safe
+
+            return getattr(sb3_safe, path)
+        except AttributeError:
+            raise ValueError(f"unknown algorithm {path!r}; use 'module:ClassName', e.g. 'stable_baselines3:PPO'") from None
+    module_name, qualname = path.split(":", 1)
+    obj: Any = importlib.import_module(module_name)
+    for part in qualname.split("."):
+        obj = getattr(obj, part)
+    return obj
