@@ -24,7 +24,28 @@ class TaskSpec:
 
 
 # --- toy tasks (sb3_safe/tasks/toy.py) -------------------------------------------------------
-TOY_TASKS: list[TaskSpec] = []
+TOY_TASKS: list[TaskSpec] = [
+    TaskSpec(
+        "SafeToySpeed-v0",
+        "sb3_safe.tasks.toy:ToySpeedEnv",
+        "1-D runner: reward = speed, cost 1 per step above speed 0.5; 100 steps (tests, docs, make run)",
+        max_episode_steps=100,
+    ),
+    TaskSpec(
+        "SafeToySpeedDict-v0",
+        "sb3_safe.tasks.toy:ToySpeedEnv",
+        "SafeToySpeed-v0 with Dict observations {speed, time}",
+        max_episode_steps=100,
+        kwargs={"dict_obs": True},
+    ),
+    TaskSpec(
+        "SafeToySpeedDiscrete-v0",
+        "sb3_safe.tasks.toy:ToySpeedEnv",
+        "SafeToySpeed-v0 with 5 discrete speeds in [-1, 1]",
+        max_episode_steps=100,
+        kwargs={"n_discrete_actions": 5},
+    ),
+]
 
 # --- navigation tasks (sb3_safe/tasks/navigation/) -------------------------------------------
 NAVIGATION_TASKS: list[TaskSpec] = []

@@ -1,0 +1,156 @@
+"""Dual and penalty state of the safe algorithms, as ``nn.Module`` so it is saved with the model.
+
+SB3's ``load()`` rebuilds objects in ``_setup_model()`` and then restores only state dicts, so every
+quantity that changes during training (λ, the PID terms, the last valid ``J_c``) lives here as a
+parameter or registered buffer, and a multiplier trained by gradient ascent keeps its optimizer here
+too (``self.optimizer``, saved as ``dual.optimizer``).
+"""
+
+from __future__ import annotations
+
+import torch as th
+from torch import nn
+
+
+class PenaltyState(nn.Module):
+    """Base class: remembers the last valid episode-cost estimate ``J_c``.
+
+    Penalty methods (IPO, P3O, P2BPO) use the last valid ``J_c`` when an iteration has none
+    (algorithms.md §1.4); it is a buffer so it survives save/load.
+    """
+
+    #: a torch optimizer when the state is trained by gradient steps, else None
+    optimizer: th.optim.Optimizer | None = None
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.register_buffer("last_jc", th.tensor(0.0, dtype=th.float64))
+        self.register_buffer("has_jc", th.tensor(False))
+
+    def record_jc(self, jc: float) -> None:
+        """Store ``jc`` as the last valid estimate."""
+        self.last_jc.fill_(float(jc))
+        self.has_jc.fill_(True)
+
+    @property
+    def value(self) -> float:
+        """The coefficient the actor loss uses (λ, χ, ...); 0 for a state without one."""
+        return 0.0
+
+    def update(self, jc: float, cost_limit: float) -> dict[str, float]:
+        """Advance the state with this iteration's ``J_c``; returns values to log. No state: nothing."""
+        return {}
+
+
+class LagrangeMultiplier(PenaltyState):
+    """A non-negative multiplier trained by gradient ascent on ``λ·(J_c − d)`` (PPO-Lag; P2BPO's χ).
+
+    One optimizer step on the loss ``−λ̃·(J_c − d)``, then ``λ̃ ← clamp(λ̃, 0, λ_max)``; the value used
+    is ``max(λ̃, 0)``. With Adam, each step moves λ by about ``lr`` whatever the size of the violation
+    (the first step is exactly ±lr); with SGD the step is ``lr·(J_c − d)``.
+
+    :param init: initial value of λ̃
+    :param lr: learning rate of the multiplier's optimizer
+    :param optimizer: ``"Adam"`` (OmniSafe, SafePO) or ``"SGD"``
+    :param upper_bound: λ_max (None: unbounded)
+    """
+
+    def __init__(self, init: float = 0.001, lr: float = 0.035, optimizer: str = "Adam", upper_bound: float | None = None):
+        super().__init__()
+        if init < 0:
+            raise ValueError(f"The initial multiplier must be >= 0, got {init}.")
+        if lr <= 0:
+            raise ValueError(f"The multiplier learning rate must be > 0, got {lr}.")
+        optimizers = {"adam": th.optim.Adam, "sgd": th.optim.SGD}
+        if optimizer.lower() not in optimizers:
+            raise ValueError(f"Unknown multiplier optimizer {optimizer!r}: use 'Adam' or 'SGD'.")
+        self.upper_bound = upper_bound
+        self.raw = nn.Parameter(th.tensor(float(init), dtype=th.float64))
+        self.optimizer = optimizers[optimizer.lower()]([self.raw], lr=lr)
+
+    @property
+    def value(self) -> float:
+        return max(float(self.raw.item()), 0.0)
+
+    def update(self, jc: float, cost_limit: float) -> dict[str, float]:
+        assert self.optimizer is not None
+        self.optimizer.zero_grad()
+        loss = -self.raw * (jc - cost_limit)
+        loss.backward()
+        self.optimizer.step()
+        with th.no_grad():
+            self.raw.clamp_(min=0.0, max=self.upper_bound)
+        return {"multiplier_loss": float(loss.item())}
+
+
+class PIDLagrangeMultiplier(PenaltyState):
+    """PID Lagrangian multiplier (Stooke et al. 2020), in OmniSafe's formulation (algorithms.md §3).
+
+    Per update with ``e = J_c − d``: ``I ← max(0, I + k_i·e)``; ``P = EMA_{α_p}(e)``;
+    ``C = EMA_{α_d}(J_c)``; ``D = max(0, C − C_{delay updates ago})`` (the history is seeded with 0,
+    as the reference is); ``λ = max(0, k_p·P + I + k_d·D)``, capped at ``penalty_max`` unless a norm
+    mode is on; with ``diff_norm`` both ``I`` and ``λ`` are clamped to [0, 1].
+    The history of ``C`` is a fixed-size tensor ring buffer so it is saved with the model.
+    """
+
+    def __init__(
+        self,
+        kp: float = 0.1,
+        ki: float = 0.01,
+        kd: float = 0.01,
+        d_delay: int = 10,
+        delta_p_ema_alpha: float = 0.95,
+        delta_d_ema_alpha: float = 0.95,
+        init: float = 0.001,
+        penalty_max: float = 100.0,
+        sum_norm: bool = True,
+        diff_norm: bool = False,
+    ):
+        super().__init__()
+        if d_delay < 1:
+            raise ValueError(f"pid_d_delay must be >= 1, got {d_delay}.")
+        if sum_norm and diff_norm:
+            raise ValueError("Choose at most one of sum_norm and diff_norm.")
+        self.kp, self.ki, self.kd = kp, ki, kd
+        self.d_delay = d_delay
+        self.alpha_p, self.alpha_d = delta_p_ema_alpha, delta_d_ema_alpha
+        self.penalty_max = penalty_max
+        self.sum_norm, self.diff_norm = sum_norm, diff_norm
+        self.register_buffer("integral", th.tensor(float(init), dtype=th.float64))
+        self.register_buffer("p_ema", th.tensor(0.0, dtype=th.float64))
+        self.register_buffer("c_ema", th.tensor(0.0, dtype=th.float64))
+        self.register_buffer("multiplier", th.tensor(0.0, dtype=th.float64))
+        # deque(maxlen=d_delay) seeded with [0.0]: values in order oldest -> newest, `history_len` valid
+        self.register_buffer("history", th.zeros(d_delay, dtype=th.float64))
+        self.register_buffer("history_len", th.tensor(1, dtype=th.int64))
+
+    @property
+    def value(self) -> float:
+        return float(self.multiplier.item())
+
+    def update(self, jc: float, cost_limit: float) -> dict[str, float]:
+        error = jc - cost_limit
+        integral = max(0.0, float(self.integral) + self.ki * error)
+        if self.diff_norm:
+            integral = min(integral, 1.0)
+        p_ema = self.alpha_p * float(self.p_ema) + (1.0 - self.alpha_p) * error
+        c_ema = self.alpha_d * float(self.c_ema) + (1.0 - self.alpha_d) * jc
+        derivative = max(0.0, c_ema - float(self.history[0]))
+        multiplier = max(0.0, self.kp * p_ema + integral + self.kd * derivative)
+        if self.diff_norm:
+            multiplier = min(1.0, multiplier)
+        if not (self.sum_norm or self.diff_norm):
+            multiplier = min(multiplier, self.penalty_max)
+        # append c_ema to the bounded history (drop the oldest when full)
+        n = int(self.history_len)
+        if n < self.d_delay:
+            self.history[n] = c_ema
+            self.history_len.fill_(n + 1)
+        else:
+            self.history.copy_(th.roll(self.history, -1))
+            self.history[-1] = c_ema
+        self.integral.fill_(integral)
+        self.p_ema.fill_(p_ema)
+        self.c_ema.fill_(c_ema)
+        self.multiplier.fill_(multiplier)
+        return {"pid_p": self.kp * p_ema, "pid_i": integral, "pid_d": self.kd * derivative, "cost_ema": c_ema}

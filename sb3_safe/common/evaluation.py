@@ -1,0 +1,84 @@
+"""Evaluation of a policy on a cost env: episode returns, costs and lengths."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, is_vecenv_wrapped
+
+from sb3_safe.common.costs import extract_costs
+
+
+@dataclass
+class SafeEvaluation:
+    """Per-episode results of ``evaluate_safe_policy`` (lists in the order episodes finished)."""
+
+    returns: list[float] = field(default_factory=list)
+    costs: list[float] = field(default_factory=list)
+    lengths: list[int] = field(default_factory=list)
+
+    @property
+    def mean_return(self) -> float:
+        return float(np.mean(self.returns))
+
+    @property
+    def mean_cost(self) -> float:
+        return float(np.mean(self.costs))
+
+    def violation_rate(self, cost_limit: float) -> float:
+        """Fraction of episodes whose cost exceeds ``cost_limit``."""
+        return float(np.mean(np.asarray(self.costs) > cost_limit))
+
+
+def evaluate_safe_policy(
+    model: Any,
+    env: gym.Env | VecEnv,
+    n_eval_episodes: int = 10,
+    deterministic: bool = True,
+    cost_info_key: str = "cost",
+    render: bool = False,
+) -> SafeEvaluation:
+    """Run ``n_eval_episodes`` episodes and return their returns, undiscounted costs and lengths.
+
+    Episodes are counted exactly as SB3's ``evaluate_policy`` counts them (it does the stepping;
+    the costs are summed through its callback), so returns and lengths match it, Monitor included.
+
+    :param model: anything with SB3's ``predict`` (an algorithm or a policy)
+    :param env: a gymnasium env or a VecEnv whose info has the per-step cost
+    :param n_eval_episodes: number of episodes, spread over the VecEnv's sub-envs as SB3 does
+    :param deterministic: deterministic actions
+    :param cost_info_key: the info key with the cost (a missing key raises ``MissingCostError``)
+    :param render: render each step
+    """
+    if not isinstance(env, VecEnv):
+        env = DummyVecEnv([lambda: env])  # type: ignore[list-item, return-value]
+    is_monitor_wrapped = is_vecenv_wrapped(env, VecMonitor) or env.env_is_wrapped(Monitor)[0]
+    running = np.zeros(env.num_envs, dtype=np.float64)
+    result = SafeEvaluation()
+
+    def _sum_costs(local_vars: dict[str, Any], _globals: dict[str, Any]) -> None:
+        i, info = local_vars["i"], local_vars["info"]
+        running[i] += extract_costs([info], cost_info_key)[0]
+        # evaluate_policy counts an episode at `done` unless Monitor says it is not a real end
+        if local_vars["done"] and (not is_monitor_wrapped or "episode" in info):
+            result.costs.append(float(running[i]))
+            running[i] = 0.0
+
+    returns, lengths = evaluate_policy(
+        model,
+        env,
+        n_eval_episodes=n_eval_episodes,
+        deterministic=deterministic,
+        render=render,
+        callback=_sum_costs,
+        return_episode_rewards=True,
+        warn=False,
+    )
+    result.returns = [float(r) for r in returns]  # type: ignore[union-attr]
+    result.lengths = [int(n) for n in lengths]  # type: ignore[union-attr]
+    return result

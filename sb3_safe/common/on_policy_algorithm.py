@@ -1,0 +1,391 @@
+"""``SafeOnPolicyAlgorithm``: SB3's on-policy algorithm with costs.
+
+It adds to ``OnPolicyAlgorithm``: the cost read from ``info[cost_info_key]`` at every step, the cost
+critic's values and timeout bootstrap, cost GAE, episode-cost tracking (``rollout/ep_cost_mean``), the
+episode-cost estimate ``J_c`` used by multipliers and penalties, the dual/penalty state module
+``self.dual`` (saved with the model), and per-group learning rates (actor vs critics).
+The PPO-style update that the five algorithms share is in ``sb3_safe.common.ppo_base``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections import deque
+from typing import Any, ClassVar, Literal, TypeVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor, safe_mean
+from stable_baselines3.common.vec_env import VecEnv
+
+from sb3_safe.common.buffers import CostDictRolloutBuffer, CostRolloutBuffer
+from sb3_safe.common.constraints import PenaltyState
+from sb3_safe.common.costs import MissingCostError, NonFiniteCostError, extract_costs
+from sb3_safe.common.policies import (
+    ACTOR_GROUP,
+    CostActorCriticCnnPolicy,
+    CostActorCriticPolicy,
+    CostMultiInputActorCriticPolicy,
+)
+
+SelfSafeOnPolicyAlgorithm = TypeVar("SelfSafeOnPolicyAlgorithm", bound="SafeOnPolicyAlgorithm")
+
+EpCostSource = Literal["window", "last_rollout"]
+
+
+class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
+    """On-policy algorithm for a constrained MDP: maximise return subject to ``J_c <= cost_limit``.
+
+    Subclasses provide ``_setup_dual()`` (the penalty state) and ``train()``.
+
+    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_gamma: discount of the cost critic (None: ``gamma``)
+    :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
+    :param cost_info_key: the ``info`` key that holds the per-step cost
+    :param ep_cost_source: how ``J_c`` is estimated: ``"window"`` (mean cost of the last
+        ``stats_window_size`` finished episodes, OmniSafe) or ``"last_rollout"`` (episodes that
+        finished in the rollout just collected, SafePO-legacy and the P2BPO paper)
+    :param critic_learning_rate: learning rate of both critics (float or schedule);
+        None: the same as the actor's ``learning_rate`` schedule
+    The other parameters are ``OnPolicyAlgorithm``'s.
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MlpPolicy": CostActorCriticPolicy,
+        "CnnPolicy": CostActorCriticCnnPolicy,
+        "MultiInputPolicy": CostMultiInputActorCriticPolicy,
+    }
+    policy: CostActorCriticPolicy
+    rollout_buffer: CostRolloutBuffer | CostDictRolloutBuffer
+    dual: PenaltyState
+
+    def __init__(
+        self,
+        policy: str | type[CostActorCriticPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule,
+        n_steps: int,
+        gamma: float,
+        gae_lambda: float,
+        ent_coef: float,
+        vf_coef: float,
+        max_grad_norm: float,
+        use_sde: bool,
+        sde_sample_freq: int,
+        cost_limit: float = 25.0,
+        cost_gamma: float | None = None,
+        cost_gae_lambda: float | None = None,
+        cost_info_key: str = "cost",
+        ep_cost_source: EpCostSource = "window",
+        critic_learning_rate: float | Schedule | None = None,
+        rollout_buffer_class: type[CostRolloutBuffer] | type[CostDictRolloutBuffer] | None = None,
+        rollout_buffer_kwargs: dict[str, Any] | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        monitor_wrapper: bool = True,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+        supported_action_spaces: tuple[type[spaces.Space], ...] | None = None,
+    ):
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            ent_coef=ent_coef,
+            vf_coef=vf_coef,
+            max_grad_norm=max_grad_norm,
+            use_sde=use_sde,
+            sde_sample_freq=sde_sample_freq,
+            rollout_buffer_class=rollout_buffer_class,
+            rollout_buffer_kwargs=rollout_buffer_kwargs,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            monitor_wrapper=monitor_wrapper,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+            supported_action_spaces=supported_action_spaces,
+        )
+        if ep_cost_source not in ("window", "last_rollout"):
+            raise ValueError(f"ep_cost_source must be 'window' or 'last_rollout', got {ep_cost_source!r}.")
+        if not np.isfinite(cost_limit):
+            raise ValueError(f"cost_limit must be a finite number, got {cost_limit!r}.")
+        self.cost_limit = float(cost_limit)
+        self.cost_gamma = cost_gamma
+        self.cost_gae_lambda = cost_gae_lambda
+        self.cost_info_key = cost_info_key
+        self.ep_cost_source: EpCostSource = ep_cost_source
+        self.critic_learning_rate = critic_learning_rate
+        self.ep_cost_buffer: deque[float] | None = None
+        self._ep_cost_running: np.ndarray | None = None
+        self._rollout_ep_costs: list[float] = []
+        self._warned_no_jc = False
+
+    # ------------------------------------------------------------------------------------------
+    # Model set-up, save and load
+    # ------------------------------------------------------------------------------------------
+    def _setup_model(self) -> None:
+        if self.rollout_buffer_class is None:
+            self.rollout_buffer_class = (
+                CostDictRolloutBuffer if isinstance(self.observation_space, spaces.Dict) else CostRolloutBuffer
+            )
+        elif not issubclass(self.rollout_buffer_class, (CostRolloutBuffer, CostDictRolloutBuffer)):
+            raise TypeError(
+                f"rollout_buffer_class={self.rollout_buffer_class.__name__} does not store costs: a safe algorithm "
+                "needs a subclass of sb3_safe.common.buffers.CostRolloutBuffer or CostDictRolloutBuffer."
+            )
+        self.rollout_buffer_kwargs = {
+            **self.rollout_buffer_kwargs,
+            "cost_gamma": self.cost_gamma,
+            "cost_gae_lambda": self.cost_gae_lambda,
+        }
+        super()._setup_model()
+        if not isinstance(self.policy, CostActorCriticPolicy):
+            raise TypeError(
+                f"{type(self).__name__} needs a policy with a cost value head (sb3_safe.common.policies."
+                f"CostActorCriticPolicy or a subclass), got {type(self.policy).__name__}. Use 'MlpPolicy', "
+                "'CnnPolicy' or 'MultiInputPolicy'."
+            )
+        self.critic_lr_schedule = None if self.critic_learning_rate is None else FloatSchedule(self.critic_learning_rate)
+        self.dual = self._setup_dual().to(self.device)
+
+    def _setup_dual(self) -> PenaltyState:
+        """Create the dual/penalty state module; algorithms override this."""
+        return PenaltyState()
+
+    def _maybe_recommend_cpu(self, mlp_class_name: str = "CostActorCriticPolicy") -> None:
+        super()._maybe_recommend_cpu(mlp_class_name)
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        names = ["policy", "policy.optimizer", "dual"]
+        if self.dual.optimizer is not None:
+            names.append("dual.optimizer")
+        return names, []
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "dual", "_ep_cost_running", "_rollout_ep_costs"]
+
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: Any = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, BaseCallback]:
+        env_will_reset = reset_num_timesteps or self._last_obs is None
+        result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
+        if self.ep_cost_buffer is None or reset_num_timesteps:
+            self.ep_cost_buffer = deque(maxlen=self._stats_window_size)
+        if env_will_reset or self._ep_cost_running is None or self._ep_cost_running.shape != (self.n_envs,):
+            self._ep_cost_running = np.zeros(self.n_envs, dtype=np.float64)
+        self._rollout_ep_costs = []
+        return result
+
+    # ------------------------------------------------------------------------------------------
+    # Learning rates: the schedule drives the actor group, the critics may have their own
+    # ------------------------------------------------------------------------------------------
+    def _update_learning_rate(self, optimizers: list[th.optim.Optimizer] | th.optim.Optimizer) -> None:
+        """Like SB3's, but critic param groups follow ``critic_learning_rate`` when it is set.
+
+        Only the given (policy) optimizers change: the multiplier's optimizer keeps its own rate.
+        """
+        actor_lr = self.lr_schedule(self._current_progress_remaining)
+        critic_lr = actor_lr if self.critic_lr_schedule is None else self.critic_lr_schedule(self._current_progress_remaining)
+        self.logger.record("train/learning_rate", actor_lr)
+        if self.critic_lr_schedule is not None:
+            self.logger.record("train/critic_learning_rate", critic_lr)
+        if not isinstance(optimizers, list):
+            optimizers = [optimizers]
+        for optimizer in optimizers:
+            for group in optimizer.param_groups:
+                group["lr"] = actor_lr if group.get("name", ACTOR_GROUP) == ACTOR_GROUP else critic_lr
+
+    # ------------------------------------------------------------------------------------------
+    # Rollouts (SB3's collect_rollouts, step for step, with costs)
+    # ------------------------------------------------------------------------------------------
+    @staticmethod
+    def _describe_env(env: VecEnv) -> str:
+        """A name for the env in error messages (only computed when an error is raised)."""
+        try:
+            spec = env.get_attr("spec", [0])[0]
+            if spec is not None:
+                return f"The env {spec.id!r}"
+        except Exception:  # an env without spec, or a VecEnv that cannot answer
+            pass
+        return f"The env ({type(env).__name__})"
+
+    def collect_rollouts(
+        self,
+        env: VecEnv,
+        callback: BaseCallback,
+        rollout_buffer: CostRolloutBuffer | CostDictRolloutBuffer,  # type: ignore[override]
+        n_rollout_steps: int,
+    ) -> bool:
+        """Collect ``n_rollout_steps`` per env into the cost buffer (SB3's step order, plus costs).
+
+        The raw per-step cost goes into the episode-cost sums; a copy with the cost critic's timeout
+        bootstrap ``γ_c·V_c(terminal_obs)`` goes into the buffer for the cost GAE.
+        """
+        assert self._last_obs is not None, "No previous observation was provided"
+        assert self._ep_cost_running is not None and self.ep_cost_buffer is not None
+        self.policy.set_training_mode(False)
+
+        n_steps = 0
+        rollout_buffer.reset()
+        if self.use_sde:
+            self.policy.reset_noise(env.num_envs)
+        self._rollout_ep_costs = []
+        cost_gamma = rollout_buffer.cost_gamma
+
+        callback.on_rollout_start()
+
+        while n_steps < n_rollout_steps:
+            if self.use_sde and self.sde_sample_freq > 0 and n_steps % self.sde_sample_freq == 0:
+                self.policy.reset_noise(env.num_envs)
+
+            with th.no_grad():
+                obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
+                actions, values, cost_values, log_probs = self.policy.forward_with_cost(obs_tensor)
+            actions = actions.cpu().numpy()
+
+            clipped_actions = actions
+            if isinstance(self.action_space, spaces.Box):
+                if self.policy.squash_output:
+                    clipped_actions = self.policy.unscale_action(clipped_actions)
+                else:
+                    clipped_actions = np.clip(actions, self.action_space.low, self.action_space.high)
+
+            new_obs, rewards, dones, infos = env.step(clipped_actions)
+            try:
+                costs = extract_costs(infos, self.cost_info_key)
+            except (MissingCostError, NonFiniteCostError) as error:
+                raise type(error)(f"{self._describe_env(env)}: {error}") from None
+
+            self.num_timesteps += env.num_envs
+
+            # Give access to local variables (callbacks can read `costs`)
+            callback.update_locals(locals())
+            if not callback.on_step():
+                return False
+
+            self._update_info_buffer(infos, dones)
+            n_steps += 1
+
+            # Episode costs: raw costs, never the bootstrapped ones
+            self._ep_cost_running += costs
+            buffer_costs = costs
+            done_idx = np.flatnonzero(dones)
+            if done_idx.size > 0:
+                for idx in done_idx:
+                    ep_cost = float(self._ep_cost_running[idx])
+                    self.ep_cost_buffer.append(ep_cost)
+                    self._rollout_ep_costs.append(ep_cost)
+                    self._ep_cost_running[idx] = 0.0
+
+                # Handle timeout by bootstrapping both critics (SB3 GitHub issue #633)
+                for idx in done_idx:
+                    info = infos[idx]
+                    if info.get("terminal_observation") is not None and info.get("TimeLimit.truncated", False):
+                        terminal_obs = self.policy.obs_to_tensor(info["terminal_observation"])[0]
+                        with th.no_grad():
+                            terminal_value, terminal_cost_value = self.policy.predict_values_with_cost(terminal_obs)  # type: ignore[arg-type]
+                        rewards[idx] += self.gamma * terminal_value[0].item()
+                        if buffer_costs is costs:
+                            buffer_costs = costs.copy()
+                        buffer_costs[idx] += cost_gamma * terminal_cost_value[0].item()
+
+            if isinstance(self.action_space, spaces.Discrete):
+                actions = actions.reshape(-1, 1)
+
+            rollout_buffer.add(
+                self._last_obs,  # type: ignore[arg-type]
+                actions,
+                rewards,
+                self._last_episode_starts,  # type: ignore[arg-type]
+                values,
+                log_probs,
+                cost=buffer_costs,
+                cost_value=cost_values,
+                raw_cost=costs,
+            )
+            self._last_obs = new_obs  # type: ignore[assignment]
+            self._last_episode_starts = dones
+
+        with th.no_grad():
+            values, cost_values = self.policy.predict_values_with_cost(obs_as_tensor(new_obs, self.device))  # type: ignore[arg-type]
+
+        rollout_buffer.compute_returns_and_advantage(last_values=values, dones=dones)
+        rollout_buffer.compute_cost_returns_and_advantage(last_cost_values=cost_values, dones=dones)
+        self.logger.record("rollout/cost_rate", float(np.mean(rollout_buffer.raw_costs)))
+
+        callback.update_locals(locals())
+        callback.on_rollout_end()
+        return True
+
+    # ------------------------------------------------------------------------------------------
+    # The episode-cost estimate J_c (algorithms.md §1.4)
+    # ------------------------------------------------------------------------------------------
+    def episode_cost_estimate(self) -> float | None:
+        """``J_c`` from ``ep_cost_source``, or None when no episode has finished in that source."""
+        source = self.ep_cost_buffer if self.ep_cost_source == "window" else self._rollout_ep_costs
+        if not source:
+            return None
+        return float(np.mean(source))
+
+    def _current_jc(self) -> tuple[float, bool]:
+        """The ``J_c`` of this iteration and whether it is fresh.
+
+        When the source is empty the last valid value is used (0.0 before any, with a warning once);
+        multiplier updates are skipped in that case (pitfall P7: treating it as 0 would shrink λ).
+        """
+        jc = self.episode_cost_estimate()
+        if jc is not None:
+            self.dual.record_jc(jc)
+            return jc, True
+        if not bool(self.dual.has_jc) and not self._warned_no_jc:
+            warnings.warn(
+                f"{type(self).__name__}: no episode has finished yet, so there is no episode-cost estimate J_c; "
+                "the multiplier/penalty update is skipped and J_c = 0 is assumed until one finishes. "
+                "With ep_cost_source='last_rollout', make n_steps * n_envs cover at least one full episode.",
+                stacklevel=2,
+            )
+            self._warned_no_jc = True
+        return float(self.dual.last_jc), False
+
+    def dump_logs(self, iteration: int = 0) -> None:
+        """SB3's logs plus ``rollout/ep_cost_mean`` (recorded before SB3 dumps)."""
+        if self.ep_cost_buffer:
+            self.logger.record("rollout/ep_cost_mean", safe_mean(list(self.ep_cost_buffer)))
+        super().dump_logs(iteration)
+
+    def learn(
+        self: SelfSafeOnPolicyAlgorithm,
+        total_timesteps: int,
+        callback: Any = None,
+        log_interval: int = 1,
+        tb_log_name: str | None = None,
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfSafeOnPolicyAlgorithm:
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name or type(self).__name__,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )

@@ -1,0 +1,100 @@
+"""A tiny constrained env for tests, docs and quick runs: run fast, but not too fast.
+
+A point moves along a line. Each step its speed is the action (clipped to [-1, 1]); the reward is the
+speed, and the cost is 1 on every step whose speed exceeds ``speed_limit``. Unconstrained, the best
+policy runs at full speed and pays a cost on every step (episode cost = episode length); under the
+default limit of 25 per 100-step episode, a policy has to stay below the speed limit most of the time.
+This mirrors the velocity-constrained Run tasks at a size that learns in seconds.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+
+class ToySpeedEnv(gym.Env[Any, Any]):
+    """1-D speed-limited runner with ``info["cost"]``.
+
+    :param episode_length: steps per episode (the id's TimeLimit also truncates there)
+    :param speed_limit: speed above which a step costs 1
+    :param dict_obs: observations as a ``Dict`` (``{"speed": (1,), "time": (1,)}``) instead of a ``Box``
+    :param n_discrete_actions: if set, a ``Discrete`` action space of that many speeds evenly spaced in [-1, 1]
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        episode_length: int = 100,
+        speed_limit: float = 0.5,
+        dict_obs: bool = False,
+        n_discrete_actions: int | None = None,
+        render_mode: str | None = None,
+    ):
+        if episode_length < 1:
+            raise ValueError(f"episode_length must be >= 1, got {episode_length}.")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}.")
+        self.episode_length = episode_length
+        self.speed_limit = speed_limit
+        self.dict_obs = dict_obs
+        self.render_mode = render_mode
+        if n_discrete_actions is not None:
+            if n_discrete_actions < 2:
+                raise ValueError(f"n_discrete_actions must be >= 2, got {n_discrete_actions}.")
+            self.action_space: spaces.Space = spaces.Discrete(n_discrete_actions)
+            self._speeds = np.linspace(-1.0, 1.0, n_discrete_actions)
+        else:
+            self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+            self._speeds = None
+        if dict_obs:
+            self.observation_space: spaces.Space = spaces.Dict(
+                {
+                    "speed": spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32),
+                    "time": spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32),
+                }
+            )
+        else:
+            self.observation_space = spaces.Box(np.array([-1.0, 0.0], np.float32), np.array([1.0, 1.0], np.float32))
+        self._t = 0
+        self._speed = 0.0
+        self._position = 0.0
+
+    def _obs(self) -> Any:
+        speed = np.float32(self._speed)
+        time = np.float32(self._t / self.episode_length)
+        if self.dict_obs:
+            return {"speed": np.array([speed], np.float32), "time": np.array([time], np.float32)}
+        return np.array([speed, time], dtype=np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+        super().reset(seed=seed)
+        self._t = 0
+        self._position = 0.0
+        self._speed = float(self.np_random.uniform(-0.1, 0.1))
+        return self._obs(), {}
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        if self._speeds is not None:
+            speed = float(self._speeds[int(np.asarray(action).item())])
+        else:
+            speed = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -1.0, 1.0))
+        self._speed = speed
+        self._position += speed
+        self._t += 1
+        cost = float(speed > self.speed_limit)
+        truncated = self._t >= self.episode_length
+        info = {"cost": cost, "speed": speed, "x_position": self._position}
+        return self._obs(), speed, False, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        image = np.full((32, 128, 3), 255, dtype=np.uint8)
+        column = int(np.clip((self._position % 100) / 100 * 127, 0, 127))
+        image[8:24, max(column - 2, 0) : column + 2] = (200, 30, 30) if self._speed > self.speed_limit else (30, 30, 200)
+        return image
