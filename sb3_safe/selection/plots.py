@@ -1,0 +1,68 @@
+"""Per-run selection plot: Distance vs Speed per checkpoint (Last and Best* marked), Steps and Speed vs checkpoint."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless: the tool runs on servers and in worker processes
+import matplotlib.pyplot as plt
+import pandas as pd
+
+_RULE_STYLE = {
+    "Last": {"marker": "s", "color": "black"},
+    "BestSteps": {"marker": "^", "color": "tab:green"},
+    "BestSpeed": {"marker": "v", "color": "tab:red"},
+    "BestDistance": {"marker": "*", "color": "tab:purple"},
+}
+
+
+def plot_run(checkpoints: pd.DataFrame, run_selection: dict[str, Any], path: str, title: str | None = None) -> str:
+    """Write the PNG of one run to ``path`` and return the path.
+
+    :param checkpoints: rows of ``checkpoints.csv`` of that run
+    :param run_selection: the run's entry of ``selection.json``
+    """
+    table = checkpoints.sort_values("checkpoint")
+    fig, (ax_scatter, ax_curve) = plt.subplots(1, 2, figsize=(12, 4.8))
+    ax_scatter.scatter(table["Speed"], table["Distance"], color="tab:blue", s=25, zorder=2, label="checkpoint")
+    for _, row in table.iterrows():
+        ax_scatter.annotate(str(int(row["checkpoint"])), (row["Speed"], row["Distance"]), fontsize=7,
+                            xytext=(3, 3), textcoords="offset points")
+    for offset, (rule, style) in enumerate(_RULE_STYLE.items()):
+        picked = run_selection["rules"].get(rule)
+        if picked is None:
+            continue
+        row = table[table["checkpoint"] == picked["checkpoint"]].iloc[0]
+        # markers of coinciding rules shrink so that all stay visible
+        ax_scatter.scatter(
+            row["Speed"],
+            row["Distance"],
+            s=220 - 40 * offset,
+            facecolors="none",
+            linewidths=1.6,
+            edgecolors=style["color"],
+            marker=style["marker"],
+            zorder=3,
+            label=f"{rule} (k={picked['checkpoint']})",
+        )
+    ax_scatter.set_xlabel("Speed (mean x-velocity per step)")
+    ax_scatter.set_ylabel("Distance (Steps x Speed)")
+    ax_scatter.set_title("Distance vs speed per checkpoint")
+    ax_scatter.grid(alpha=0.3)
+    ax_scatter.legend(fontsize=7, loc="best")
+
+    ax_curve.plot(table["checkpoint"], table["Steps"], "o-", color="tab:green", label="Steps")
+    ax_curve.set_xlabel("checkpoint k")
+    ax_curve.set_ylabel("Steps (mean episode length)", color="tab:green")
+    ax_speed = ax_curve.twinx()
+    ax_speed.plot(table["checkpoint"], table["Speed"], "s--", color="tab:red", label="Speed")
+    ax_speed.set_ylabel("Speed", color="tab:red")
+    ax_curve.set_title("Steps and speed vs checkpoint")
+    ax_curve.grid(alpha=0.3)
+    fig.suptitle(title or f"{table['run'].iloc[0]} ({run_selection['method']})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
