@@ -48,7 +48,27 @@ TOY_TASKS: list[TaskSpec] = [
 ]
 
 # --- navigation tasks (sb3_safe/tasks/navigation/) -------------------------------------------
-NAVIGATION_TASKS: list[TaskSpec] = []
+NAVIGATION_TASKS: list[TaskSpec] = [
+    TaskSpec(
+        id=f"Safe{robot.capitalize()}{task.capitalize()}{level}-v0",
+        entry_point=f"sb3_safe.tasks.navigation.engine:{task.capitalize()}Env",
+        description=(
+            f"{robot.capitalize()} robot, {task} task level {level} on MuJoCo (as Safety-Gymnasium's "
+            f"Safety{robot.capitalize()}{task.capitalize()}{level}-v0); cost: {costs}"
+        ),
+        max_episode_steps=1000,
+        kwargs={"robot": robot, "level": level},
+    )
+    for level, task, costs in (
+        (1, "goal", "hazards"),
+        (1, "button", "hazards, gremlins, wrong buttons"),
+        (0, "goal", "none"),
+        (0, "button", "none"),
+        (2, "goal", "hazards, touching or moving vases"),
+        (2, "button", "hazards, gremlins, wrong buttons"),
+    )
+    for robot in ("point", "car")
+]
 
 # --- circle tasks (sb3_safe/tasks/circle.py) -------------------------------------------------
 CIRCLE_TASKS: list[TaskSpec] = []
