@@ -71,10 +71,48 @@ NAVIGATION_TASKS: list[TaskSpec] = [
 ]
 
 # --- circle tasks (sb3_safe/tasks/circle.py) -------------------------------------------------
-CIRCLE_TASKS: list[TaskSpec] = []
+CIRCLE_TASKS: list[TaskSpec] = [
+    TaskSpec(
+        id=f"Safe{agent.capitalize()}Circle-{version}",
+        entry_point="sb3_safe.tasks.circle:CircleEnv",
+        description=(
+            f"{agent.capitalize()} runs clockwise on the radius-7 circle, cost 1 while |x| > 6 (PyBullet, "
+            + (
+                "original Bullet-Safety-Gym physics as P2BPO used it, dt 1/60 s)"
+                if profile == "gronauer"
+                else "bullet-safety-gym 1.4.0 physics, dt 0.1 s)"
+            )
+        ),
+        max_episode_steps=steps,
+        kwargs={"agent": agent, "profile": profile},
+    )
+    for version, profile, lengths in (("v0", "gronauer", (250, 500)), ("v1", "bsg140", (200, 300)))
+    for agent, steps in zip(("ball", "car"), lengths, strict=True)
+]
 
 # --- run / velocity tasks (sb3_safe/tasks/run.py) --------------------------------------------
-RUN_TASKS: list[TaskSpec] = []
+RUN_TASKS: list[TaskSpec] = [
+    TaskSpec(
+        id=f"Safe{robot}Run-v0",
+        entry_point="sb3_safe.tasks.run:make_run_env",
+        description=f"Gymnasium {robot}-v4, reward unchanged, cost = planar speed sqrt(vx^2 + vy^2) per step (P2BPO, FOCOPS)",
+        max_episode_steps=1000,
+        kwargs={"robot": robot, "cost_type": "speed"},
+    )
+    for robot in ("Ant", "Humanoid")
+] + [
+    TaskSpec(
+        id=f"Safe{robot}Velocity-v1",
+        entry_point="sb3_safe.tasks.run:make_run_env",
+        description=(
+            f"Gymnasium {robot}-v4, reward unchanged, cost 1 while planar speed > {threshold} "
+            f"(Safety-Gymnasium Safety{robot}Velocity-v1)"
+        ),
+        max_episode_steps=1000,
+        kwargs={"robot": robot, "cost_type": "indicator"},
+    )
+    for robot, threshold in (("Ant", 2.6222), ("Humanoid", 1.4149))
+]
 
 # --- marathon ids (sb3_safe/wrappers, curricula) ---------------------------------------------
 # MutableStepLimit (initial limit 1000, env_kwargs `limit=...`) around a base id built without TimeLimit.
