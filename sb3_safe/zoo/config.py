@@ -1,0 +1,448 @@
+"""rl-zoo3 style YAML configs: loading, validation with errors that name the bad key, and building a model.
+
+rl-zoo3 passes every key it does not know to the algorithm constructor, so a typo (``cost_limt``) only fails
+deep inside ``__init__`` with a bare ``TypeError``, and a wrong type (``n_steps: 2k``) may not fail at all.
+:func:`validate_hyperparams` checks every key against the zoo's own keys and the constructor signature of the
+algorithm (following ``**kwargs`` up to ``SafePPOBase``), and the value against the annotation.
+
+:func:`build_run` turns a validated entry into envs, model and callbacks *without* rl-zoo3, with the zoo's
+meaning of each key; the sweep runner and ``sb3-safe run`` use it, so they read the same packaged configs as
+``sb3-safe train`` and need no rl-zoo3 installed.
+"""
+
+from __future__ import annotations
+
+import collections.abc
+import difflib
+import importlib
+import inspect
+import re
+import types
+import typing
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, Union, get_args, get_origin
+
+import gymnasium as gym
+import torch as th
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecFrameStack, VecNormalize
+from torch import nn
+
+from sb3_safe.zoo import config_path, get_algo
+
+
+class ConfigError(ValueError):
+    """A zoo config entry (YAML or ``-params``) with an unknown key or a value of the wrong type."""
+
+
+#: keys that rl-zoo3 consumes itself (everything else goes to the algorithm's constructor)
+ZOO_KEYS: frozenset[str] = frozenset(
+    {
+        "n_timesteps",
+        "policy",
+        "n_envs",
+        "normalize",
+        "env_wrapper",
+        "vec_env_wrapper",
+        "frame_stack",
+        "callback",
+        "policy_kwargs",
+        "monitor_kwargs",
+        "env_kwargs",
+    }
+)
+#: constructor arguments that the command line sets; in a config they would be passed twice
+CLI_KEYS: frozenset[str] = frozenset({"env", "seed", "verbose", "device", "tensorboard_log", "_init_setup_model"})
+#: keys whose value may be a ``"lin_<initial>"`` string: the zoo's four plus our critic lr and cost-vf clip
+SCHEDULE_KEYS: frozenset[str] = frozenset(
+    {"learning_rate", "clip_range", "clip_range_vf", "delta_std", "critic_learning_rate", "clip_range_cost_vf"}
+)
+_LIN_SCHEDULE_RE = re.compile(r"^lin_([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)$")
+#: names visible to the ``eval`` of string-valued ``policy_kwargs``/``normalize``/``monitor_kwargs`` (as in the zoo)
+_EVAL_NAMES: dict[str, Any] = {"nn": nn, "th": th, "dict": dict, "list": list, "tuple": tuple, "True": True, "False": False}
+
+
+# ---------------------------------------------------------------------------------------------------------------------
+# Loading
+# ---------------------------------------------------------------------------------------------------------------------
+def load_config_file(path: str | Path) -> dict[str, Any]:
+    """Read a YAML config (top-level keys: env ids, optionally ``default``)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"config file {path} does not exist.")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{path} is not valid YAML: {error}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path} must map env ids to hyperparameter dicts, got a {type(data).__name__}.")
+    return data
+
+
+def load_hyperparams(algo: str, env_id: str, conf_file: str | Path | None = None) -> tuple[dict[str, Any], Path]:
+    """The config entry of ``env_id`` for ``algo`` (a copy), from ``conf_file`` or the packaged ``<algo>.yml``.
+
+    Falls back to a ``default`` entry as the zoo does; without one, the error lists the ids the file has.
+    """
+    path = Path(conf_file) if conf_file is not None else config_path(algo)
+    data = load_config_file(path)
+    if env_id in data:
+        entry = data[env_id]
+    elif "default" in data:
+        entry = data["default"]
+    else:
+        close = difflib.get_close_matches(env_id, list(data), n=1)
+        hint = f" Did you mean {close[0]!r}?" if close else ""
+        raise ConfigError(
+            f"{path} has no entry for env {env_id!r} (algorithm {algo}).{hint} It has: {', '.join(sorted(data))}. "
+            f"Add an entry '{env_id}:' with at least n_timesteps and policy, or pass another file with -conf."
+        )
+    if not isinstance(entry, dict):
+        raise ConfigError(f"{path}: the entry of {env_id!r} must be a dict of hyperparameters, got {entry!r}.")
+    return dict(entry), path
+
+
+# ---------------------------------------------------------------------------------------------------------------------
+# Constructor signatures and type checks
+# ---------------------------------------------------------------------------------------------------------------------
+def _type_hints(function: Callable[..., Any]) -> dict[str, Any]:
+    try:
+        return typing.get_type_hints(function)
+    except Exception:  # unresolvable forward references: fall back to the defaults' types
+        return {}
+
+
+def constructor_parameters(cls: type) -> dict[str, tuple[inspect.Parameter, Any]]:
+    """Every keyword a class's constructor accepts, with its annotation, following ``**kwargs`` up the MRO.
+
+    PPOLag's ``__init__(…, **kwargs)`` passes the rest to ``SafePPOBase``; the result holds both sets.
+    """
+    params: dict[str, tuple[inspect.Parameter, Any]] = {}
+    for klass in cls.__mro__:
+        if "__init__" not in vars(klass) or klass is object:
+            continue
+        init = vars(klass)["__init__"]
+        hints = _type_hints(init)
+        has_var_kwargs = False
+        for name, param in inspect.signature(init).parameters.items():
+            if name == "self" or param.kind is inspect.Parameter.VAR_POSITIONAL:
+                continue
+            if param.kind is inspect.Parameter.VAR_KEYWORD:
+                has_var_kwargs = True
+                continue
+            params.setdefault(name, (param, hints.get(name, inspect.Parameter.empty)))
+        if not has_var_kwargs:
+            break
+    return params
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def value_matches(value: Any, hint: Any) -> bool:
+    """Whether a YAML value fits a constructor annotation (lenient on typing constructs it cannot check)."""
+    if hint is Any or hint is inspect.Parameter.empty:
+        return True
+    origin = get_origin(hint)
+    if origin is Union or origin is types.UnionType:
+        return any(value_matches(value, arg) for arg in get_args(hint))
+    if origin is Literal:
+        return any(value == arg and type(value) is type(arg) for arg in get_args(hint))
+    if hint is type(None) or hint is None:
+        return value is None
+    if hint is bool:
+        return isinstance(value, bool)
+    if hint is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if hint is float:
+        return _is_number(value)
+    if hint is str:
+        return isinstance(value, str)
+    if hint is dict or origin in (dict, collections.abc.Mapping):
+        return isinstance(value, dict)
+    if hint in (list, tuple) or origin in (list, tuple, collections.abc.Sequence):
+        return isinstance(value, (list, tuple))
+    if hint is type or origin is type:
+        return isinstance(value, (str, type))
+    if origin is collections.abc.Callable or hint is collections.abc.Callable:
+        return callable(value)
+    if isinstance(hint, type):
+        return isinstance(value, hint)
+    return True
+
+
+def _describe(hint: Any) -> str:
+    if hint is inspect.Parameter.empty:
+        return "any value"
+    text = str(hint).replace("typing.", "").replace("collections.abc.", "")
+    return re.sub(r"<class '([\w.]+)'>", lambda m: m.group(1).rsplit(".", 1)[-1], text)
+
+
+def _unknown_key_message(key: str, where: str, valid: list[str]) -> str:
+    close = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
+    hint = f" Did you mean {close[0]!r}?" if close else ""
+    return f"{where}: unknown key {key!r}.{hint} Valid keys: {', '.join(sorted(valid))}."
+
+
+def _resolve_class(dotted: str, key: str, where: str) -> type:
+    if not isinstance(dotted, str) or "." not in dotted:
+        raise ConfigError(f"{where}: {key} entry {dotted!r} must be a dotted path such as 'package.module.ClassName'.")
+    module_name, _, class_name = dotted.rpartition(".")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as error:
+        raise ConfigError(f"{where}: {key} {dotted!r}: cannot import module {module_name!r} ({error}).") from None
+    try:
+        return getattr(module, class_name)
+    except AttributeError:
+        raise ConfigError(f"{where}: {key} {dotted!r}: module {module_name!r} has no {class_name!r}.") from None
+
+
+def parse_class_list(value: Any, key: str, where: str) -> list[tuple[type, dict[str, Any]]]:
+    """Parse the zoo's ``env_wrapper``/``vec_env_wrapper``/``callback`` syntax: a dotted path, a list of them, or
+    one-key dicts ``{path: kwargs}``; checks that each class accepts the given kwargs."""
+    if value is None:
+        return []
+    items = value if isinstance(value, list) else [value]
+    parsed = []
+    for item in items:
+        kwargs: dict[str, Any] = {}
+        if isinstance(item, dict):
+            if len(item) != 1:
+                raise ConfigError(
+                    f"{where}: each {key} item must be a path or a one-key dict {{path: {{kwargs}}}}, got {item!r} "
+                    "(check the indentation)."
+                )
+            item, kwargs = next(iter(item.items()))
+            kwargs = kwargs or {}
+            if not isinstance(kwargs, dict):
+                raise ConfigError(f"{where}: the kwargs of {key} {item!r} must be a dict, got {kwargs!r}.")
+        cls = item if isinstance(item, type) else _resolve_class(item, key, where)
+        params = constructor_parameters(cls) if isinstance(cls, type) else {}
+        accepts_any = isinstance(cls, type) and any(
+            p.kind is inspect.Parameter.VAR_KEYWORD for p in inspect.signature(cls).parameters.values()
+        )
+        for name, kw_value in kwargs.items():
+            if name not in params and not accepts_any:
+                valid = [n for n in params if n not in ("env", "venv")]
+                raise ConfigError(_unknown_key_message(name, f"{where}: {key} {getattr(cls, '__name__', cls)}", valid))
+            if name in params and not value_matches(kw_value, params[name][1]):
+                raise ConfigError(
+                    f"{where}: {key} {cls.__name__} argument {name!r} must be {_describe(params[name][1])}, "
+                    f"got {kw_value!r} ({type(kw_value).__name__})."
+                )
+        parsed.append((cls, kwargs))
+    return parsed
+
+
+def _eval_dict(value: Any, key: str, where: str) -> dict[str, Any]:
+    if isinstance(value, dict):
+        return dict(value)
+    if isinstance(value, str):
+        try:
+            result = eval(value, {"__builtins__": {}}, dict(_EVAL_NAMES))
+        except Exception as error:
+            raise ConfigError(f"{where}: {key} {value!r} is not a valid Python dict expression ({error}).") from None
+        if isinstance(result, dict):
+            return result
+    raise ConfigError(f"{where}: {key} must be a dict or a string such as \"dict(net_arch=[64, 64])\", got {value!r}.")
+
+
+def _check_kwargs_against(cls: type, kwargs: dict[str, Any], key: str, where: str, skip: tuple[str, ...] = ()) -> None:
+    params = constructor_parameters(cls)
+    valid = [n for n in params if n not in skip]
+    for name, value in kwargs.items():
+        if name not in params or name in skip:
+            raise ConfigError(_unknown_key_message(name, f"{where}: {key}", valid))
+        if not value_matches(value, params[name][1]):
+            raise ConfigError(
+                f"{where}: {key} entry {name!r} must be {_describe(params[name][1])}, got {value!r} ({type(value).__name__})."
+            )
+
+
+def _policy_class(algo_cls: type, policy: Any) -> type | None:
+    if isinstance(policy, type):
+        return policy
+    aliases = getattr(algo_cls, "policy_aliases", {})
+    if policy in aliases:
+        return aliases[policy]
+    return None
+
+
+def validate_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> None:
+    """Check a config entry; raise :class:`ConfigError` naming the first bad key and how to fix it.
+
+    :param algo: the zoo name of the algorithm (``ppo_lag``, ``ppo``, ...)
+    :param hyperparams: the entry (after ``-params`` overrides)
+    :param where: where the entry comes from, used in the message (e.g. ``"ppo_lag.yml[SafeToySpeed-v0]"``)
+    """
+    algo_cls = get_algo(algo)
+    params = constructor_parameters(algo_cls)
+    ctor_keys = [n for n in params if n not in CLI_KEYS and n != "_init_setup_model"]
+    if "n_timesteps" not in hyperparams:
+        raise ConfigError(
+            f"{where}: missing key 'n_timesteps' (rl-zoo3 requires it even with -n); add e.g. n_timesteps: 100000."
+        )
+    for key, value in hyperparams.items():
+        if not isinstance(key, str):
+            raise ConfigError(f"{where}: keys must be strings, got {key!r}.")
+        if key in CLI_KEYS:
+            raise ConfigError(f"{where}: key {key!r} is set from the command line (--{key.replace('_', '-')}); remove it.")
+        if key in ZOO_KEYS:
+            _validate_zoo_key(algo_cls, key, value, hyperparams, where)
+            continue
+        if key not in params:
+            raise ConfigError(_unknown_key_message(key, f"{where} ({algo_cls.__name__})", [*ctor_keys, *ZOO_KEYS]))
+        hint = params[key][1]
+        if key in SCHEDULE_KEYS and isinstance(value, str):
+            if _LIN_SCHEDULE_RE.match(value) is None:
+                raise ConfigError(
+                    f"{where}: {key} {value!r} is not understood: write a number or 'lin_<initial>' (linear decay to 0), "
+                    "e.g. lin_3e-4."
+                )
+            continue
+        if not value_matches(value, hint):
+            raise ConfigError(
+                f"{where}: key {key!r} must be {_describe(hint)}, got {value!r} ({type(value).__name__})."
+                + (" Write floats in YAML as 3.0e-4 or !!float 3e-4." if isinstance(value, str) else "")
+            )
+
+
+def _validate_zoo_key(algo_cls: type, key: str, value: Any, hyperparams: dict[str, Any], where: str) -> None:
+    if key == "n_timesteps":
+        if not _is_number(value) or value <= 0:
+            raise ConfigError(f"{where}: n_timesteps must be a positive number (e.g. !!float 1e6), got {value!r}.")
+    elif key in ("n_envs", "frame_stack"):
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise ConfigError(f"{where}: {key} must be a positive integer, got {value!r}.")
+    elif key == "policy":
+        if isinstance(value, str) and "." in value:
+            _resolve_class(value, key, where)
+        elif _policy_class(algo_cls, value) is None:
+            aliases = ", ".join(getattr(algo_cls, "policy_aliases", {}))
+            raise ConfigError(f"{where}: policy {value!r} is not one of {aliases} nor a dotted class path.")
+    elif key == "normalize":
+        if isinstance(value, bool):
+            return
+        kwargs = _eval_dict(value, key, where)
+        _check_kwargs_against(VecNormalize, kwargs, "normalize", where, skip=("venv",))
+    elif key == "policy_kwargs":
+        kwargs = _eval_dict(value, key, where)
+        policy_cls = _policy_class(algo_cls, hyperparams.get("policy", "MlpPolicy"))
+        if policy_cls is not None:
+            skip = ("observation_space", "action_space", "lr_schedule", "use_sde")
+            _check_kwargs_against(policy_cls, kwargs, "policy_kwargs", where, skip=skip)
+    elif key in ("monitor_kwargs",):
+        _eval_dict(value, key, where)
+    elif key == "env_kwargs":
+        if value is not None and not isinstance(value, dict):
+            raise ConfigError(f"{where}: env_kwargs must be a dict, got {value!r}.")
+    else:  # env_wrapper, vec_env_wrapper, callback
+        parse_class_list(value, key, where)
+
+
+# ---------------------------------------------------------------------------------------------------------------------
+# Building a run without rl-zoo3 (sweeps, ``sb3-safe run``)
+# ---------------------------------------------------------------------------------------------------------------------
+def linear_schedule(initial_value: float) -> Callable[[float], float]:
+    """``progress_remaining * initial_value``: the zoo's meaning of ``lin_<initial>``."""
+
+    def schedule(progress_remaining: float) -> float:
+        return progress_remaining * initial_value
+
+    return schedule
+
+
+@dataclass
+class RunConfig:
+    """A config entry split the way rl-zoo3 splits it."""
+
+    algo: str
+    env_id: str
+    n_timesteps: int
+    n_envs: int = 1
+    normalize_kwargs: dict[str, Any] | None = None
+    env_wrappers: list[tuple[type, dict[str, Any]]] = field(default_factory=list)
+    vec_env_wrappers: list[tuple[type, dict[str, Any]]] = field(default_factory=list)
+    callbacks: list[tuple[type, dict[str, Any]]] = field(default_factory=list)
+    frame_stack: int | None = None
+    monitor_kwargs: dict[str, Any] = field(default_factory=dict)
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    algo_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    def make_env(self, n_envs: int | None = None, seed: int | None = None, monitor_dir: str | None = None,
+                 eval_env: bool = False) -> VecEnv:
+        """The VecEnv rl-zoo3 would build: Monitor, ``env_wrapper``, DummyVecEnv, ``vec_env_wrapper``,
+        VecNormalize (frozen, raw rewards for evaluation), VecFrameStack."""
+        wrappers = self.env_wrappers
+
+        def wrap(env: gym.Env) -> gym.Env:
+            for cls, kwargs in wrappers:
+                env = cls(env, **kwargs)
+            return env
+
+        env = make_vec_env(
+            self.env_id,
+            n_envs=n_envs or self.n_envs,
+            seed=seed,
+            env_kwargs=self.env_kwargs,
+            monitor_dir=monitor_dir,
+            wrapper_class=wrap if wrappers else None,
+            vec_env_cls=DummyVecEnv,
+            monitor_kwargs=self.monitor_kwargs,
+        )
+        for cls, kwargs in self.vec_env_wrappers:
+            env = cls(env, **kwargs)
+        if self.normalize_kwargs is not None:
+            kwargs = dict(self.normalize_kwargs)
+            if eval_env:
+                kwargs.update(training=False, norm_reward=False)
+            env = VecNormalize(env, **kwargs)
+        if self.frame_stack is not None:
+            env = VecFrameStack(env, self.frame_stack)
+        return env
+
+    def make_callbacks(self) -> list[BaseCallback]:
+        """Fresh instances of the entry's ``callback`` classes."""
+        return [cls(**kwargs) for cls, kwargs in self.callbacks]
+
+
+def process_hyperparams(algo: str, env_id: str, hyperparams: dict[str, Any], where: str) -> RunConfig:
+    """Validate an entry and split it into a :class:`RunConfig` (schedules and dict strings evaluated)."""
+    validate_hyperparams(algo, hyperparams, where)
+    hp = dict(hyperparams)
+    config = RunConfig(algo=algo, env_id=env_id, n_timesteps=int(hp.pop("n_timesteps")))
+    config.n_envs = int(hp.pop("n_envs", 1))
+    normalize = hp.pop("normalize", False)
+    if normalize is not False:
+        config.normalize_kwargs = {} if normalize is True else _eval_dict(normalize, "normalize", where)
+        if "gamma" in hp:
+            config.normalize_kwargs["gamma"] = hp["gamma"]
+    config.env_wrappers = parse_class_list(hp.pop("env_wrapper", None), "env_wrapper", where)
+    config.vec_env_wrappers = parse_class_list(hp.pop("vec_env_wrapper", None), "vec_env_wrapper", where)
+    config.callbacks = parse_class_list(hp.pop("callback", None), "callback", where)
+    config.frame_stack = hp.pop("frame_stack", None)
+    config.monitor_kwargs = _eval_dict(hp.pop("monitor_kwargs"), "monitor_kwargs", where) if "monitor_kwargs" in hp else {}
+    config.env_kwargs = dict(hp.pop("env_kwargs", None) or {})
+    if "policy_kwargs" in hp:
+        hp["policy_kwargs"] = _eval_dict(hp["policy_kwargs"], "policy_kwargs", where)
+    if isinstance(hp.get("policy"), str) and "." in hp["policy"]:
+        hp["policy"] = _resolve_class(hp["policy"], "policy", where)
+    for key in SCHEDULE_KEYS:
+        if isinstance(hp.get(key), str):
+            hp[key] = linear_schedule(float(hp[key].split("_", 1)[1]))
+    config.algo_kwargs = hp
+    return config
+
+
+def build_model(config: RunConfig, env: VecEnv, seed: int | None = None, verbose: int = 0, device: str = "cpu",
+                tensorboard_log: str | None = None) -> Any:
+    """Instantiate the algorithm of ``config`` on ``env``."""
+    return get_algo(config.algo)(
+        env=env, seed=seed, verbose=verbose, device=device, tensorboard_log=tensorboard_log, **config.algo_kwargs
+    )

@@ -1,0 +1,85 @@
+"""``sb3-safe enjoy``: rl-zoo3's ``enjoy`` with our algorithms, plus the episode cost printed next to the reward.
+
+The defaults differ from the zoo's in one place: the log folder is ``logs`` (where ``sb3-safe train`` writes)
+instead of ``rl-trained-agents``, whose missing models the zoo tries to download from the Hugging Face hub.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+
+from sb3_safe.zoo import register_zoo_algos
+from sb3_safe.zoo.train import has_flag
+
+
+class VecCostPrinter(VecEnvWrapper):
+    """Sum ``info[cost_info_key]`` per episode of sub-env 0, print it at episode end and the mean at close.
+
+    Envs without the key are passed through silently (baselines on cost-free envs).
+
+    :param venv: the env to wrap
+    :param cost_info_key: the info key with the per-step cost
+    """
+
+    def __init__(self, venv: VecEnv, cost_info_key: str = "cost"):
+        super().__init__(venv)
+        self.cost_info_key = cost_info_key
+        self._running = np.zeros(venv.num_envs)
+        self.episode_costs: list[float] = []
+
+    def reset(self) -> Any:
+        self._running[:] = 0.0
+        return self.venv.reset()
+
+    def step_wait(self) -> Any:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        for index, (done, info) in enumerate(zip(dones, infos, strict=True)):
+            if self.cost_info_key not in info:
+                continue
+            self._running[index] += float(info[self.cost_info_key])
+            if done:
+                if index == 0:
+                    self.episode_costs.append(float(self._running[index]))
+                    print(f"Episode Cost: {self._running[index]:.2f}")
+                self._running[index] = 0.0
+        return obs, rewards, dones, infos
+
+    def close(self) -> None:
+        if self.episode_costs:
+            print(f"Mean cost: {np.mean(self.episode_costs):.2f} +/- {np.std(self.episode_costs):.2f}")
+        self.venv.close()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run rl-zoo3's enjoy with sb3-safe's algorithms; ``argv`` are rl-zoo3 enjoy flags."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    register_zoo_algos()
+    import rl_zoo3.enjoy as zoo_enjoy
+
+    stock_create_test_env = zoo_enjoy.create_test_env
+
+    def create_test_env(*args: Any, **kwargs: Any) -> VecEnv:
+        return VecCostPrinter(stock_create_test_env(*args, **kwargs))
+
+    if not has_flag(argv, "-f", "--folder", "-h", "--help"):
+        argv = [*argv, "-f", "logs"]
+    zoo_enjoy.create_test_env = create_test_env
+    saved_argv = sys.argv
+    sys.argv = ["sb3-safe enjoy", *argv]
+    try:
+        zoo_enjoy.enjoy()
+    finally:
+        sys.argv = saved_argv
+        zoo_enjoy.create_test_env = stock_create_test_env
+    return 0
+
+
+if __name__ == "__main__":
+    from sb3_safe.cli import main as cli_main
+
+    sys.exit(cli_main(["enjoy", *sys.argv[1:]]))

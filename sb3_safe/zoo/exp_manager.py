@@ -1,0 +1,175 @@
+"""``SafeExperimentManager``: rl-zoo3's ExperimentManager with cost-aware evaluation and optimisation.
+
+What changes against the stock manager (sb3-integration §10):
+
+- every config entry (YAML plus ``-params``) is validated against the zoo's keys and the algorithm's
+  constructor, so a typo'd key or a wrong type fails naming the key, and a missing env entry lists the ids
+  the file has;
+- ``lin_<x>`` schedules also work for ``critic_learning_rate`` and ``clip_range_cost_vf``;
+- the stock ``EvalCallback`` (best model by reward) is replaced by :class:`SafeEvalCallback` (feasible best
+  model, costs in ``evaluations.npz``), whenever the env reports a cost;
+- ``progress.csv`` is written into the run folder (the curves of ``sb3-safe plot``);
+- the optuna objective scores a trial by ``mean_reward − objective_cost_coef · max(0, mean_cost − cost_limit)``
+  instead of the reward alone.
+"""
+
+from __future__ import annotations
+
+import os
+from pprint import pprint
+from typing import Any
+
+import gymnasium as gym
+import optuna
+from rl_zoo3.exp_manager import ExperimentManager
+from rl_zoo3.hyperparams_opt import HYPERPARAMS_SAMPLER
+from rl_zoo3.utils import ALGOS, SimpleLinearSchedule, get_callback_list
+from stable_baselines3.common.callbacks import EvalCallback
+
+from sb3_safe.common.callbacks import ProgressCSVCallback, SafeEvalCallback
+from sb3_safe.common.on_policy_algorithm import SafeOnPolicyAlgorithm
+from sb3_safe.zoo.config import ConfigError, load_config_file, validate_hyperparams
+
+#: schedules the zoo does not parse but our algorithms accept
+_EXTRA_SCHEDULE_KEYS = ("critic_learning_rate", "clip_range_cost_vf")
+
+
+class SafeTrialEvalCallback(SafeEvalCallback):
+    """Report a cost-penalised score to an optuna trial after every evaluation, and prune when told.
+
+    :param trial: the optuna trial
+    :param cost_coef: weight of the violation ``max(0, mean_cost − cost_limit)`` subtracted from the reward
+    """
+
+    def __init__(self, eval_env: Any, trial: optuna.Trial, cost_coef: float = 1.0, **kwargs: Any):
+        super().__init__(eval_env, **kwargs)
+        self.trial = trial
+        self.cost_coef = cost_coef
+        self.eval_idx = 0
+        self.is_pruned = False
+        self.last_score = -float("inf")
+
+    def score(self) -> float:
+        """The penalised score of the last evaluation."""
+        limit = self.current_cost_limit()
+        violation = 0.0 if limit is None else max(0.0, self.last_mean_cost - limit)
+        return float(self.last_mean_reward - self.cost_coef * violation)
+
+    def _on_step(self) -> bool:
+        if self.eval_freq <= 0 or self.n_calls % self.eval_freq != 0:
+            return True
+        super()._on_step()
+        self.eval_idx += 1
+        self.last_score = self.score()
+        self.trial.report(self.last_score, self.eval_idx)
+        if self.trial.should_prune():
+            self.is_pruned = True
+            return False
+        return True
+
+
+def env_reports_cost(env_id: str, env_kwargs: dict[str, Any] | None = None, cost_info_key: str = "cost") -> bool:
+    """Whether one step of ``env_id`` puts a cost in its info (used to decide the eval callback of baselines)."""
+    env = gym.make(env_id, **(env_kwargs or {}))
+    try:
+        _, info = env.reset(seed=0)
+        _, _, _, _, info = env.step(env.action_space.sample())
+        return cost_info_key in info
+    finally:
+        env.close()
+
+
+class SafeExperimentManager(ExperimentManager):
+    """rl-zoo3's experiment manager with cost-aware evaluation, best-model selection and optuna objective."""
+
+    #: weight of the cost-limit violation in the optuna objective (reward units per unit of episode cost)
+    objective_cost_coef: float = 1.0
+
+    # -- hyperparameters ---------------------------------------------------------------------------------------------
+    def read_hyperparameters(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        where_file = self.config
+        if self.config.endswith((".yml", ".yaml")):
+            data = load_config_file(self.config)
+            if self.env_name.gym_id not in data and "default" not in data and not self._is_atari:
+                ids = ", ".join(sorted(data))
+                raise ConfigError(
+                    f"{self.config} has no entry for env {self.env_name.gym_id!r} (algorithm {self.algo}); it has: {ids}. "
+                    f"Add an entry '{self.env_name.gym_id}:' (n_timesteps, policy, ...) or pass another file with -conf."
+                )
+        hyperparams, saved_hyperparams = super().read_hyperparameters()
+        validate_hyperparams(self.algo, hyperparams, f"{os.path.basename(where_file)}[{self.env_name.gym_id}] (with -params)")
+        return hyperparams, saved_hyperparams
+
+    @staticmethod
+    def _preprocess_schedules(hyperparams: dict[str, Any]) -> dict[str, Any]:
+        for key in _EXTRA_SCHEDULE_KEYS:
+            if isinstance(hyperparams.get(key), str):
+                hyperparams[key] = SimpleLinearSchedule(float(hyperparams[key].split("_", 1)[1]))
+        return ExperimentManager._preprocess_schedules(hyperparams)
+
+    # -- callbacks ---------------------------------------------------------------------------------------------------
+    def _uses_costs(self) -> bool:
+        if issubclass(ALGOS[self.algo], SafeOnPolicyAlgorithm):
+            return True
+        return env_reports_cost(self.env_name.gym_id, self.eval_env_kwargs)
+
+    def create_callbacks(self) -> None:
+        super().create_callbacks()
+        if not self.optimize_hyperparameters:
+            self.callbacks.append(ProgressCSVCallback(self.save_path))
+        for index, callback in enumerate(self.callbacks):
+            if type(callback) is EvalCallback and self._uses_costs():
+                self.callbacks[index] = SafeEvalCallback(
+                    callback.eval_env,
+                    callback_on_new_best=callback.callback_on_new_best,
+                    best_model_save_path=self.save_path,
+                    n_eval_episodes=self.n_eval_episodes,
+                    log_path=self.save_path,
+                    eval_freq=self.eval_freq,
+                    deterministic=self.deterministic_eval,
+                )
+
+    # -- optuna ------------------------------------------------------------------------------------------------------
+    def objective(self, trial: optuna.Trial) -> float:
+        """One optuna trial: sample, train, and score by reward minus the weighted cost-limit violation."""
+        kwargs = self._hyperparams.copy()
+        n_envs = self.n_envs
+        sampled = HYPERPARAMS_SAMPLER[self.algo](trial, self.n_actions, n_envs, {})
+        kwargs.update(sampled)
+        env = self.create_envs(n_envs, no_log=True)
+        model = ALGOS[self.algo](
+            env=env, tensorboard_log=None, seed=None, verbose=self.verbose if self.verbose >= 2 else 0,
+            device=self.device, **kwargs,
+        )
+        eval_env = self.create_envs(n_envs=self.n_eval_envs, eval_env=True)
+        eval_freq = max(int(self.n_timesteps / self.n_evaluations) // self.n_envs, 1)
+        path = None
+        if self.optimization_log_path is not None:
+            path = os.path.join(self.optimization_log_path, f"trial_{trial.number!s}")
+        eval_callback = SafeTrialEvalCallback(
+            eval_env,
+            trial,
+            cost_coef=self.objective_cost_coef,
+            best_model_save_path=path,
+            log_path=path,
+            n_eval_episodes=self.n_eval_episodes,
+            eval_freq=eval_freq,
+            deterministic=self.deterministic_eval,
+            verbose=0,
+        )
+        callbacks = [*get_callback_list({"callback": self.specified_callbacks}), eval_callback]
+        try:
+            model.learn(self.n_timesteps, callback=callbacks)
+        except (AssertionError, ValueError) as error:
+            # diverging sampled hyperparameters (NaNs): prune the trial, as the stock objective does
+            print(error)
+            pprint(sampled)
+            raise optuna.exceptions.TrialPruned() from error
+        finally:
+            model.env.close()
+            eval_env.close()
+        if eval_callback.is_pruned:
+            raise optuna.exceptions.TrialPruned()
+        trial.set_user_attr("mean_reward", eval_callback.last_mean_reward)
+        trial.set_user_attr("mean_cost", eval_callback.last_mean_cost)
+        return eval_callback.last_score

@@ -1,0 +1,107 @@
+# rl-zoo3 hyperparameters of P3O (Penalized PPO) for every sb3-safe task id.
+# Used by `sb3-safe train --algo p3o --env <id>` (no -conf needed), `sb3-safe sweep` and `sb3-safe run`.
+# Keys: the zoo's own (n_timesteps, policy, n_envs, normalize, env_wrapper, callback, policy_kwargs, env_kwargs)
+# and constructor arguments of the algorithm (validated: a typo fails naming the key).
+# Sources:
+#  - toy ids: tuned here to learn in seconds on a laptop (tests, docs, `make run`);
+#  - navigation (Goal1/Button1), Circle and Run ids: P2BPO appendix baseline profile (SafePO-legacy, algorithms.md §6.1, §5): kappa 20, standardised cost advantages, critic lr 1e-3;
+#    shared values from algorithms.md §1.8 (SafePO-legacy / P2BPO appendix column): 30 000 steps per epoch,
+#    500 epochs, actor lr 3e-4 decayed linearly, gamma 0.99, GAE 0.95 (0.97 for the Run tasks), clip 0.2,
+#    [64, 64] tanh networks, d = 25, no observation normalisation, J_c from the last rollout;
+#    the minibatch loop is the plugin's (algorithms.md §6.4: batch 64, target KL 0.02);
+#  - velocity ids (Safety-Gymnasium cost, compared with published tables): OmniSafe (OmniSafe P3O.yaml (class defaults): kappa 20);
+#    shared values from algorithms.md §1.8 (OmniSafe column): 20 000 steps per epoch, 1e7 steps, obs normalised.
+# Marathon* ids give no cost: they are configured for the ppo/trpo baselines only.
+
+# --- toy tasks (sb3_safe/tasks/toy.py): 100-step episodes, cost 1 per step above speed 0.5
+SafeToySpeed-v0: &toy
+  n_timesteps: 30000.0  # about 10 s on 2 CPU cores
+  policy: 'MlpPolicy'
+  n_envs: 4
+  n_steps: 250
+  batch_size: 250
+  n_epochs: 10
+  learning_rate: 0.003
+  target_kl: null
+  cost_limit: 25.0
+  policy_kwargs: "dict(net_arch=[32])"
+
+SafeToySpeedDict-v0:
+  <<: *toy
+  policy: 'MultiInputPolicy'
+
+SafeToySpeedDiscrete-v0:
+  <<: *toy
+
+# --- navigation tasks (sb3_safe/tasks/navigation): P2BPO appendix profile
+SafePointGoal1-v0: &appendix
+  n_timesteps: 15000000.0  # 500 epochs x 30 000 steps
+  policy: 'MlpPolicy'
+  n_envs: 10
+  n_steps: 3000  # 10 envs x 3000 = 30 000 steps per epoch
+  batch_size: 64
+  n_epochs: 10
+  target_kl: 0.02
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  learning_rate: 'lin_3e-4'
+  critic_learning_rate: 0.001
+  cost_limit: 25.0
+  ep_cost_source: 'last_rollout'
+  kappa: 20.0
+  cost_adv_norm: 'standardize'
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
+
+SafeCarGoal1-v0:
+  <<: *appendix
+
+SafePointButton1-v0:
+  <<: *appendix
+
+SafeCarButton1-v0:
+  <<: *appendix
+
+# --- circle tasks (sb3_safe/tasks/circle.py, PyBullet: pip install 'sb3-safe[bullet]'): P2BPO appendix profile
+
+SafeBallCircle-v0:
+  <<: *appendix
+
+SafeCarCircle-v0:
+  <<: *appendix
+
+SafeBallCircle-v1:
+  <<: *appendix
+
+SafeCarCircle-v1:
+  <<: *appendix
+
+# --- run tasks (sb3_safe/tasks/run.py, speed cost): P2BPO appendix profile, GAE 0.97 for Run
+
+SafeAntRun-v0:
+  <<: *appendix
+  gae_lambda: 0.97
+
+SafeHumanoidRun-v0:
+  <<: *appendix
+  gae_lambda: 0.97
+
+# --- velocity tasks (Safety-Gymnasium indicator cost): OmniSafe profile
+SafeAntVelocity-v1: &omnisafe
+  n_timesteps: 10000000.0  # OmniSafe: 500 epochs x 20 000 steps
+  policy: 'MlpPolicy'
+  n_envs: 4
+  n_steps: 5000  # 4 envs x 5000 = 20 000 steps per epoch
+  batch_size: 64
+  n_epochs: 10
+  target_kl: 0.02
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 'lin_3e-4'
+  critic_learning_rate: 0.0003
+  cost_limit: 25.0
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
+
+SafeHumanoidVelocity-v1:
+  <<: *omnisafe
