@@ -42,6 +42,16 @@ def pessimistic_cost_surrogate(ratio: th.Tensor, cost_advantages: th.Tensor, cli
     return th.max(cost_advantages * ratio, cost_advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range)).mean()
 
 
+def cost_surrogate(ratio: th.Tensor, cost_advantages: th.Tensor, clip_range: float, mode: str = "none") -> th.Tensor:
+    """The cost surrogate ``S_C``: ``mean(ρ·A_c)`` (``mode="none"``, OmniSafe's P3O) or the pessimistic
+    ``mean(max(ρ·A_c, clip(ρ)·A_c))`` (``mode="pessimistic"``, the P3O paper, SafePO-legacy)."""
+    if mode == "none":
+        return (ratio * cost_advantages).mean()
+    if mode == "pessimistic":
+        return pessimistic_cost_surrogate(ratio, cost_advantages, clip_range)
+    raise ValueError(f"Unknown cost-ratio clipping {mode!r}: use 'none' or 'pessimistic'.")
+
+
 def exact_kl(old: Distribution, new: Distribution) -> th.Tensor:
     """Mean over states of ``KL(π_old(·|s) ‖ π_new(·|s))``, summed over action dimensions."""
     old_dist, new_dist = old.distribution, new.distribution
