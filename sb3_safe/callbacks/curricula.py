@@ -69,11 +69,16 @@ class LimitCurriculumBase(BaseCallback):
                 "make_vec_env(lambda: make_marathon_env(env_id, limit)) or a registered Marathon... id."
             )
 
+    #: warn when the rollout size differs from the schedule's N*L (decisions over N episodes depend on it)
+    _warn_rollout_size = True
+
     def _check_rollout_size(self) -> None:
         """Warn when a rollout (``n_steps * n_envs``) is not the ``N * L`` budget of the schedule."""
         n_steps = getattr(self.model, "n_steps", None)
         if n_steps is None:
             raise TypeError(f"{type(self).__name__} supports on-policy algorithms (with n_steps); got {type(self.model)}")
+        if not self._warn_rollout_size:
+            return
         rollout = int(n_steps) * self.training_env.num_envs
         budgets = sorted({n * limit for n, limit in self.schedule.states})
         if len(budgets) > 1:
@@ -275,6 +280,8 @@ class StaticLimitCurriculum(LimitCurriculumBase):
         if total_timesteps is not None and total_timesteps < 1:
             raise ValueError(f"total_timesteps must be >= 1, got {total_timesteps}")
         super().__init__(schedule if schedule is not None else StaticSchedule(), reached=reached, verbose=verbose)
+        # the switch does not depend on N episodes, so a rollout size other than N*L needs no warning
+        self._warn_rollout_size = False
         self.schedule: StaticSchedule
         self.switch_at = switch_at
         self.switch_fraction = float(switch_fraction)

@@ -12,6 +12,7 @@ puts ``Monitor`` *outside* the limit and Monitor reports every episode the limit
 
 from __future__ import annotations
 
+import importlib
 import numbers
 from typing import Any, Literal, SupportsFloat
 
@@ -143,7 +144,7 @@ def make_marathon_env(
     ``Monitor`` outside the limit wrapper, so episodes cut by the limit are reported by Monitor.
     (``make_vec_env(wrapper_class=MutableStepLimit)`` would put the wrapper outside Monitor instead.)
 
-    :param env_id: a gymnasium id, e.g. ``"Hopper-v5"``
+    :param env_id: a gymnasium id, e.g. ``"Hopper-v5"``, or ``"module:EnvId"`` (the module is imported first)
     :param limit: initial step limit, ``None`` for no limit
     :param truncation_as_terminal: see :class:`MutableStepLimit`
     :param kwargs: passed to ``gym.make`` (e.g. ``render_mode``, env kwargs). ``max_episode_steps`` is refused:
@@ -152,6 +153,11 @@ def make_marathon_env(
     """
     if "max_episode_steps" in kwargs:
         raise TypeError("make_marathon_env sets the limit through `limit`; do not pass max_episode_steps")
+    if ":" in env_id:
+        # gymnasium's "module:EnvId" form: import the module that registers the id (as gym.make does), so worker
+        # processes can build envs registered by user code
+        module_name, env_id = env_id.split(":", 1)
+        importlib.import_module(module_name)
     # A registered Marathon... id already builds a MutableStepLimit: unwrap it to its base id so that the
     # limit asked for here is the only one (a nested limit of 1000 would silently cut an eval episode).
     env_spec = gym.spec(env_id)
