@@ -39,7 +39,14 @@ from typing import Any, ClassVar, Literal
 import gymnasium as gym
 import numpy as np
 
-from sb3_safe.tasks._bullet_client import connect_direct, disconnect, import_pybullet, import_pybullet_data_path
+from sb3_safe.tasks._bullet_client import (
+    connect_direct,
+    connected_client_ids,
+    disconnect,
+    import_pybullet,
+    import_pybullet_data_path,
+    open_client_ids,
+)
 
 p = import_pybullet()
 
@@ -452,6 +459,15 @@ class CircleEnv(gym.Env[np.ndarray, np.ndarray]):
     def elapsed_steps(self) -> int:
         """Steps taken since the last reset."""
         return self._elapsed_steps
+
+    @staticmethod
+    def bullet_clients() -> dict[str, list[int]]:
+        """Diagnostics for leak checks (also through ``VecEnv.env_method``): PyBullet clients of this process.
+
+        ``"open"``: clients opened by sb3-safe envs and not yet closed (our record); ``"connected"``: clients
+        PyBullet itself reports as connected. Both should hold exactly the ids of the live envs.
+        """
+        return {"open": sorted(open_client_ids()), "connected": sorted(connected_client_ids())}
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
