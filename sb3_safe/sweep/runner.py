@@ -1,0 +1,237 @@
+"""One run of a sweep (``run_one``), the local process backend, and the summary tables.
+
+``run_one`` is a pure top-level function of a JSON-serialisable dict, so any backend can ship it. It is
+idempotent: a run folder with ``result.json`` is finished and is skipped, which makes a sweep resumable.
+
+The local backend keeps ``workers`` long-lived worker processes (``spawn`` context, one torch thread each) fed
+through pipes. It does not use ``concurrent.futures.ProcessPoolExecutor`` (sb3-integration §11 suggests it):
+when one of its workers dies (killed, out of memory, a segfault in a simulator) the whole executor breaks and
+every pending run fails with ``BrokenProcessPool``. Here the parent knows which run each worker holds, reports
+that run as crashed, starts a fresh worker and goes on with the others.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from multiprocessing.connection import Connection, wait
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+RESULT_FILE = "result.json"
+ERROR_FILE = "error.txt"
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(data, indent=2))
+    os.replace(tmp, path)  # atomic: a killed run never leaves a half-written result.json
+
+
+def read_result(run_dir: str | Path) -> dict[str, Any] | None:
+    """The ``result.json`` of a finished run, or None."""
+    path = Path(run_dir) / RESULT_FILE
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def run_one(spec: dict[str, Any]) -> dict[str, Any]:
+    """Train and evaluate one (algo, env, seed, hyperparams) run in ``spec["run_dir"]``; return its metrics.
+
+    Writes ``model.zip``, ``vecnormalize.pkl`` (when normalised), ``progress.csv`` (SB3 CSV logger),
+    ``monitor/*.monitor.csv``, ``config.json`` and, last, ``result.json``. When ``result.json`` already exists
+    the run is not repeated (``"skipped": True`` in the returned dict) unless ``spec["force"]`` is true.
+
+    :param spec: ``algo``, ``env``, ``seed``, ``hyperparams`` (a full config entry), ``run_dir``; optional
+        ``eval_episodes`` (10), ``baseline_cost_limit`` (25, for algorithms without a cost limit),
+        ``progress_bar`` (False), ``force`` (False), ``override`` (a label)
+    """
+    import torch as th
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
+
+    from sb3_safe.common.costs import MissingCostError
+    from sb3_safe.common.evaluation import evaluate_safe_policy
+    from sb3_safe.zoo.config import build_model, process_hyperparams
+
+    run_dir = Path(spec["run_dir"])
+    previous = read_result(run_dir)
+    if previous is not None and not spec.get("force", False):
+        return {**previous, "skipped": True}
+    th.set_num_threads(1)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / ERROR_FILE).unlink(missing_ok=True)
+    algo, env_id, seed = spec["algo"], spec["env"], int(spec["seed"])
+    config = process_hyperparams(algo, env_id, dict(spec["hyperparams"]), f"{algo} on {env_id}")
+    (run_dir / "config.json").write_text(json.dumps({k: v for k, v in spec.items() if k != "force"}, indent=2, default=str))
+
+    env = config.make_env(seed=seed, monitor_dir=str(run_dir / "monitor"))
+    model = build_model(config, env, seed=seed)
+    model.set_logger(configure(str(run_dir), ["csv"]))
+    start = time.time()
+    model.learn(config.n_timesteps, callback=config.make_callbacks(), progress_bar=bool(spec.get("progress_bar", False)))
+    train_seconds = time.time() - start
+    model.save(run_dir / "model.zip")
+    eval_env = config.make_env(n_envs=1, seed=seed + 10_000, eval_env=True)
+    if isinstance(model.get_vec_normalize_env(), VecNormalize):
+        model.get_vec_normalize_env().save(str(run_dir / "vecnormalize.pkl"))  # type: ignore[union-attr]
+        sync_envs_normalization(model.get_env(), eval_env)
+    n_episodes = int(spec.get("eval_episodes", 10))
+    try:
+        evaluation = evaluate_safe_policy(model, eval_env, n_eval_episodes=n_episodes)
+        returns, costs = evaluation.returns, evaluation.costs
+    except MissingCostError:  # a baseline on a cost-free env: returns only
+        from stable_baselines3.common.evaluation import evaluate_policy
+
+        returns = list(evaluate_policy(model, eval_env, n_eval_episodes=n_episodes, return_episode_rewards=True)[0])
+        costs = []
+    env.close()
+    eval_env.close()
+    cost_limit = getattr(model, "cost_limit", None)
+    cost_limit = float(spec.get("baseline_cost_limit", 25.0) if cost_limit is None else cost_limit)
+    final_cost = float(np.mean(costs)) if costs else float("nan")
+    result = {
+        "algo": algo,
+        "env": env_id,
+        "override": spec.get("override"),
+        "seed": seed,
+        "status": "done",
+        "final_return": float(np.mean(returns)),
+        "final_return_std": float(np.std(returns)),
+        "final_cost": final_cost,
+        "final_cost_std": float(np.std(costs)) if costs else float("nan"),
+        "cost_limit": cost_limit,
+        "satisfied": bool(final_cost <= cost_limit) if costs else None,
+        "eval_episodes": n_episodes,
+        "n_timesteps": int(model.num_timesteps),
+        "train_seconds": round(train_seconds, 2),
+        "run_dir": str(run_dir),
+    }
+    _write_json(run_dir / RESULT_FILE, result)
+    return result
+
+
+def failed_result(spec: dict[str, Any], status: str, error: str) -> dict[str, Any]:
+    """The row of a run that did not finish; the error is also written to the run's ``error.txt``."""
+    run_dir = Path(spec["run_dir"])
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / ERROR_FILE).write_text(error)
+    last_line = error.strip().splitlines()[-1] if error.strip() else status
+    return {
+        "algo": spec["algo"],
+        "env": spec["env"],
+        "override": spec.get("override"),
+        "seed": spec["seed"],
+        "status": status,
+        "error": last_line,
+        "run_dir": str(run_dir),
+    }
+
+
+# ---------------------------------------------------------------------------------------------------------------------
+# Local backend
+# ---------------------------------------------------------------------------------------------------------------------
+def _worker_loop(conn: Connection) -> None:
+    """Worker process: receive run specs, answer ``("done", result)`` or ``("error", traceback)``; None stops."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import torch as th
+
+    th.set_num_threads(1)
+    while True:
+        spec = conn.recv()
+        if spec is None:
+            return
+        try:
+            conn.send(("done", run_one(spec)))
+        except Exception:
+            conn.send(("error", traceback.format_exc()))
+
+
+def run_local(
+    specs: Sequence[dict[str, Any]], workers: int = 2, on_result: Callable[[dict[str, Any]], None] | None = None
+) -> list[dict[str, Any]]:
+    """Run ``specs`` on ``workers`` spawned processes; finished runs are skipped, failed ones reported.
+
+    :param specs: run dicts (see :func:`run_one`)
+    :param workers: number of worker processes
+    :param on_result: called with each run's row as soon as it is known (progress output)
+    :return: one row per spec, in the order of ``specs``
+    """
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}.")
+    results: dict[int, dict[str, Any]] = {}
+
+    def report(index: int, row: dict[str, Any]) -> None:
+        results[index] = row
+        if on_result is not None:
+            on_result(row)
+
+    pending = []
+    for index, spec in enumerate(specs):
+        previous = read_result(spec["run_dir"])
+        if previous is not None and not spec.get("force", False):
+            report(index, {**previous, "skipped": True})
+        else:
+            pending.append(index)
+    pending.reverse()  # pop() from the end keeps the grid order
+    ctx = mp.get_context("spawn")
+    busy: dict[Connection, tuple[Any, int | None]] = {}  # parent end -> (process, index of the run it holds)
+
+    def start_worker() -> Connection:
+        parent_end, child_end = ctx.Pipe()
+        process = ctx.Process(target=_worker_loop, args=(child_end,), daemon=True)
+        process.start()
+        child_end.close()
+        busy[parent_end] = (process, None)
+        return parent_end
+
+    def assign(conn: Connection) -> None:
+        process, _ = busy[conn]
+        if pending:
+            index = pending.pop()
+            conn.send(specs[index])
+            busy[conn] = (process, index)
+        else:
+            conn.send(None)
+            process.join(timeout=10)
+            del busy[conn]
+
+    try:
+        for _ in range(min(workers, len(pending))):
+            assign(start_worker())
+        while busy:
+            sentinels = {busy[conn][0].sentinel: conn for conn in busy}
+            ready = wait([*busy, *sentinels])
+            for item in ready:
+                conn = item if item in busy else sentinels.get(item)  # type: ignore[arg-type]
+                if conn is None or conn not in busy:
+                    continue
+                process, index = busy[conn]
+                try:
+                    kind, payload = conn.recv()
+                except (EOFError, OSError):  # the worker died while holding a run
+                    process.join(timeout=5)
+                    del busy[conn]
+                    if index is not None:
+                        code = process.exitcode
+                        why = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+                        report(index, failed_result(specs[index], "crashed", f"worker process died ({why})"))
+                        if pending:
+                            assign(start_worker())
+                    continue
+                assert index is not None
+                if kind == "done":
+                    report(index, payload)
+                else:
+                    report(index, failed_result(specs[index], "failed", payload))
+                assign(conn)
+    finally:
+        for conn, (process, _) in list(busy.items()):
+            process.kill()
+            conn.close()
+    return [results[i] for i in range(len(specs))]
