@@ -27,7 +27,7 @@ class ConstantVelocityEnv(gym.Env):
 
     metadata: dict[str, Any] = {"render_modes": []}
 
-    def __init__(self, v: float = 1.0, dt: float = 0.01, fall_at: int | None | Sequence[int | None] = None) -> None:
+    def __init__(self, v: float = 1.0, dt: float = 0.01, fall_at: int | Sequence[int | None] | None = None) -> None:
         self.v = float(v)
         self.dt = float(dt)
         self.fall_schedule = list(fall_at) if isinstance(fall_at, (list, tuple)) else [fall_at]

@@ -166,10 +166,10 @@ def test_limit_propagates_to_every_env(vec_env_cls):
         venv.set_attr("step_limit", 3)
         assert venv.env_method("get_step_limit") == [10, 10]
         venv.reset()
-        for t in range(1, 11):
+        steps, dones = 0, np.zeros(2, dtype=bool)
+        while not dones.any() and steps < 20:
             _, _, dones, infos = venv.step(np.zeros((2, 1)))
-            if dones.any():
-                break
-        assert t == 10 and all(info["step_limit"]["limit"] == 10 for info in infos)
+            steps += 1
+        assert steps == 10 and dones.all() and all(info["step_limit"]["limit"] == 10 for info in infos)
     finally:
         venv.close()
