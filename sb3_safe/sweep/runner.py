@@ -152,6 +152,74 @@ def _worker_loop(conn: Connection) -> None:
             conn.send(("error", traceback.format_exc()))
 
 
+class _WorkerPool:
+    """Long-lived spawned workers, each holding at most one run; a dead worker's run is reported as crashed."""
+
+    def __init__(self, specs: Sequence[dict[str, Any]], pending: list[int], report: Callable[[int, dict[str, Any]], None]):
+        self.specs = specs
+        self.pending = pending
+        self.report = report
+        self.ctx = mp.get_context("spawn")
+        self.busy: dict[Connection, tuple[Any, int | None]] = {}  # parent end -> (process, index of its run)
+
+    def start_worker(self) -> None:
+        parent_end, child_end = self.ctx.Pipe()
+        process = self.ctx.Process(target=_worker_loop, args=(child_end,), daemon=True)
+        process.start()
+        child_end.close()
+        self.busy[parent_end] = (process, None)
+        self.assign(parent_end)
+
+    def assign(self, conn: Connection) -> None:
+        """Give the worker the next pending run, or stop it when none is left."""
+        process, _ = self.busy[conn]
+        if self.pending:
+            index = self.pending.pop()
+            conn.send(self.specs[index])
+            self.busy[conn] = (process, index)
+        else:
+            conn.send(None)
+            process.join(timeout=10)
+            del self.busy[conn]
+
+    def handle(self, conn: Connection) -> None:
+        """A message or the death of the worker behind ``conn``."""
+        process, index = self.busy[conn]
+        try:
+            kind, payload = conn.recv()
+        except (EOFError, OSError):  # the worker died while holding a run
+            process.join(timeout=5)
+            del self.busy[conn]
+            if index is not None:
+                code = process.exitcode
+                why = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+                self.report(index, failed_result(self.specs[index], "crashed", f"worker process died ({why})"))
+            if self.pending:
+                self.start_worker()
+            return
+        assert index is not None
+        if kind == "done":
+            self.report(index, payload)
+        else:
+            self.report(index, failed_result(self.specs[index], "failed", payload))
+        self.assign(conn)
+
+    def run(self, workers: int) -> None:
+        try:
+            for _ in range(min(workers, len(self.pending))):
+                self.start_worker()
+            while self.busy:
+                sentinels = {self.busy[conn][0].sentinel: conn for conn in self.busy}
+                for item in wait([*self.busy, *sentinels]):
+                    conn = sentinels.get(item, item)  # type: ignore[call-overload]
+                    if conn in self.busy:
+                        self.handle(conn)
+        finally:
+            for conn, (process, _) in list(self.busy.items()):
+                process.kill()
+                conn.close()
+
+
 def run_local(
     specs: Sequence[dict[str, Any]], workers: int = 2, on_result: Callable[[dict[str, Any]], None] | None = None
 ) -> list[dict[str, Any]]:
@@ -179,59 +247,5 @@ def run_local(
         else:
             pending.append(index)
     pending.reverse()  # pop() from the end keeps the grid order
-    ctx = mp.get_context("spawn")
-    busy: dict[Connection, tuple[Any, int | None]] = {}  # parent end -> (process, index of the run it holds)
-
-    def start_worker() -> Connection:
-        parent_end, child_end = ctx.Pipe()
-        process = ctx.Process(target=_worker_loop, args=(child_end,), daemon=True)
-        process.start()
-        child_end.close()
-        busy[parent_end] = (process, None)
-        return parent_end
-
-    def assign(conn: Connection) -> None:
-        process, _ = busy[conn]
-        if pending:
-            index = pending.pop()
-            conn.send(specs[index])
-            busy[conn] = (process, index)
-        else:
-            conn.send(None)
-            process.join(timeout=10)
-            del busy[conn]
-
-    try:
-        for _ in range(min(workers, len(pending))):
-            assign(start_worker())
-        while busy:
-            sentinels = {busy[conn][0].sentinel: conn for conn in busy}
-            ready = wait([*busy, *sentinels])
-            for item in ready:
-                conn = item if item in busy else sentinels.get(item)  # type: ignore[arg-type]
-                if conn is None or conn not in busy:
-                    continue
-                process, index = busy[conn]
-                try:
-                    kind, payload = conn.recv()
-                except (EOFError, OSError):  # the worker died while holding a run
-                    process.join(timeout=5)
-                    del busy[conn]
-                    if index is not None:
-                        code = process.exitcode
-                        why = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
-                        report(index, failed_result(specs[index], "crashed", f"worker process died ({why})"))
-                        if pending:
-                            assign(start_worker())
-                    continue
-                assert index is not None
-                if kind == "done":
-                    report(index, payload)
-                else:
-                    report(index, failed_result(specs[index], "failed", payload))
-                assign(conn)
-    finally:
-        for conn, (process, _) in list(busy.items()):
-            process.kill()
-            conn.close()
+    _WorkerPool(specs, pending, report).run(workers)
     return [results[i] for i in range(len(specs))]
