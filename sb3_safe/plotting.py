@@ -1,0 +1,168 @@
+"""Learning curves of safe RL runs: episode return and episode cost vs env steps, mean ± std over seeds.
+
+A run folder is anything with a ``progress.csv`` written by SB3's CSV logger: a sweep run
+(``<out>/<algo>/<env>/seed_<s>/``, with ``config.json``), an ``sb3-safe run`` folder, or an
+``sb3-safe train`` folder (``logs/<algo>/<env>_<n>/``, whose ``<env>/args.yml`` holds the seed). The curves are
+SB3's ``rollout/ep_rew_mean`` and ``rollout/ep_cost_mean`` (the mean of the last 100 training episodes) at
+``time/total_timesteps``; the cost limit comes from ``train/cost_limit`` (drawn as a curve when it changes,
+e.g. under a cost-limit schedule). One PNG per env, one line per algorithm (and override), shaded ± std.
+The Agg backend is used, so no display is needed.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+STEP_KEY = "time/total_timesteps"
+RETURN_KEY = "rollout/ep_rew_mean"
+COST_KEY = "rollout/ep_cost_mean"
+LIMIT_KEY = "train/cost_limit"
+
+
+@dataclass
+class RunCurve:
+    """The curves of one run."""
+
+    run_dir: Path
+    algo: str
+    env: str
+    label: str
+    seed: int | None
+    steps: np.ndarray
+    returns: np.ndarray
+    costs: np.ndarray | None
+    limit_steps: np.ndarray | None
+    limits: np.ndarray | None
+
+
+def find_run_dirs(paths: list[str | Path]) -> list[Path]:
+    """Every folder with a ``progress.csv`` at or under ``paths`` (a sweep folder expands to its runs)."""
+    found: list[Path] = []
+    for path in map(Path, paths):
+        if not path.exists():
+            raise FileNotFoundError(f"run folder {path} does not exist.")
+        if (path / "progress.csv").is_file():
+            found.append(path)
+        else:
+            found.extend(sorted(p.parent for p in path.rglob("progress.csv")))
+    if not found:
+        raise FileNotFoundError(
+            f"no progress.csv under {', '.join(map(str, paths))}: give run folders of sb3-safe train, run or sweep."
+        )
+    return list(dict.fromkeys(found))
+
+
+def _run_meta(run_dir: Path) -> tuple[str, str, str, int | None]:
+    """(algo, env, label, seed) of a run folder."""
+    config = run_dir / "config.json"
+    if config.is_file():  # sweep / sb3-safe run
+        data = json.loads(config.read_text())
+        label = data["algo"] + (f"/{data['override']}" if data.get("override") else "")
+        return data["algo"], data["env"], label, data.get("seed")
+    # sb3-safe train (rl-zoo3 layout): logs/<algo>/<env>_<n>/<env>/args.yml
+    import yaml
+
+    for args_file in run_dir.glob("*/args.yml"):
+        args = yaml.load(args_file.read_text(), Loader=yaml.UnsafeLoader)  # our own file; the zoo dumps an OrderedDict
+        return str(args["algo"]), str(args["env"]), str(args["algo"]), args.get("seed")
+    env = run_dir.name.rsplit("_", 1)[0]
+    return run_dir.parent.name, env, run_dir.parent.name, None
+
+
+def load_run(run_dir: str | Path) -> RunCurve:
+    """Read the curves of one run folder."""
+    run_dir = Path(run_dir)
+    progress = pd.read_csv(run_dir / "progress.csv")
+    if STEP_KEY not in progress or RETURN_KEY not in progress:
+        raise ValueError(f"{run_dir}/progress.csv has no {RETURN_KEY!r} column (no episode finished during training?).")
+    algo, env, label, seed = _run_meta(run_dir)
+    rows = progress.dropna(subset=[STEP_KEY, RETURN_KEY])
+    costs = rows[COST_KEY].to_numpy(float) if COST_KEY in rows else None
+    limit_rows = progress.dropna(subset=[STEP_KEY, LIMIT_KEY]) if LIMIT_KEY in progress else None
+    return RunCurve(
+        run_dir=run_dir,
+        algo=algo,
+        env=env,
+        label=label,
+        seed=seed,
+        steps=rows[STEP_KEY].to_numpy(float),
+        returns=rows[RETURN_KEY].to_numpy(float),
+        costs=costs,
+        limit_steps=None if limit_rows is None or limit_rows.empty else limit_rows[STEP_KEY].to_numpy(float),
+        limits=None if limit_rows is None or limit_rows.empty else limit_rows[LIMIT_KEY].to_numpy(float),
+    )
+
+
+def _mean_std(grid: np.ndarray, xs: list[np.ndarray], ys: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    values = np.stack([np.interp(grid, x, y) for x, y in zip(xs, ys, strict=True)])
+    return values.mean(axis=0), values.std(axis=0)
+
+
+def plot_learning_curves(
+    run_dirs: list[str | Path], out_dir: str | Path, cost_limit: float | None = None, n_points: int = 200
+) -> list[Path]:
+    """Write ``<out_dir>/<env>.png`` for every env of the runs; return the PNG paths.
+
+    :param run_dirs: run folders, or folders containing them (e.g. a sweep folder)
+    :param out_dir: where the PNGs go
+    :param cost_limit: the limit to draw (None: from each run's ``train/cost_limit``; not drawn if unknown)
+    :param n_points: points of the common step grid on which seeds are averaged
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = [load_run(d) for d in find_run_dirs(list(run_dirs))]
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for env in dict.fromkeys(r.env for r in runs):
+        env_runs = [r for r in runs if r.env == env]
+        fig, (ax_ret, ax_cost) = plt.subplots(1, 2, figsize=(11, 4.2))
+        drawn_limit = False
+        for label in dict.fromkeys(r.label for r in env_runs):
+            group = [r for r in env_runs if r.label == label and len(r.steps) > 0]
+            if not group:
+                continue
+            # average where every seed has data: from the latest first point to the earliest last point
+            lo, hi = max(r.steps[0] for r in group), min(r.steps[-1] for r in group)
+            grid = np.linspace(lo, hi, n_points) if hi > lo else np.array([hi])
+            name = f"{label} ({len(group)} seed{'s' if len(group) > 1 else ''})"
+            mean, std = _mean_std(grid, [r.steps for r in group], [r.returns for r in group])
+            (line,) = ax_ret.plot(grid, mean, label=name)
+            ax_ret.fill_between(grid, mean - std, mean + std, alpha=0.2, color=line.get_color())
+            with_cost = [r for r in group if r.costs is not None and np.isfinite(r.costs).any()]
+            if with_cost:
+                xs = [r.steps[np.isfinite(r.costs)] for r in with_cost]  # type: ignore[arg-type]
+                ys = [r.costs[np.isfinite(r.costs)] for r in with_cost]  # type: ignore[index]
+                mean, std = _mean_std(grid, xs, ys)
+                ax_cost.plot(grid, mean, label=name, color=line.get_color())
+                ax_cost.fill_between(grid, mean - std, mean + std, alpha=0.2, color=line.get_color())
+            if cost_limit is None and not drawn_limit:
+                limited = [r for r in group if r.limits is not None]
+                if limited:
+                    run = limited[0]
+                    if np.ptp(run.limits) > 0:  # type: ignore[arg-type]
+                        ax_cost.plot(run.limit_steps, run.limits, "r--", label="cost limit")  # type: ignore[arg-type]
+                    else:
+                        ax_cost.axhline(run.limits[0], color="r", linestyle="--", label=f"cost limit {run.limits[0]:g}")  # type: ignore[index]
+                    drawn_limit = True
+        if cost_limit is not None:
+            ax_cost.axhline(cost_limit, color="r", linestyle="--", label=f"cost limit {cost_limit:g}")
+        ax_ret.set(title=f"{env}: episode return", xlabel="env steps", ylabel="return (mean of last 100 episodes)")
+        ax_cost.set(title=f"{env}: episode cost", xlabel="env steps", ylabel="cost (mean of last 100 episodes)")
+        for ax in (ax_ret, ax_cost):
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = out_dir / f"{env}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        written.append(path)
+    return written
