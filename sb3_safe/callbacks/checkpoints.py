@@ -42,6 +42,18 @@ def _atomic_write(path: str, write: Callable[[IO[bytes]], None]) -> None:
             os.remove(tmp_path)
 
 
+def _atomic_save(path: str, save: Callable[[str], None]) -> None:
+    """Like :func:`_atomic_write` for savers that take a path (``VecNormalize.save``)."""
+    directory = os.path.dirname(os.path.abspath(path))
+    tmp_path = os.path.join(directory, f".{os.path.basename(path)}.{os.getpid()}.tmp")
+    try:
+        save(tmp_path)
+        os.replace(tmp_path, path)
+    finally:
+        if os.path.exists(tmp_path):
+            os.remove(tmp_path)
+
+
 def even_boundaries(total: int, n_checkpoints: int) -> list[int]:
     """``b_k = ceil(k * total / n_checkpoints)`` for ``k = 1..n_checkpoints`` (exact integer arithmetic)."""
     if total < 1 or n_checkpoints < 1:
@@ -122,7 +134,8 @@ class EvenCheckpointCallback(CheckpointCallback):
         method: str | None = None,
         verbose: int = 0,
     ) -> None:
-        # CheckpointCallback gives the folder creation and the save_vecnormalize flag; its save_freq trigger is unused
+        # CheckpointCallback gives the folder creation, the name prefix and the save_vecnormalize flag; its save_freq
+        # trigger and its file names (no checkpoint index k) are not used: see the module docstring
         super().__init__(
             save_freq=1,
             save_path=save_path,
@@ -242,7 +255,7 @@ class EvenCheckpointCallback(CheckpointCallback):
         vecnormalize_path = None
         if self.save_vecnormalize and vec_normalize is not None:
             vecnormalize_path = self.checkpoint_path(k, "vecnormalize")
-            _atomic_write(vecnormalize_path, lambda fh: _pickle_dump(vec_normalize, fh))
+            _atomic_save(vecnormalize_path, vec_normalize.save)
         sidecar = self._sidecar(k, aliases, num_timesteps, model_path, vecnormalize_path)
         payload = json.dumps(sidecar, indent=2, sort_keys=True).encode()
         _atomic_write(self.checkpoint_path(k, "sidecar"), lambda fh: fh.write(payload))
@@ -287,12 +300,6 @@ class EvenCheckpointCallback(CheckpointCallback):
         except (AttributeError, IndexError):
             return None
         return getattr(spec, "id", None)
-
-
-def _pickle_dump(obj: Any, file_handler: IO[bytes]) -> None:
-    import pickle
-
-    pickle.dump(obj, file_handler)
 
 
 def load_sidecars(run_dir: str) -> list[dict[str, Any]]:

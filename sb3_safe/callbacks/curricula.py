@@ -61,7 +61,11 @@ class LimitCurriculumBase(BaseCallback):
             )
 
     def _check_env(self) -> None:
-        """Fail early, with a useful message, if the training env has no MutableStepLimit."""
+        """Fail early, with a useful message, if the training env has no MutableStepLimit.
+
+        The spec asks for ``has_attr("set_step_limit")``; the read-only ``step_limit`` property is checked instead
+        because ``SubprocVecEnv.get_attr`` of a bound method pickles the whole env back to the main process.
+        """
         if not self.training_env.has_attr("step_limit"):
             raise ValueError(
                 f"{type(self).__name__} needs every training env to contain "

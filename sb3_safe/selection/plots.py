@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")  # headless: the tool runs on servers and in worker processes
 import matplotlib.pyplot as plt
 import pandas as pd
+from matplotlib.ticker import MaxNLocator
 
 _RULE_STYLE = {
     "Last": {"marker": "s", "color": "black"},
@@ -55,6 +56,7 @@ def plot_run(checkpoints: pd.DataFrame, run_selection: dict[str, Any], path: str
 
     ax_curve.plot(table["checkpoint"], table["Steps"], "o-", color="tab:green", label="Steps")
     ax_curve.set_xlabel("checkpoint k")
+    ax_curve.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax_curve.set_ylabel("Steps (mean episode length)", color="tab:green")
     ax_speed = ax_curve.twinx()
     ax_speed.plot(table["checkpoint"], table["Speed"], "s--", color="tab:red", label="Speed")

@@ -130,6 +130,10 @@ def test_registered_marathon_id_is_unwrapped_by_the_factory():
         inner = inner.env
     assert chain.count(MutableStepLimit) == 1
     assert gym.spec("MarathonHopper-v5").max_episode_steps is None
+    # rl-zoo3 style: the registered id with env_kwargs, no TimeLimit, the limit reachable through env_method
+    venv = make_vec_env("MarathonHopper-v5", n_envs=1, env_kwargs={"limit": 125})
+    assert venv.env_method("get_step_limit") == [125]
+    assert not venv.envs[0].env.spec.max_episode_steps
 
 
 def test_monitor_is_outside_the_limit_and_reports_cut_episodes():
