@@ -72,6 +72,17 @@ class LimitCurriculumBase(BaseCallback):
                 "sb3_safe.wrappers.step_limit.MutableStepLimit (no `step_limit` attribute found). Build the env with "
                 "make_vec_env(lambda: make_marathon_env(env_id, limit)) or a registered Marathon... id."
             )
+        reports = self.training_env.env_method("wrapping_report")
+        if any(r["time_limit_below"] for r in reports):
+            raise ValueError(
+                "a gymnasium TimeLimit lies below MutableStepLimit: it would end episodes at its own fixed limit. "
+                "Build the env with make_marathon_env (gym.make(..., max_episode_steps=-1))."
+            )
+        if any(r["monitor_below"] for r in reports):
+            warnings.warn(
+                "Monitor lies below MutableStepLimit (make_vec_env(wrapper_class=...) puts wrappers outside Monitor): "
+                "episodes cut by the limit are not reported by Monitor. Use make_vec_env(lambda: make_marathon_env(...))."
+            )
 
     #: warn when the rollout size differs from the schedule's N*L (decisions over N episodes depend on it)
     _warn_rollout_size = True

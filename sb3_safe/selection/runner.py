@@ -51,6 +51,26 @@ def _worker_init() -> None:
     import sb3_safe  # noqa: F401  (registers MarathonHopper-v5, ...)
 
 
+def expand_run_dirs(run_dirs: Sequence[str]) -> list[str]:
+    """Each folder with checkpoints is a run; a folder without any but with run subfolders stands for those.
+
+    So ``sb3-safe select logs/`` evaluates every run under ``logs/`` (one level deep). Missing folders are kept
+    and reported by :meth:`CheckpointSelection.tasks`.
+    """
+    expanded: list[str] = []
+    for run_dir in run_dirs:
+        if not os.path.isdir(run_dir) or load_sidecars(run_dir):
+            expanded.append(run_dir)
+            continue
+        children = [
+            os.path.join(run_dir, name)
+            for name in sorted(os.listdir(run_dir))
+            if os.path.isdir(os.path.join(run_dir, name)) and load_sidecars(os.path.join(run_dir, name))
+        ]
+        expanded.extend(children or [run_dir])
+    return expanded
+
+
 def _run_names(run_dirs: Sequence[str]) -> list[str]:
     """Short unique names: folder base names, or paths relative to the common parent when base names clash."""
     paths = [os.path.normpath(os.path.abspath(d)) for d in run_dirs]
@@ -66,7 +86,8 @@ def _run_names(run_dirs: Sequence[str]) -> list[str]:
 class CheckpointSelection:
     """Offline checkpoint evaluation and selection.
 
-    :param run_dirs: run folders, each holding the checkpoints and sidecars of :class:`EvenCheckpointCallback`
+    :param run_dirs: run folders, each holding the checkpoints and sidecars of :class:`EvenCheckpointCallback`,
+        or parent folders of such run folders (see :func:`expand_run_dirs`)
     :param env_id: gymnasium id to evaluate on (built by ``make_marathon_env``); default: the ``env_id`` recorded
         in the sidecars. For an env registered by a module of your own, use gymnasium's ``"module:EnvId"`` form
         so that worker processes can import it.
@@ -116,7 +137,7 @@ class CheckpointSelection:
             raise ValueError(f"distance_rule must be one of {DISTANCE_RULES}, got {distance_rule!r}")
         if n_workers < 1:
             raise ValueError(f"n_workers must be >= 1, got {n_workers}")
-        self.run_dirs = list(run_dirs)
+        self.run_dirs = expand_run_dirs(run_dirs)
         self.run_names = _run_names(self.run_dirs)
         self.env_id = env_id
         self.eval_limit = eval_limit

@@ -92,6 +92,19 @@ class MutableStepLimit(gym.Wrapper):
         else:
             raise ValueError(f"when must be 'now' or 'next_reset', got {when!r}")
 
+    def wrapping_report(self) -> dict[str, bool]:
+        """What lies below this wrapper: a gymnasium ``TimeLimit`` (which would cut episodes behind this limit's
+        back) or an SB3 ``Monitor`` (which then never reports the episodes this limit cuts)."""
+        from stable_baselines3.common.monitor import Monitor
+
+        report = {"time_limit_below": False, "monitor_below": False}
+        current: Any = self.env
+        while isinstance(current, gym.Wrapper):
+            report["time_limit_below"] |= isinstance(current, TimeLimit)
+            report["monitor_below"] |= isinstance(current, Monitor)
+            current = current.env
+        return report
+
     # -- gymnasium API ---------------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
         """Reset the env and the step counter; apply a limit scheduled with ``when="next_reset"``."""

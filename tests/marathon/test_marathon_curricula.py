@@ -102,6 +102,19 @@ def test_curriculum_without_limit_wrapper_fails_clearly():
         A2C("MlpPolicy", env, n_steps=8, device="cpu").learn(8, callback=DynamicLimitCurriculum([(2, 4)]))
 
 
+def test_time_limit_below_the_wrapper_is_refused_and_monitor_below_warns():
+    import gymnasium as gym
+
+    from sb3_safe.wrappers.step_limit import MutableStepLimit
+
+    hidden_limit = make_vec_env(lambda: MutableStepLimit(gym.make(helpers.FAKE_ID, max_episode_steps=50), 100), n_envs=1)
+    with pytest.raises(ValueError, match="TimeLimit lies below"):
+        A2C("MlpPolicy", hidden_limit, n_steps=10, device="cpu").learn(10, callback=DynamicLimitCurriculum([(1, 10)]))
+    outside_monitor = make_vec_env(helpers.FAKE_ID, n_envs=1, wrapper_class=MutableStepLimit, wrapper_kwargs={"limit": 10})
+    with pytest.warns(UserWarning, match="Monitor lies below"):
+        A2C("MlpPolicy", outside_monitor, n_steps=10, device="cpu").learn(10, callback=DynamicLimitCurriculum([(1, 10)]))
+
+
 def test_rollout_size_mismatch_warns():
     env = fake_vec_env()
     with pytest.warns(UserWarning, match="differs from the schedule"):

@@ -186,6 +186,15 @@ def test_aliases_are_expanded_in_the_tables(tmp_path):
     assert list(result.checkpoints["alias_of"].astype("Int64").fillna(0)) == [2, 0, 4, 0]
 
 
+def test_parent_folder_expands_to_its_runs(tmp_path):
+    train_fake_run(tmp_path / "logs" / "b", total=20, n_checkpoints=2)
+    train_fake_run(tmp_path / "logs" / "a", total=20, n_checkpoints=2)
+    (tmp_path / "logs" / "notes").mkdir()
+    selection = CheckpointSelection([str(tmp_path / "logs")], env_id=helpers.FAKE_ID, seeds=[0], progress_bar=False)
+    assert selection.run_names == ["a", "b"]
+    assert sorted({t.run for t in selection.tasks()}) == ["a", "b"]
+
+
 def test_bad_input_gives_clear_errors(tmp_path, capsys):
     with pytest.raises(FileNotFoundError, match="run directory not found"):
         CheckpointSelection([str(tmp_path / "missing")], env_id=helpers.FAKE_ID).tasks()
