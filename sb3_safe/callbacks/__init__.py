@@ -1,7 +1,12 @@
-"""Training callbacks: episode-limit curricula (static, dynamic) and evenly spaced checkpoints."""
+"""Training callbacks: episode-limit curricula (static, dynamic), evenly spaced checkpoints, rollout-start resets."""
 
 from sb3_safe.callbacks.checkpoints import EvenCheckpointCallback, latest_checkpoint, load_sidecars
-from sb3_safe.callbacks.curricula import DynamicLimitCurriculum, LimitCurriculumBase, StaticLimitCurriculum
+from sb3_safe.callbacks.curricula import (
+    DynamicLimitCurriculum,
+    LimitCurriculumBase,
+    ResetAtRolloutStart,
+    StaticLimitCurriculum,
+)
 from sb3_safe.callbacks.schedule import (
     DYNAMIC_TRPO_STATES,
     DynamicSchedule,
@@ -18,6 +23,7 @@ __all__ = [
     "EvenCheckpointCallback",
     "LimitCurriculumBase",
     "LimitSchedule",
+    "ResetAtRolloutStart",
     "StaticLimitCurriculum",
     "StaticSchedule",
     "latest_checkpoint",

@@ -337,3 +337,27 @@ class StaticLimitCurriculum(LimitCurriculumBase):
         super().load_state_dict(state_dict)
         if self._total_timesteps_arg is None and state_dict.get("total_timesteps") is not None:
             self.total_timesteps = int(state_dict["total_timesteps"])
+
+
+class ResetAtRolloutStart(BaseCallback):
+    """Reset every training env at the start of each rollout (the reference SPPO's behaviour, curricula.md §1.4).
+
+    The reference SPPO starts every 2048-step rollout on fresh episodes, so its episodes never exceed one rollout;
+    SB3 keeps episodes running across rollouts. This callback restores the reference behaviour. The episodes it cuts
+    end without ``done``, so ``Monitor`` reports nothing for them and the curricula never judge them.
+
+    It writes SB3's private ``model._last_obs`` and ``model._last_episode_starts`` (checked with SB3 2.9): pin the
+    SB3 version when relying on it.
+    """
+
+    def _on_training_start(self) -> None:
+        for name in ("_last_obs", "_last_episode_starts"):
+            if not hasattr(self.model, name):
+                raise TypeError(f"ResetAtRolloutStart needs an on-policy SB3 algorithm with `{name}`; got {type(self.model)}")
+
+    def _on_rollout_start(self) -> None:
+        self.model._last_obs = self.training_env.reset()  # type: ignore[assignment]
+        self.model._last_episode_starts = np.ones((self.training_env.num_envs,), dtype=bool)
+
+    def _on_step(self) -> bool:
+        return True

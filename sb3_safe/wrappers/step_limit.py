@@ -17,6 +17,7 @@ import numbers
 from typing import Any, Literal, SupportsFloat
 
 import gymnasium as gym
+import numpy as np
 from gymnasium.wrappers import TimeLimit
 
 WhenLiteral = Literal["now", "next_reset"]
@@ -201,3 +202,43 @@ def marathon_entry_point(
     ``env_kwargs: {limit: 125}``. The curriculum callbacks reach the wrapper through ``env_method``.
     """
     return make_marathon_env(base_env_id, limit, truncation_as_terminal=truncation_as_terminal, **kwargs)
+
+
+class ElapsedTimeFeature(gym.Wrapper):
+    """Append ``elapsed_steps * scale`` to a 1-D ``Box`` observation (the reference TRPO code's extra input).
+
+    Unlike sb3-contrib's ``TimeFeatureWrapper`` (remaining time ``1 - t / max_steps``, read once from the spec),
+    this feature does not depend on the step limit, so it stays valid when a curriculum changes the limit. The
+    reference code feeds it unnormalised; SB3's ``VecNormalize`` normalises every ``Box`` dimension, this one included.
+
+    :param env: env with a 1-D ``Box`` observation space
+    :param scale: multiplier of the step count (``1e-3`` in the reference code)
+    """
+
+    def __init__(self, env: gym.Env, scale: float = 1e-3) -> None:
+        super().__init__(env)
+        space = env.observation_space
+        if not isinstance(space, gym.spaces.Box) or len(space.shape) != 1:
+            raise TypeError(f"ElapsedTimeFeature needs a 1-D Box observation space, got {space}")
+        if not scale > 0:
+            raise ValueError(f"scale must be > 0, got {scale}")
+        self.scale = float(scale)
+        self._elapsed = 0
+        low = np.concatenate([space.low, np.array([0.0], dtype=space.dtype)])
+        high = np.concatenate([space.high, np.array([np.inf], dtype=space.dtype)])
+        self.observation_space = gym.spaces.Box(low=low, high=high, dtype=space.dtype)
+
+    def _with_feature(self, obs: np.ndarray) -> np.ndarray:
+        return np.append(obs, np.array(self._elapsed * self.scale, dtype=self.observation_space.dtype))
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset the env and the step count (feature 0)."""
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._elapsed = 0
+        return self._with_feature(obs), info
+
+    def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Step the env and append the updated step count."""
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._elapsed += 1
+        return self._with_feature(obs), reward, terminated, truncated, info

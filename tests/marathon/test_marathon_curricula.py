@@ -185,3 +185,15 @@ def test_state_dict_round_trip_and_resume(tmp_path):
     assert resumed_env.env_method("get_step_limit") == [20]  # the restored limit was pushed, not the env's 1000
     assert [e["l"] for e in recorder.episodes] == [20, 20]
     assert resumed.history[-1] == (40, 2)
+
+
+@pytest.mark.parametrize("reset_each_rollout, expected_elapsed", [(False, 90), (True, 30)])
+def test_reset_at_rollout_start(reset_each_rollout, expected_elapsed):
+    from sb3_safe.callbacks import ResetAtRolloutStart
+
+    env = fake_vec_env(limit=1000)
+    recorder = helpers.EpisodeRecorder()
+    callbacks = [ResetAtRolloutStart(), recorder] if reset_each_rollout else [recorder]
+    A2C("MlpPolicy", env, n_steps=30, device="cpu").learn(90, callback=callbacks)
+    assert env.get_attr("elapsed_steps") == [expected_elapsed]
+    assert recorder.episodes == []  # the cut episodes are never reported as finished

@@ -177,3 +177,25 @@ def test_limit_propagates_to_every_env(vec_env_cls):
         assert steps == 10 and dones.all() and all(info["step_limit"]["limit"] == 10 for info in infos)
     finally:
         venv.close()
+
+
+def test_elapsed_time_feature():
+    from sb3_safe.wrappers.step_limit import ElapsedTimeFeature
+
+    env = ElapsedTimeFeature(make_marathon_env(helpers.FAKE_ID, 3), scale=0.5)
+    assert env.observation_space.shape == (2,) and env.observation_space.high[1] == np.inf
+    obs, _ = env.reset(seed=0)
+    assert obs[1] == 0.0 and env.observation_space.contains(obs)
+    features = [env.step(env.action_space.sample())[0][1] for _ in range(3)]
+    assert features == [0.5, 1.0, 1.5]
+    assert env.reset(seed=1)[0][1] == 0.0
+    # the feature does not depend on the limit: growing the limit keeps it valid
+    env.get_wrapper_attr("set_step_limit")(10)
+    assert [env.step(env.action_space.sample())[0][1] for _ in range(5)][-1] == 2.5
+    with pytest.raises(TypeError, match="1-D Box"):
+        ElapsedTimeFeature(_DiscreteObsEnv())
+
+
+class _DiscreteObsEnv(gym.Env):
+    observation_space = gym.spaces.Discrete(3)
+    action_space = gym.spaces.Discrete(2)
