@@ -186,7 +186,7 @@ def _describe(hint: Any) -> str:
 def _unknown_key_message(key: str, where: str, valid: list[str]) -> str:
     close = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
     hint = f" Did you mean {close[0]!r}?" if close else ""
-    return f"{where}: unknown key {key!r}.{hint} Valid keys: {', '.join(sorted(valid))}."
+    return f"{where}: unknown key {key!r}.{hint} Valid keys: {', '.join(sorted(set(valid)))}."
 
 
 def _resolve_class(dotted: str, key: str, where: str) -> type:
