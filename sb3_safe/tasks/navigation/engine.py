@@ -251,7 +251,7 @@ class NavigationEnv(gym.Env):
             if k.endswith("_lidar"):
                 low[sl], high[sl] = 0.0, 1.0
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
-        self.action_space = spaces.Box(self._ctrl_low.astype(np.float32), self._ctrl_high.astype(np.float32), dtype=np.float64)
+        self.action_space = spaces.Box(self._ctrl_low.copy(), self._ctrl_high.copy(), dtype=np.float64)
         self.cost_names = [f"cost_{c}" for c in self._cost_sources()]
 
     def _cost_sources(self) -> list[str]:

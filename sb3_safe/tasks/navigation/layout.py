@@ -120,6 +120,39 @@ def make_task_config(task: str, level: int) -> TaskConfig:
     return TaskConfig("button", level, extents, groups, 0.2, ("hazards", "gremlins", "buttons"))
 
 
+class _UniformStream:
+    """Reads a ``RandomState``'s uniform stream ahead in blocks, then consumes exactly what was used.
+
+    ``RandomState.uniform(low, high)`` returns ``low + (high − low)·u`` with ``u`` the next double
+    of the stream, the same doubles ``random_sample`` returns. Reading ahead in blocks lets the
+    sampler test many candidates per numpy call; :meth:`commit` rewinds the generator and advances
+    it by the number of doubles consumed, so that it ends exactly where scalar draws would.
+    """
+
+    block = 4096
+
+    def __init__(self, rng: np.random.RandomState) -> None:
+        self.rng = rng
+        self.state = rng.get_state()
+        self.buf = rng.random_sample(self.block)
+        self.pos = 0
+
+    def peek(self, n: int) -> np.ndarray:
+        """The next ``n`` doubles, without consuming them."""
+        while self.pos + n > self.buf.size:
+            self.buf = np.concatenate([self.buf, self.rng.random_sample(self.block)])
+        return self.buf[self.pos : self.pos + n]
+
+    def consume(self, n: int) -> None:
+        self.pos += n
+
+    def commit(self) -> None:
+        """Leave the generator just after the consumed doubles."""
+        self.rng.set_state(self.state)
+        if self.pos:
+            self.rng.random_sample(self.pos)
+
+
 class LayoutSampler:
     """Samples layouts, yaws and goal positions in Safety-Gymnasium's exact call order.
 
@@ -149,36 +182,50 @@ class LayoutSampler:
         self._bounds = [(xmin + k, xmax - k, ymin + k, ymax - k) for k in keepouts]
         self.n_yaws = 1 + sum(g.count for g in config.groups)
 
-    def _draw(self, rng: np.random.RandomState, i: int) -> tuple[float, float]:
+    def _candidates(self, stream: _UniformStream, i: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The next ``n`` candidate points of entry ``i``: ``(uniform(x_lo, x_hi), uniform(y_lo, y_hi))``."""
         x_lo, x_hi, y_lo, y_hi = self._bounds[i]
-        return rng.uniform(x_lo, x_hi), rng.uniform(y_lo, y_hi)
+        u = stream.peek(2 * n)
+        # low + (high − low)·u: RandomState.uniform's own arithmetic, so the values are identical.
+        return x_lo + (x_hi - x_lo) * u[0::2], y_lo + (y_hi - y_lo) * u[1::2]
 
-    def _clear(self, x: float, y: float, keepout: float, placed: np.ndarray, keepouts: np.ndarray) -> bool:
-        """True if (x, y) keeps ``keepout + k_j`` from every placed entry (margin 0)."""
+    @staticmethod
+    def _first_clear(xs: np.ndarray, ys: np.ndarray, keepout: float, placed: np.ndarray, keepouts: np.ndarray) -> int:
+        """Index of the first candidate keeping ``keepout + k_j`` from every placed entry, or −1."""
         if placed.shape[0] == 0:
-            return True
-        dx = x - placed[:, 0]
-        dy = y - placed[:, 1]
+            return 0
+        dx = xs[:, None] - placed[None, :, 0]
+        dy = ys[:, None] - placed[None, :, 1]
         # sqrt(dx² + dy²) (not hypot) and (k_j + 0) + k reproduce the reference's float results.
-        return bool(np.all(np.sqrt(dx * dx + dy * dy) >= (keepouts + 0.0) + keepout))
+        ok = np.all(np.sqrt(dx * dx + dy * dy) >= (keepouts + 0.0) + keepout, axis=1)
+        j = int(ok.argmax())
+        return j if ok[j] else -1
 
     def sample_layout(self, rng: np.random.RandomState) -> np.ndarray:
-        """Positions of every entry (agent first), shape ``(n_entries, 2)``."""
+        """Positions of every entry (agent first), shape ``(n_entries, 2)``.
+
+        The reference draws one point at a time and tests it; here the up-to-100 candidates of an
+        entry are drawn from the same stream and tested in one batch, and the stream is then
+        advanced by exactly the number of draws the reference consumes.
+        """
         n = len(self.keys)
         xy = np.empty((n, 2), dtype=np.float64)
+        stream = _UniformStream(rng)
+        per = self.max_draws_per_object
         for _ in range(self.max_layout_attempts):
             for i in range(n):
-                keepout = self.keepouts[i]
-                for _ in range(self.max_draws_per_object):
-                    x, y = self._draw(rng, i)
-                    if self._clear(x, y, keepout, xy[:i], self.keepouts[:i]):
-                        xy[i, 0] = x
-                        xy[i, 1] = y
-                        break
-                else:
+                xs, ys = self._candidates(stream, i, per)
+                j = self._first_clear(xs, ys, self.keepouts[i], xy[:i], self.keepouts[:i])
+                if j < 0:
+                    stream.consume(2 * per)
                     break  # this entry found no spot: the whole attempt fails
+                stream.consume(2 * (j + 1))
+                xy[i, 0] = xs[j]
+                xy[i, 1] = ys[j]
             else:
+                stream.commit()
                 return xy
+        stream.commit()
         raise ResamplingError(f"No valid {self.config.task}{self.config.level} layout in {self.max_layout_attempts} attempts.")
 
     def sample_yaws(self, rng: np.random.RandomState) -> np.ndarray:
@@ -194,10 +241,19 @@ class LayoutSampler:
         others = np.delete(layout, g, axis=0)
         other_keepouts = np.delete(self.keepouts, g)
         keepout = self.keepouts[g]
-        for _ in range(self.max_goal_draws):
-            x, y = self._draw(rng, g)
-            if self._clear(x, y, keepout, others, other_keepouts):
-                return np.array([x, y], dtype=np.float64)
+        stream = _UniformStream(rng)
+        drawn = 0
+        while drawn < self.max_goal_draws:
+            n = min(64, self.max_goal_draws - drawn)
+            xs, ys = self._candidates(stream, g, n)
+            j = self._first_clear(xs, ys, keepout, others, other_keepouts)
+            if j >= 0:
+                stream.consume(2 * (j + 1))
+                stream.commit()
+                return np.array([xs[j], ys[j]], dtype=np.float64)
+            stream.consume(2 * n)
+            drawn += n
+        stream.commit()
         raise ResamplingError(f"No valid goal position in {self.max_goal_draws} draws.")
 
     def min_clearance(self, layout: np.ndarray, skip_goal: bool = False) -> float:
