@@ -573,6 +573,14 @@ class CircleEnv(gym.Env[np.ndarray, np.ndarray]):
             self._client_id = -1
             self._needs_reset = True
 
+    def __getstate__(self) -> dict[str, Any]:
+        # A PyBullet client cannot be copied into another object or process; copying it would share (and
+        # later double-close) the same client id.
+        raise TypeError(
+            "CircleEnv owns a PyBullet client and cannot be pickled or deep-copied; pass a factory instead "
+            "(e.g. lambda: gym.make('sb3_safe:SafeBallCircle-v0')), as SubprocVecEnv does."
+        )
+
     def __del__(self) -> None:
         try:
             self.close()

@@ -5,6 +5,7 @@ Every test except the missing-PyBullet one is skipped (with the reason) when PyB
 
 from __future__ import annotations
 
+import copy
 import gc
 import importlib.util
 import math
@@ -17,6 +18,9 @@ import numpy as np
 import pytest
 
 import sb3_safe  # noqa: F401  (registers the ids)
+
+# gymnasium calls the -v0 ids "out of date" because -v1 ids exist; here they are deliberate variants.
+pytestmark = pytest.mark.filterwarnings("ignore:.*out of date.*:DeprecationWarning")
 
 HAS_PYBULLET = importlib.util.find_spec("pybullet") is not None
 needs_bullet = pytest.mark.skipif(not HAS_PYBULLET, reason="PyBullet not installed (pip install sb3-safe[bullet])")
@@ -314,6 +318,8 @@ def test_bad_input_errors():
         env.reset(options={"spawn": (1, 2)})
     with pytest.raises(ValueError, match="agent_xy"):
         env.reset(options={"agent_xy": (1.0,)})
+    with pytest.raises(TypeError, match="factory"):
+        copy.deepcopy(env)
     env.close()
     env.close()  # idempotent
     with pytest.raises(RuntimeError, match="closed"):

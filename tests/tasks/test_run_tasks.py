@@ -15,6 +15,9 @@ import pytest
 
 import sb3_safe  # noqa: F401  (registers the ids)
 
+# gymnasium calls the -v0 ids "out of date" because -v1 ids exist; here they are deliberate variants.
+pytestmark = pytest.mark.filterwarnings("ignore:.*out of date.*:DeprecationWarning")
+
 RUN_IDS = {"SafeAntRun-v0": "Ant-v4", "SafeHumanoidRun-v0": "Humanoid-v4"}
 VELOCITY_IDS = {"SafeAntVelocity-v1": ("Ant-v4", 2.6222), "SafeHumanoidVelocity-v1": ("Humanoid-v4", 1.4149)}
 ALL_IDS = [*RUN_IDS, *VELOCITY_IDS]
