@@ -1,4 +1,5 @@
-"""Training callbacks: episode-limit curricula (static, dynamic), evenly spaced checkpoints, rollout-start resets."""
+"""Training callbacks: episode-limit curricula (static, dynamic), evenly spaced checkpoints, rollout-start resets, and the
+optional exact-episode batches (``EpisodeBatchPPO``/``A2C``/``TRPO``)."""
 
 from sb3_safe.callbacks.checkpoints import EvenCheckpointCallback, latest_checkpoint, load_sidecars
 from sb3_safe.callbacks.curricula import (
@@ -6,6 +7,13 @@ from sb3_safe.callbacks.curricula import (
     LimitCurriculumBase,
     ResetAtRolloutStart,
     StaticLimitCurriculum,
+)
+from sb3_safe.callbacks.episode_batches import (
+    EpisodeBatchA2C,
+    EpisodeBatchMixin,
+    EpisodeBatchPPO,
+    EpisodeBatchTRPO,
+    VariableRolloutBuffer,
 )
 from sb3_safe.callbacks.schedule import (
     DYNAMIC_TRPO_STATES,
@@ -20,12 +28,17 @@ __all__ = [
     "DYNAMIC_TRPO_STATES",
     "DynamicLimitCurriculum",
     "DynamicSchedule",
+    "EpisodeBatchA2C",
+    "EpisodeBatchMixin",
+    "EpisodeBatchPPO",
+    "EpisodeBatchTRPO",
     "EvenCheckpointCallback",
     "LimitCurriculumBase",
     "LimitSchedule",
     "ResetAtRolloutStart",
     "StaticLimitCurriculum",
     "StaticSchedule",
+    "VariableRolloutBuffer",
     "latest_checkpoint",
     "load_sidecars",
     "paper_code_threshold",

@@ -51,8 +51,14 @@ class LimitCurriculumBase(BaseCallback):
         return self.schedule.step_limit
 
     def _push_limit(self) -> None:
-        """Set the schedule's limit in every sub-env (``when="now"``: the running episodes get it too)."""
+        """Set the schedule's limit in every sub-env (``when="now"``: the running episodes get it too).
+
+        With exact episode batches (``EpisodeBatchMixin``, §5.6) the schedule's N also becomes the model's
+        ``episodes_per_batch``.
+        """
         self.training_env.env_method("set_step_limit", self.schedule.step_limit, when="now")
+        if hasattr(self.model, "episodes_per_batch"):
+            self.model.episodes_per_batch = self.schedule.n_episodes
         self.history.append((int(self.model.num_timesteps), self.schedule.index))
         if self.verbose >= 1:
             print(
@@ -92,6 +98,16 @@ class LimitCurriculumBase(BaseCallback):
         n_steps = getattr(self.model, "n_steps", None)
         if n_steps is None:
             raise TypeError(f"{type(self).__name__} supports on-policy algorithms (with n_steps); got {type(self.model)}")
+        if hasattr(self.model, "episodes_per_batch"):
+            # exact episode batches: n_steps is the buffer capacity, which must hold N episodes of L steps
+            capacity = int(n_steps) * self.training_env.num_envs
+            largest = max(n * limit for n, limit in self.schedule.states)
+            if capacity < largest:
+                warnings.warn(
+                    f"buffer capacity n_steps = {capacity} is below the schedule's largest N*L = {largest}: batches of "
+                    "long episodes will be cut at capacity and hold fewer than N episodes."
+                )
+            return
         if not self._warn_rollout_size:
             return
         rollout = int(n_steps) * self.training_env.num_envs
