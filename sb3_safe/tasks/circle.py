@@ -18,15 +18,23 @@ Differences from the references, all deliberate (see the comments at the code):
 
 * ``reset(seed=...)`` seeds: spawn position and the Car's joint jitter come from ``self.np_random``
   (the references use the global NumPy RNG and ignore the seed). The distribution is unchanged.
-* Every reset restores the simulator state saved right after the world was built and puts the Car's
-  joint motors back to their load-time (passive) setting, so the same seed gives the same initial
-  state whatever happened before. The references keep the previous episode's last motor command
-  active during the one ``stepSimulation()`` inside ``reset``.
+* Every reset restores the simulator state saved right after the world was built, drops Bullet's cached
+  contact manifolds and puts the Car's joint motors back to their load-time (passive) setting, so the same
+  seed gives the same trajectory whatever happened before. The references keep stale contacts (which
+  change the first steps when the agent respawns where it last touched the ground) and the previous
+  episode's last motor command during the one ``stepSimulation()`` inside ``reset``.
 * Non-finite actions raise ``ValueError`` for both agents (the original profile only checked them
   for the Ball).
 
+Apart from these, a first episode started from the same draws reproduces the reference (run from its source
+with the same PyBullet 3.2.7) bit for bit over 200 random-action steps for the Car in both profiles and the
+Ball in the ``gronauer`` profile; the ``bsg140`` Ball agrees until a last-bit rounding difference in one of three
+tested episodes grows through wall bounces (measured while writing this module).
+
 Each environment owns one headless PyBullet client (``p.DIRECT``), released by :meth:`CircleEnv.close`
-(also called from ``__del__`` as a safety net).
+(also called from ``__del__`` as a safety net). Vectorised envs in fresh worker processes (SB3's
+``SubprocVecEnv`` starts them with forkserver) must import sb3_safe before ``gym.make``; use the id form
+``gym.make("sb3_safe:SafeBallCircle-v0")``, which makes gymnasium do that.
 """
 
 from __future__ import annotations
