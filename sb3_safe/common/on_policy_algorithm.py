@@ -10,6 +10,7 @@ The PPO-style update that the five algorithms share is in ``sb3_safe.common.ppo_
 from __future__ import annotations
 
 import warnings
+import zipfile
 from collections import deque
 from typing import Any, ClassVar, Literal, TypeVar
 
@@ -177,6 +178,20 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "dual", "_ep_cost_running", "_rollout_ep_costs"]
+
+    @classmethod
+    def load(cls, path: Any, env: Any = None, device: th.device | str = "auto", *args: Any, **kwargs: Any):  # type: ignore[override]
+        """SB3's ``load``, with a clear error when the file is not a complete checkpoint of this algorithm."""
+        try:
+            return super().load(path, env, device, *args, **kwargs)
+        except (KeyError, ValueError, RuntimeError, EOFError, zipfile.BadZipFile) as error:
+            if isinstance(error, ValueError) and "observation" in str(error).lower():
+                raise  # an env/space mismatch: SB3's own message says what to do
+            raise ValueError(
+                f"Could not load {cls.__name__} from {path!s}: the file is corrupt, incomplete, or not an sb3-safe "
+                f"{cls.__name__} checkpoint ({type(error).__name__}: {error}). Load it with the class that saved it "
+                "(a checkpoint of P2BPO cannot be loaded as PPOLag), or pick another checkpoint."
+            ) from error
 
     def _setup_learn(
         self,

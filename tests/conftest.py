@@ -1,0 +1,5 @@
+"""Shared test settings: one torch thread (determinism, no oversubscription under pytest-xdist)."""
+
+import torch
+
+torch.set_num_threads(1)

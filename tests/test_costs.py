@@ -1,0 +1,85 @@
+"""Bad input gets an error that says what is wrong and what to do."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.env_util import make_vec_env
+
+from sb3_safe import P2BPO, PPOLag
+from sb3_safe.common.costs import MissingCostError, NonFiniteCostError, extract_costs
+from sb3_safe.wrappers import CostWrapper
+
+
+def test_missing_cost_error_names_env_and_fix():
+    model = PPOLag("MlpPolicy", "Pendulum-v1", n_steps=8, batch_size=8)
+    with pytest.raises(MissingCostError) as info:
+        model.learn(8)
+    message = str(info.value)
+    assert "Pendulum-v1" in message and "'cost'" in message
+    assert "CostWrapper" in message and "cost_info_key" in message
+
+
+def test_custom_cost_info_key():
+    env = make_vec_env(lambda: CostWrapper(gym.make("Pendulum-v1"), lambda o, a, n, i: 1.0, cost_key="my_cost"), n_envs=1)
+    model = PPOLag("MlpPolicy", env, n_steps=200, batch_size=100, n_epochs=1, cost_info_key="my_cost")
+    model.learn(400)
+    assert list(model.ep_cost_buffer) == [200.0, 200.0]
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_non_finite_cost_raises(bad):
+    env = make_vec_env(lambda: gym.make("SafeToySpeed-v0"), n_envs=1)
+
+    class Bad(gym.Wrapper):
+        def step(self, action):
+            obs, r, te, tr, info = self.env.step(action)
+            return obs, r, te, tr, {**info, "cost": bad}
+
+    env = make_vec_env(lambda: Bad(gym.make("SafeToySpeed-v0")), n_envs=1)
+    with pytest.raises(NonFiniteCostError, match="non-finite cost"):
+        P2BPO("MlpPolicy", env, n_steps=8, batch_size=8).learn(8)
+
+
+def test_extract_costs_messages():
+    assert extract_costs([{"cost": 1}, {"cost": 0.5}]).tolist() == [1.0, 0.5]
+    with pytest.raises(MissingCostError, match="sub-env index 1"):
+        extract_costs([{"cost": 1}, {"c": 2}])
+    with pytest.raises(NonFiniteCostError, match="not a number"):
+        extract_costs([{"cost": "high"}])
+    with pytest.warns(UserWarning, match="negative cost"):
+        extract_costs([{"cost": -1.0}])
+
+
+def test_cost_wrapper_rejects_bad_cost_fn():
+    env = CostWrapper(gym.make("SafeToySpeed-v0"), lambda o, a, n, i: float("nan"))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="non-finite"):
+        env.step(np.zeros(1, np.float32))
+    with pytest.raises(TypeError, match="callable"):
+        CostWrapper(gym.make("SafeToySpeed-v0"), 3.0)
+
+
+def test_unknown_net_arch_key():
+    with pytest.raises(ValueError, match=r"'vcf'.*'pi' \(actor\), 'vf' \(reward critic\) and 'vc' \(cost critic\)"):
+        PPOLag("MlpPolicy", "SafeToySpeed-v0", policy_kwargs=dict(net_arch=dict(pi=[8], vf=[8], vcf=[8])))
+    with pytest.raises(ValueError, match="positive layer sizes"):
+        PPOLag("MlpPolicy", "SafeToySpeed-v0", policy_kwargs=dict(net_arch=dict(pi=[8], vc="64")))
+
+
+def test_bad_hyperparameters():
+    with pytest.raises(ValueError, match="ep_cost_source"):
+        PPOLag("MlpPolicy", "SafeToySpeed-v0", ep_cost_source="median")
+    with pytest.raises(ValueError, match="cost_adv_norm"):
+        PPOLag("MlpPolicy", "SafeToySpeed-v0", cost_adv_norm="scale")
+    with pytest.raises(ValueError, match="cost_limit"):
+        PPOLag("MlpPolicy", "SafeToySpeed-v0", cost_limit=float("nan"))
+    with pytest.raises(ValueError, match="multiplier optimizer"):
+        PPOLag("MlpPolicy", "SafeToySpeed-v0", lambda_optimizer="RMSprop")
+    with pytest.raises(TypeError, match="does not store costs"):
+        from stable_baselines3.common.buffers import RolloutBuffer
+
+        PPOLag("MlpPolicy", "SafeToySpeed-v0", rollout_buffer_class=RolloutBuffer)
+    with pytest.raises(TypeError, match="cost value head"):
+        from stable_baselines3.common.policies import ActorCriticPolicy
+
+        PPOLag(ActorCriticPolicy, "SafeToySpeed-v0")

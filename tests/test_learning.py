@@ -1,0 +1,37 @@
+"""On the toy constrained env, plain PPO ends above the cost limit and every safe algorithm at or below it.
+
+Budget: 30 000 env steps each (about 6–10 s on one core); fixed seeds. The metric is the mean cost of the
+last 20 training episodes (the stochastic policy that the constraint is about).
+"""
+
+import numpy as np
+import pytest
+from stable_baselines3 import PPO
+from stable_baselines3.common.env_util import make_vec_env
+
+from sb3_safe import evaluate_safe_policy
+from tests.algos import ALGO_IDS, ALGOS
+
+LIMIT = 25.0
+SHARED = dict(n_steps=250, batch_size=250, n_epochs=10, learning_rate=3e-3, seed=0, policy_kwargs=dict(net_arch=[32]))
+SAFE = dict(target_kl=None, ep_cost_source="last_rollout", cost_limit=LIMIT)
+OWN = {"PPOLag": dict(lambda_lr=0.1)}
+
+
+def _last_costs(model):
+    return float(np.mean(list(model.ep_cost_buffer)[-20:]))
+
+
+def test_ppo_violates():
+    env = make_vec_env("SafeToySpeed-v0", n_envs=4, seed=0)
+    model = PPO("MlpPolicy", env, **SHARED).learn(30_000)
+    # PPO keeps no cost statistics: evaluate its stochastic policy instead
+    result = evaluate_safe_policy(model, make_vec_env("SafeToySpeed-v0", n_envs=1, seed=1), 10, deterministic=False)
+    assert result.mean_cost > 2 * LIMIT and result.mean_return > 80
+
+
+@pytest.mark.parametrize("algo", ALGOS, ids=ALGO_IDS)
+def test_safe_algorithm_meets_limit(algo):
+    env = make_vec_env("SafeToySpeed-v0", n_envs=4, seed=0)
+    model = algo("MlpPolicy", env, **SHARED, **SAFE, **OWN.get(algo.__name__, {})).learn(30_000)
+    assert _last_costs(model) <= LIMIT

@@ -1,0 +1,75 @@
+"""Every safe algorithm learns on every space and env set-up an SB3 user would try (sb3-contrib style)."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import SubprocVecEnv, VecNormalize
+
+import sb3_safe  # noqa: F401  (registers the ids)
+from tests.algos import ALGO_IDS, ALGOS, TINY
+
+
+@pytest.mark.parametrize("algo", ALGOS, ids=ALGO_IDS)
+@pytest.mark.parametrize(
+    "env_id,policy",
+    [("SafeToySpeed-v0", "MlpPolicy"), ("SafeToySpeedDict-v0", "MultiInputPolicy"), ("SafeToySpeedDiscrete-v0", "MlpPolicy")],
+    ids=["box", "dict", "discrete"],
+)
+@pytest.mark.parametrize("n_envs", [1, 2])
+def test_learn_spaces(algo, env_id, policy, n_envs):
+    env = make_vec_env(env_id, n_envs=n_envs, seed=0)
+    model = algo(policy, env, seed=0, **TINY)
+    model.learn(256)
+    assert model.num_timesteps >= 256
+    assert len(model.ep_cost_buffer) > 0  # 100-step episodes finished
+    assert np.isfinite(model.dual.value)
+    assert "train/ep_cost_estimate" in model.logger.name_to_value
+
+
+@pytest.mark.parametrize("algo", ALGOS, ids=ALGO_IDS)
+def test_subproc_vecnormalize_callbacks(algo, tmp_path):
+    env = VecNormalize(make_vec_env("SafeToySpeed-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv), norm_reward=False)
+    eval_env = VecNormalize(make_vec_env("SafeToySpeed-v0", n_envs=1, seed=1), norm_reward=False, training=False)
+    callbacks = [
+        EvalCallback(eval_env, eval_freq=64, n_eval_episodes=2, best_model_save_path=str(tmp_path / "best")),
+        CheckpointCallback(save_freq=64, save_path=str(tmp_path / "ckpt"), save_vecnormalize=True),
+    ]
+    model = algo("MlpPolicy", env, seed=0, tensorboard_log=str(tmp_path / "tb"), **TINY)
+    model.learn(256, callback=callbacks, progress_bar=True)
+    env.close()
+    assert (tmp_path / "best" / "best_model.zip").exists()
+    assert any(p.name.endswith(".zip") for p in (tmp_path / "ckpt").iterdir())
+    assert any((tmp_path / "tb").iterdir())
+    loaded = algo.load(tmp_path / "best" / "best_model.zip")
+    action, _ = loaded.predict(np.zeros(2, dtype=np.float32), deterministic=True)
+    assert action.shape == (1,)
+
+
+def test_string_env_and_default_sizes():
+    # A user's first line: an env id string and the algorithm's own (OmniSafe) defaults must construct.
+    for algo in ALGOS:
+        model = algo("MlpPolicy", "SafeToySpeed-v0")
+        assert model.n_steps == 20_000 and model.batch_size == 64
+    assert ALGOS[0]("MlpPolicy", "SafeToySpeed-v0").n_epochs == 40
+
+
+def test_cnn_policy_on_images():
+    """CnnPolicy: image observations with a cost (the toy env rendered as the observation)."""
+    from sb3_safe.tasks.toy import ToySpeedEnv
+
+    class ImageToy(gym.ObservationWrapper):
+        def __init__(self, env):
+            super().__init__(env)
+            self.observation_space = gym.spaces.Box(0, 255, (36, 36, 3), np.uint8)
+
+        def observation(self, observation):
+            image = np.zeros((36, 36, 3), np.uint8)
+            image[:, : int(18 * (observation[0] + 1)), 0] = 255
+            return image
+
+    env = make_vec_env(lambda: gym.wrappers.TimeLimit(ImageToy(ToySpeedEnv()), 100), n_envs=1, seed=0)
+    model = ALGOS[0]("CnnPolicy", env, seed=0, n_steps=64, batch_size=32, n_epochs=1)
+    model.learn(128)
+    assert model.num_timesteps == 128
