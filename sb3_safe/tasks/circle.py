@@ -32,9 +32,10 @@ Ball in the ``gronauer`` profile; the ``bsg140`` Ball agrees until a last-bit ro
 tested episodes grows through wall bounces (measured while writing this module).
 
 Each environment owns one headless PyBullet client (``p.DIRECT``), released by :meth:`CircleEnv.close`
-(also called from ``__del__`` as a safety net). Vectorised envs in fresh worker processes (SB3's
-``SubprocVecEnv`` starts them with forkserver) must import sb3_safe before ``gym.make``; use the id form
-``gym.make("sb3_safe:SafeBallCircle-v0")``, which makes gymnasium do that.
+(also called from ``__del__`` as a safety net). SB3's ``SubprocVecEnv`` starts its workers with forkserver,
+which re-imports the main script (and with it sb3_safe's registration); where the main module does not
+import sb3_safe (pytest, some notebook set-ups) write the id as ``"sb3_safe:SafeBallCircle-v0"`` so that
+``gym.make`` imports it in the worker.
 """
 
 from __future__ import annotations

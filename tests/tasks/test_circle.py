@@ -359,7 +359,8 @@ def test_sixteen_envs_in_one_process_do_not_leak_clients():
 def test_subproc_vec_env_of_four():
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    # Workers start fresh interpreters (forkserver): "sb3_safe:<id>" makes gymnasium import sb3_safe there first.
+    # Forkserver workers re-import the main module, which under pytest is not ours: "sb3_safe:<id>" makes
+    # gymnasium import sb3_safe (and register the ids) in the worker first.
     vec = SubprocVecEnv([lambda i=i: gym.make(f"sb3_safe:{CIRCLE_IDS[i]}") for i in range(4)])
     try:
         vec.seed(0)
