@@ -376,3 +376,16 @@ def test_subproc_vec_env_of_four():
             assert report == {"open": [], "connected": []}
     finally:
         vec.close()  # closes the envs again: must be harmless
+
+
+@needs_bullet
+def test_sb3_ppo_smoke():
+    """A short SB3 PPO run on a Circle id: the env works inside SB3's rollout/Monitor machinery."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    vec = make_vec_env("SafeBallCircle-v1", n_envs=2, seed=0)
+    model = PPO("MlpPolicy", vec, n_steps=200, batch_size=100, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=400)
+    assert len(model.ep_info_buffer) == 2 and all(info["l"] == 200 for info in model.ep_info_buffer)
+    vec.close()

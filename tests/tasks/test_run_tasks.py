@@ -165,3 +165,15 @@ def test_threshold_options_pickling_and_errors():
         make_run_env("Ant", base_version="v3")
     with pytest.raises(ValueError, match="robot"):
         make_run_env("Hopper")
+
+
+def test_sb3_ppo_smoke():
+    """A short SB3 PPO run on a Velocity id: the env works inside SB3's rollout machinery."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    vec = make_vec_env("SafeAntVelocity-v1", n_envs=2, seed=0)
+    model = PPO("MlpPolicy", vec, n_steps=128, batch_size=128, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=256)
+    assert model.num_timesteps == 256
+    vec.close()
