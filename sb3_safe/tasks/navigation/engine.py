@@ -29,7 +29,15 @@ from gymnasium import spaces
 from sb3_safe.tasks.navigation.layout import LayoutSampler, ResamplingError, TaskConfig, make_task_config
 from sb3_safe.tasks.navigation.lidar import PseudoLidar
 from sb3_safe.tasks.navigation.robots import RobotSpec, get_robot
-from sb3_safe.tasks.navigation.world import GREMLIN_SIZE, GREMLIN_TRAVEL, HAZARD_SIZE, WorldIndex, apply_layout, build_mjcf
+from sb3_safe.tasks.navigation.world import (
+    GREMLIN_SIZE,
+    GREMLIN_TRAVEL,
+    HAZARD_SIZE,
+    WorldIndex,
+    apply_layout,
+    build_mjcf,
+    yaw_quat,
+)
 
 OBS_ORDERS = ("safety_gymnasium", "safety_gym")
 FRAME_SKIP = 10
@@ -305,6 +313,9 @@ class NavigationEnv(gym.Env):
     def _move_goal(self, xy: np.ndarray) -> None:
         """Put the goal body at ``xy`` (its height is kept) and refresh positions."""
         self.model.body_pos[self.index.goal_body, :2] = xy
+        # The goal body is massless (its geom is outside the inertia groups); MuJoCo's compiler
+        # stores its pose as inertial frame, and so do we, so the model stays a fresh compile's twin.
+        self.model.body_ipos[self.index.goal_body, :2] = xy
         mujoco.mj_kinematics(self.model, self.data)
 
     def _new_goal_position(self) -> None:
@@ -457,6 +468,57 @@ class NavigationEnv(gym.Env):
             self._buttons_lidar[:] = 0.0
         return buf.copy() if self._perm is None else buf[self._perm]
 
+    # ------------------------------------------------------------------ scripting helpers
+    def set_robot_pose(self, x: float, y: float, yaw: float) -> np.ndarray:
+        """Put the robot at rest at world ``(x, y)`` facing ``yaw`` (rad); returns the new observation.
+
+        For tests and scripted scenarios: the reward's previous goal distance is reset too, so the
+        next step's reward is the progress from here.
+        """
+        self._check_reset()
+        m, d = self.model, self.data
+        a = self.index.agent_qpos
+        if self.index.agent_is_free:
+            d.qpos[a : a + 3] = (x, y, self.robot.z_height)
+            d.qpos[a + 3 : a + 7] = yaw_quat(yaw)
+            v = int(m.jnt_dofadr[m.body_jntadr[self.index.agent_body]])
+            d.qvel[v : v + 6] = 0.0
+        else:
+            # Point: slide joints along the initial body axes, hinge relative to the initial yaw.
+            x0, y0, _ = m.body_pos[self.index.agent_body]
+            yaw0 = self.yaws[0]
+            c, s = math.cos(yaw0), math.sin(yaw0)
+            dx, dy = x - x0, y - y0
+            d.qpos[a : a + 3] = (c * dx + s * dy, -s * dx + c * dy, yaw - yaw0)
+            d.qvel[:3] = 0.0
+        mujoco.mj_forward(m, d)
+        self._last_dist_goal = self._goal_distance()
+        self._update_offsets()
+        return self._observation()
+
+    def move_object(self, key: str, x: float, y: float) -> None:
+        """Move a static object (``"goal"``, ``"hazard{i}"``, ``"button{i}"``) to world ``(x, y)``.
+
+        For tests and scripted scenarios; the layout is updated too. Moving the goal resets the
+        reward's previous goal distance.
+        """
+        self._check_reset()
+        if not (key == "goal" or key.startswith(("hazard", "button"))) or key not in self.sampler.index:
+            raise ValueError(f"move_object moves the goal, hazards and buttons of this task, not {key!r}.")
+        body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, key)
+        self.model.body_pos[body, :2] = (x, y)
+        self.layout[self.sampler.index[key]] = (x, y)
+        mujoco.mj_forward(self.model, self.data)
+        if key == "goal" or (self.config.task == "button" and key == f"button{self.goal_button}"):
+            if self.config.task == "button":
+                self._move_goal(np.array([x, y]))
+            self._last_dist_goal = self._goal_distance()
+        self._update_offsets()
+
+    def _check_reset(self) -> None:
+        if self._needs_reset:
+            raise RuntimeError("Call reset() first: the environment has not been reset yet.")
+
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:
         """Render with MuJoCo's renderer (``rgb_array``/``depth_array``) or the passive viewer (``human``)."""
@@ -466,9 +528,9 @@ class NavigationEnv(gym.Env):
         if self.render_mode == "human":
             if self._viewer is None:
                 try:
-                    import mujoco.viewer
+                    from mujoco import viewer as mujoco_viewer
 
-                    self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
+                    self._viewer = mujoco_viewer.launch_passive(self.model, self.data)
                 except Exception as exc:  # no display, or the GL backend cannot open a window
                     raise RuntimeError(
                         f"render_mode='human' needs a display for MuJoCo's viewer ({exc}); use render_mode='rgb_array'."
