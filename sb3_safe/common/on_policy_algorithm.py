@@ -56,6 +56,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
     The other parameters are ``OnPolicyAlgorithm``'s.
     """
 
+    #: "MlpPolicy", "CnnPolicy", "MultiInputPolicy" (each algorithm's ``policies`` module binds the same classes)
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         "MlpPolicy": CostActorCriticPolicy,
         "CnnPolicy": CostActorCriticCnnPolicy,

@@ -5,13 +5,11 @@ from __future__ import annotations
 from typing import Any, ClassVar, Literal
 
 import torch as th
-from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_safe.common.constraints import PIDLagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import SafePPOBase, clipped_surrogate, pessimistic_cost_surrogate
-from sb3_safe.cppo_pid.policies import CnnPolicy, MlpPolicy, MultiInputPolicy
 
 
 class CPPOPID(SafePPOBase):
@@ -45,11 +43,6 @@ class CPPOPID(SafePPOBase):
     :param kwargs: the shared arguments of ``SafePPOBase`` (``cost_limit``, ``n_steps``, ``batch_size``, ...)
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
-        "MlpPolicy": MlpPolicy,
-        "CnnPolicy": CnnPolicy,
-        "MultiInputPolicy": MultiInputPolicy,
-    }
     #: the P2BPO paper's CPPO-PID baseline (SafePO-legacy): ``CPPOPID("MlpPolicy", env, **CPPOPID.paper_profile)``
     paper_profile: ClassVar[dict[str, Any]] = {
         "pid_kp": 0.01,

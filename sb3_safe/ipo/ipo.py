@@ -7,12 +7,10 @@ import warnings
 from typing import Any, ClassVar, Literal
 
 import torch as th
-from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import SafePPOBase, clipped_surrogate, pessimistic_cost_surrogate
-from sb3_safe.ipo.policies import CnnPolicy, MlpPolicy, MultiInputPolicy
 
 #: the argument of the log barrier below which the barrier falls back to the capped penalty
 LOG_BARRIER_EPS = 1e-6
@@ -52,11 +50,6 @@ class IPO(SafePPOBase):
     :param kwargs: the shared arguments of ``SafePPOBase`` (``cost_limit``, ``n_steps``, ``batch_size``, ...)
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
-        "MlpPolicy": MlpPolicy,
-        "CnnPolicy": CnnPolicy,
-        "MultiInputPolicy": MultiInputPolicy,
-    }
     #: the P2BPO paper's IPO baseline (SafePO-legacy): ``IPO("MlpPolicy", env, **IPO.paper_profile)``
     paper_profile: ClassVar[dict[str, Any]] = {
         "kappa": 0.01,

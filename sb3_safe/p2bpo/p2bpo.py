@@ -5,14 +5,12 @@ from __future__ import annotations
 from typing import Any, ClassVar, Literal
 
 import torch as th
-from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 from torch.nn import functional as F
 
 from sb3_safe.common.constraints import LagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import SafePPOBase, clipped_surrogate, cost_surrogate
-from sb3_safe.p2bpo.policies import CnnPolicy, MlpPolicy, MultiInputPolicy
 from sb3_safe.p3o.p3o import violation_scale
 
 
@@ -75,11 +73,6 @@ class P2BPO(SafePPOBase):
     :param kwargs: the shared arguments of ``SafePPOBase`` (``cost_limit``, ``n_steps``, ``batch_size``, ...)
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
-        "MlpPolicy": MlpPolicy,
-        "CnnPolicy": CnnPolicy,
-        "MultiInputPolicy": MultiInputPolicy,
-    }
     #: the appendix's profile (Table 2 and SafePO-legacy's loop settings that the shared loop can express)
     paper_profile: ClassVar[dict[str, Any]] = {
         "penalty_init": 0.001,

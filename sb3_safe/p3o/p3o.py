@@ -5,13 +5,11 @@ from __future__ import annotations
 from typing import Any, ClassVar, Literal
 
 import torch as th
-from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 from torch.nn import functional as F
 
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import SafePPOBase, clipped_surrogate, cost_surrogate
-from sb3_safe.p3o.policies import CnnPolicy, MlpPolicy, MultiInputPolicy
 
 
 def violation_scale(scale: float | str, gamma: float) -> float:
@@ -44,11 +42,6 @@ class P3O(SafePPOBase):
     :param kwargs: the shared arguments of ``SafePPOBase`` (``cost_limit``, ``n_steps``, ``batch_size``, ...)
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
-        "MlpPolicy": MlpPolicy,
-        "CnnPolicy": CnnPolicy,
-        "MultiInputPolicy": MultiInputPolicy,
-    }
     #: the P2BPO paper's P3O baseline (SafePO-legacy): ``P3O("MlpPolicy", env, **P3O.paper_profile)``
     paper_profile: ClassVar[dict[str, Any]] = {
         "kappa": 20.0,

@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, Literal
+from typing import Any, Literal
 
 import torch as th
-from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_safe.common.constraints import LagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import SafePPOBase, clipped_surrogate
-from sb3_safe.ppo_lag.policies import CnnPolicy, MlpPolicy, MultiInputPolicy
 
 
 class PPOLag(SafePPOBase):
@@ -37,11 +35,6 @@ class PPOLag(SafePPOBase):
     :param kwargs: the shared arguments of ``SafePPOBase`` (``cost_limit``, ``n_steps``, ``batch_size``, ...)
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
-        "MlpPolicy": MlpPolicy,
-        "CnnPolicy": CnnPolicy,
-        "MultiInputPolicy": MultiInputPolicy,
-    }
     dual: LagrangeMultiplier
 
     def __init__(
