@@ -8,6 +8,21 @@ Gymnasium's ``TimeLimit`` fixes the limit at construction (and caches it in ``en
 :func:`make_marathon_env` builds an env without gymnasium's ``TimeLimit`` and with
 :class:`MutableStepLimit` as the outermost layer, so that ``make_vec_env(lambda: make_marathon_env(...))``
 puts ``Monitor`` *outside* the limit and Monitor reports every episode the limit cuts.
+
+For rl-zoo3, use the registered ids ``Marathon{Hopper,Walker2d,HalfCheetah,Ant,Humanoid}-v{4,5}`` (rl-zoo3's
+``env_wrapper`` goes through ``make_vec_env(wrapper_class=...)`` and would put the limit outside Monitor)::
+
+    # python -m rl_zoo3.train --algo ppo --env MarathonHopper-v5 --gym-packages sb3_safe -conf marathon.yml
+    MarathonHopper-v5:
+      n_timesteps: !!float 2e6
+      policy: 'MlpPolicy'
+      n_steps: 20000          # = N * L of every state of the reference schedule
+      normalize: true
+      env_kwargs: {limit: 125}
+      callback:
+        - sb3_safe.callbacks.DynamicLimitCurriculum
+        - sb3_safe.callbacks.EvenCheckpointCallback:
+            save_path: logs/marathon_hopper_ckpt
 """
 
 from __future__ import annotations

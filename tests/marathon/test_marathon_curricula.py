@@ -9,6 +9,9 @@ from stable_baselines3.common.env_util import make_vec_env
 from sb3_safe.callbacks import DynamicLimitCurriculum, EvenCheckpointCallback, StaticLimitCurriculum, latest_checkpoint
 from sb3_safe.callbacks.schedule import StaticSchedule
 
+# several tests use rollouts smaller than N*L on purpose; the warning itself is tested in test_rollout_size_mismatch_warns
+pytestmark = pytest.mark.filterwarnings("ignore:rollout size n_steps")
+
 
 def fake_vec_env(limit=1000, n_envs=1, **env_kwargs):
     return make_vec_env(lambda: helpers_env(limit, **env_kwargs), n_envs=n_envs)
