@@ -107,7 +107,7 @@ class EvenCheckpointCallback(CheckpointCallback):
     Resuming (``learn(..., reset_num_timesteps=False)`` on a loaded model): indices whose sidecar already exists
     in ``save_path`` are kept and not rewritten; boundaries use the ``total_timesteps`` given here.
 
-    :param total_timesteps: the run's budget ``T``; default: the ``total_timesteps`` given to ``learn``
+    :param total_timesteps: the run's budget ``T``; default: the ``total_timesteps`` of each ``learn`` call
     :param n_checkpoints: number of checkpoints (20 in the paper)
     :param save_path: folder for the files (created if needed)
     :param name_prefix: file name prefix
@@ -152,6 +152,7 @@ class EvenCheckpointCallback(CheckpointCallback):
             raise ValueError("unit='episodes' needs total_episodes >= 1")
         if total_timesteps is not None and total_timesteps < 1:
             raise ValueError(f"total_timesteps must be >= 1, got {total_timesteps}")
+        self._total_timesteps_arg = total_timesteps
         self.total_timesteps = total_timesteps
         self.n_checkpoints = int(n_checkpoints)
         self.unit = unit
@@ -165,7 +166,6 @@ class EvenCheckpointCallback(CheckpointCallback):
         self.aliases: dict[int, list[int]] = {}
         self.n_episodes = 0
         self._start_time = 0.0
-        self._num_timesteps_at_start = 0
 
     # -- paths (same scheme as CheckpointCallback._checkpoint_path, with the index k) -------------------------------
     def checkpoint_path(self, k: int, kind: Literal["model", "vecnormalize", "sidecar"], num_timesteps: int = 0) -> str:
@@ -181,7 +181,8 @@ class EvenCheckpointCallback(CheckpointCallback):
     # -- SB3 hooks -------------------------------------------------------------------------------------------------
     def _on_training_start(self) -> None:
         if self.unit == "timesteps":
-            if self.total_timesteps is None:
+            if self._total_timesteps_arg is None:
+                # learn()'s total_timesteps (with reset_num_timesteps=False it already includes the earlier steps)
                 value = self.locals.get("total_timesteps")
                 if value is None:
                     raise ValueError("EvenCheckpointCallback: pass total_timesteps (learn() did not expose it)")
@@ -196,7 +197,6 @@ class EvenCheckpointCallback(CheckpointCallback):
                 raise ValueError("several curriculum callbacks found; pass the one to record as `curriculum=`")
             self.curriculum = curricula[0] if curricula else None
         self._start_time = time.time()
-        self._num_timesteps_at_start = int(self.model.num_timesteps)
         self.saved, self.aliases = {}, {}
         if self.model.num_timesteps > 0:
             self._load_existing()

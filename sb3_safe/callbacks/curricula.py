@@ -321,7 +321,8 @@ class StaticLimitCurriculum(LimitCurriculumBase):
         self.total_timesteps: int | None = total_timesteps
 
     def _on_training_start(self) -> None:
-        if self.switch_at == "timesteps" and self.total_timesteps is None:
+        if self.switch_at == "timesteps":
+            # given at construction, else learn()'s (which includes earlier steps when reset_num_timesteps=False)
             self.total_timesteps = self._resolve_total_timesteps(self._total_timesteps_arg)
         super()._on_training_start()
 
@@ -347,12 +348,6 @@ class StaticLimitCurriculum(LimitCurriculumBase):
     def state_dict(self) -> dict[str, Any]:
         """See :meth:`LimitCurriculumBase.state_dict`; adds the switch settings."""
         return {**super().state_dict(), "switch_at": self.switch_at, "total_timesteps": self.total_timesteps}
-
-    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
-        """See :meth:`LimitCurriculumBase.load_state_dict`; keeps the saved ``total_timesteps`` unless one was given."""
-        super().load_state_dict(state_dict)
-        if self._total_timesteps_arg is None and state_dict.get("total_timesteps") is not None:
-            self.total_timesteps = int(state_dict["total_timesteps"])
 
 
 class ResetAtRolloutStart(BaseCallback):

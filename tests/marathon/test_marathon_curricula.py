@@ -200,3 +200,16 @@ def test_reset_at_rollout_start(reset_each_rollout, expected_elapsed):
     A2C("MlpPolicy", env, n_steps=30, device="cpu").learn(90, callback=callbacks)
     assert env.get_attr("elapsed_steps") == [expected_elapsed]
     assert recorder.episodes == []  # the cut episodes are never reported as finished
+
+
+def test_static_state_restores_the_switch():
+    env = fake_vec_env()
+    curriculum = StaticLimitCurriculum(StaticSchedule((2, 10), (1, 20)))
+    model = A2C("MlpPolicy", env, n_steps=20, device="cpu")
+    model.learn(40, callback=curriculum)  # switches at t=20 (>= 0.5 * 40)
+    restored = StaticLimitCurriculum(StaticSchedule((2, 10), (1, 20)))
+    restored.load_state_dict(curriculum.state_dict())
+    assert restored.schedule.switched and restored.n_episodes_total == curriculum.n_episodes_total
+    fresh_env = fake_vec_env(limit=1000)
+    A2C("MlpPolicy", fresh_env, n_steps=20, device="cpu").learn(20, callback=restored)
+    assert fresh_env.env_method("get_step_limit") == [20]
