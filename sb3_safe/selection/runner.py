@@ -71,6 +71,21 @@ def expand_run_dirs(run_dirs: Sequence[str]) -> list[str]:
     return expanded
 
 
+def check_env_id(env_id: str) -> None:
+    """Raise ``ValueError`` with gymnasium's message if ``env_id`` (or ``"module:EnvId"``) cannot be made."""
+    import importlib
+
+    import gymnasium as gym
+
+    try:
+        if ":" in env_id:
+            module_name, env_id = env_id.split(":", 1)
+            importlib.import_module(module_name)
+        gym.spec(env_id)
+    except (gym.error.Error, ImportError) as error:
+        raise ValueError(f"cannot evaluate on {env_id!r}: {error}") from None
+
+
 def _run_names(run_dirs: Sequence[str]) -> list[str]:
     """Short unique names: folder base names, or paths relative to the common parent when base names clash."""
     paths = [os.path.normpath(os.path.abspath(d)) for d in run_dirs]
@@ -190,6 +205,8 @@ class CheckpointSelection:
                         aliases=[int(a) for a in sidecar.get("aliases", [])],
                     )
                 )
+            for env_id in sorted({t.env_id for t in run_tasks}):
+                check_env_id(env_id)
             tasks.extend(run_tasks)
             aliases = {a for t in run_tasks for a in t.aliases}
             missing = sorted(set(range(1, self.n_expected[run] + 1)) - set(ks) - aliases)

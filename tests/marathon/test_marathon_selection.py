@@ -205,6 +205,11 @@ def test_bad_input_gives_clear_errors(tmp_path, capsys):
         CheckpointSelection([str(tmp_path)], seeds=[])
     with pytest.raises(ValueError, match="n_workers"):
         CheckpointSelection([str(tmp_path)], n_workers=0)
+    run = train_fake_run(tmp_path / "run", total=20, n_checkpoints=2)
+    with pytest.raises(ValueError, match="cannot evaluate on 'NoSuchEnv-v0'"):
+        CheckpointSelection([str(run)], env_id="NoSuchEnv-v0").tasks()
+    assert main(["select", str(run), "--env", "NoSuchEnv-v0"]) == 1
+    assert "cannot evaluate" in capsys.readouterr().err
     assert main(["select", str(tmp_path / "missing"), "--env", "Hopper-v5"]) == 1
     assert "run directory not found" in capsys.readouterr().err
     with pytest.raises(SystemExit):
