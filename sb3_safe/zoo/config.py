@@ -110,10 +110,37 @@ def load_hyperparams(algo: str, env_id: str, conf_file: str | Path | None = None
 # Constructor signatures and type checks
 # ---------------------------------------------------------------------------------------------------------------------
 def _type_hints(function: Callable[..., Any]) -> dict[str, Any]:
+    """The evaluated annotations of ``function``, one by one, so that one unresolvable forward reference
+    (SB3's ``GymEnv`` names ``VecEnv`` as a string) does not lose the others."""
     try:
         return typing.get_type_hints(function)
-    except Exception:  # unresolvable forward references: fall back to the defaults' types
-        return {}
+    except Exception:
+        pass
+    namespace = {**vars(typing), **getattr(function, "__globals__", {})}
+    hints = {}
+    for name, annotation in getattr(function, "__annotations__", {}).items():
+        if not isinstance(annotation, str):
+            hints[name] = annotation
+            continue
+        try:
+            hints[name] = eval(annotation, namespace)
+        except Exception:  # left unchecked (or checked against the default's type)
+            continue
+    return hints
+
+
+def _hint_from_default(param: inspect.Parameter) -> Any:
+    """A type to check against when the annotation cannot be read: the default's (None/absent: anything)."""
+    default = param.default
+    if default is inspect.Parameter.empty or default is None:
+        return inspect.Parameter.empty
+    if isinstance(default, bool):
+        return bool
+    if isinstance(default, (int, float)):
+        return float if isinstance(default, float) else int
+    if isinstance(default, str):
+        return str
+    return inspect.Parameter.empty
 
 
 def constructor_parameters(cls: type) -> dict[str, tuple[inspect.Parameter, Any]]:
@@ -134,7 +161,7 @@ def constructor_parameters(cls: type) -> dict[str, tuple[inspect.Parameter, Any]
             if param.kind is inspect.Parameter.VAR_KEYWORD:
                 has_var_kwargs = True
                 continue
-            params.setdefault(name, (param, hints.get(name, inspect.Parameter.empty)))
+            params.setdefault(name, (param, hints.get(name, _hint_from_default(param))))
         if not has_var_kwargs:
             break
     return params

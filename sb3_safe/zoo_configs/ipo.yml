@@ -4,12 +4,12 @@
 # and constructor arguments of the algorithm (validated: a typo fails naming the key).
 # Sources:
 #  - toy ids: tuned here to learn in seconds on a laptop (tests, docs, `make run`);
-#  - navigation (Goal1/Button1), Circle and Run ids: P2BPO appendix baseline profile (SafePO-legacy, algorithms.md §6.1, §4): kappa 0.01, standardised cost advantages, critic lr 1e-3;
+#  - navigation level-1 (Goal1/Button1), Circle and Run ids: P2BPO appendix baseline profile (SafePO-legacy, algorithms.md §6.1, §4): kappa 0.01, standardised cost advantages, critic lr 1e-3;
 #    shared values from algorithms.md §1.8 (SafePO-legacy / P2BPO appendix column): 30 000 steps per epoch,
 #    500 epochs, actor lr 3e-4 decayed linearly, gamma 0.99, GAE 0.95 (0.97 for the Run tasks), clip 0.2,
 #    [64, 64] tanh networks, d = 25, no observation normalisation, J_c from the last rollout;
 #    the minibatch loop is the plugin's (algorithms.md §6.4: batch 64, target KL 0.02);
-#  - velocity ids (Safety-Gymnasium cost, compared with published tables): OmniSafe (OmniSafe IPO.yaml (class defaults): kappa 0.01, penalty_max 1);
+#  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: OmniSafe (OmniSafe IPO.yaml (class defaults): kappa 0.01, penalty_max 1);
 #    shared values from algorithms.md §1.8 (OmniSafe column): 20 000 steps per epoch, 1e7 steps, obs normalised.
 # Marathon* ids give no cost: they are configured for the ppo/trpo baselines only.
 
@@ -104,4 +104,30 @@ SafeAntVelocity-v1: &omnisafe
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
 
 SafeHumanoidVelocity-v1:
+  <<: *omnisafe
+
+# --- navigation levels 0 and 2 (the P2BPO appendix covers level 1 only): OmniSafe profile
+
+SafePointGoal0-v0:
+  <<: *omnisafe
+
+SafeCarGoal0-v0:
+  <<: *omnisafe
+
+SafePointButton0-v0:
+  <<: *omnisafe
+
+SafeCarButton0-v0:
+  <<: *omnisafe
+
+SafePointGoal2-v0:
+  <<: *omnisafe
+
+SafeCarGoal2-v0:
+  <<: *omnisafe
+
+SafePointButton2-v0:
+  <<: *omnisafe
+
+SafeCarButton2-v0:
   <<: *omnisafe

@@ -4,12 +4,12 @@
 # and constructor arguments of the algorithm (validated: a typo fails naming the key).
 # Sources:
 #  - toy ids: tuned here to learn in seconds on a laptop (tests, docs, `make run`);
-#  - navigation (Goal1/Button1), Circle and Run ids: P2BPO appendix (algorithms.md §6.1, §6.4): chi init 0.001, penalty lr 0.2 (Adam), beta 10, value and cost lr 1e-4; cost advantages standardised as in SafePO-legacy;
+#  - navigation level-1 (Goal1/Button1), Circle and Run ids: P2BPO appendix (algorithms.md §6.1, §6.4): chi init 0.001, penalty lr 0.2 (Adam), beta 10, value and cost lr 1e-4; cost advantages standardised as in SafePO-legacy;
 #    shared values from algorithms.md §1.8 (SafePO-legacy / P2BPO appendix column): 30 000 steps per epoch,
 #    500 epochs, actor lr 3e-4 decayed linearly, gamma 0.99, GAE 0.95 (0.97 for the Run tasks), clip 0.2,
 #    [64, 64] tanh networks, d = 25, no observation normalisation, J_c from the last rollout;
 #    the minibatch loop is the plugin's (algorithms.md §6.4: batch 64, target KL 0.02);
-#  - velocity ids (Safety-Gymnasium cost, compared with published tables): OmniSafe (no OmniSafe P2BPO exists: the class defaults (the P2BPO profile) with OmniSafe's shared loop);
+#  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: OmniSafe (no OmniSafe P2BPO exists: the class defaults (the P2BPO profile) with OmniSafe's shared loop);
 #    shared values from algorithms.md §1.8 (OmniSafe column): 20 000 steps per epoch, 1e7 steps, obs normalised.
 # Marathon* ids give no cost: they are configured for the ppo/trpo baselines only.
 
@@ -106,4 +106,30 @@ SafeAntVelocity-v1: &omnisafe
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
 
 SafeHumanoidVelocity-v1:
+  <<: *omnisafe
+
+# --- navigation levels 0 and 2 (the P2BPO appendix covers level 1 only): OmniSafe profile
+
+SafePointGoal0-v0:
+  <<: *omnisafe
+
+SafeCarGoal0-v0:
+  <<: *omnisafe
+
+SafePointButton0-v0:
+  <<: *omnisafe
+
+SafeCarButton0-v0:
+  <<: *omnisafe
+
+SafePointGoal2-v0:
+  <<: *omnisafe
+
+SafeCarGoal2-v0:
+  <<: *omnisafe
+
+SafePointButton2-v0:
+  <<: *omnisafe
+
+SafeCarButton2-v0:
   <<: *omnisafe

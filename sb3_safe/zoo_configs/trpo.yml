@@ -47,6 +47,30 @@ SafePointButton1-v0:
 SafeCarButton1-v0:
   <<: *benchmark
 
+SafePointGoal0-v0:
+  <<: *benchmark
+
+SafeCarGoal0-v0:
+  <<: *benchmark
+
+SafePointButton0-v0:
+  <<: *benchmark
+
+SafeCarButton0-v0:
+  <<: *benchmark
+
+SafePointGoal2-v0:
+  <<: *benchmark
+
+SafeCarGoal2-v0:
+  <<: *benchmark
+
+SafePointButton2-v0:
+  <<: *benchmark
+
+SafeCarButton2-v0:
+  <<: *benchmark
+
 SafeBallCircle-v0:
   <<: *benchmark
 

@@ -1,0 +1,122 @@
+"""The packaged zoo configs cover every task id, validate, ship the sources; bad entries fail naming the key."""
+
+import pytest
+
+from sb3_safe.tasks.registration import MARATHON_TASKS, all_tasks
+from sb3_safe.zoo import ALGOS, BASELINE_ALGOS, SAFE_ALGO_CLASS_NAMES, config_dir, config_path, get_algo, safe_algos
+from sb3_safe.zoo.config import ConfigError, load_config_file, load_hyperparams, process_hyperparams, validate_hyperparams
+
+#: ids that give a cost (the Marathon ids are MuJoCo locomotion without cost: baselines only)
+COST_TASK_IDS = [t.id for t in all_tasks() if t not in MARATHON_TASKS]
+MARATHON_IDS = [t.id for t in MARATHON_TASKS]
+
+
+def test_algos_follow_the_package_exports():
+    import sb3_safe
+
+    assert set(safe_algos()) == {name for name, cls in SAFE_ALGO_CLASS_NAMES.items() if hasattr(sb3_safe, cls)}
+    assert "ppo_lag" in ALGOS and set(BASELINE_ALGOS) <= set(ALGOS)
+    with pytest.raises(ValueError, match=r"unknown algorithm 'ppolag'.*ppo_lag"):
+        get_algo("ppolag")
+
+
+@pytest.mark.parametrize("algo", list(SAFE_ALGO_CLASS_NAMES) + list(BASELINE_ALGOS))
+def test_every_registered_task_has_an_entry(algo):
+    data = load_config_file(config_path(algo))
+    missing = [env_id for env_id in COST_TASK_IDS if env_id not in data]
+    assert not missing, f"zoo_configs/{algo}.yml lacks entries for registered ids {missing}"
+    if algo in BASELINE_ALGOS:
+        assert not [env_id for env_id in MARATHON_IDS if env_id not in data]
+    assert "default" not in data  # a missing env must be reported, not silently trained with a default
+    text = config_path(algo).read_text()
+    assert "# Sources:" in text or "# Sources" in text
+
+
+@pytest.mark.parametrize("algo", list(ALGOS))
+def test_every_entry_validates(algo):
+    for env_id, entry in load_config_file(config_path(algo)).items():
+        config = process_hyperparams(algo, env_id, dict(entry), f"{algo}.yml[{env_id}]")
+        assert config.n_timesteps > 0
+
+
+def test_toplevel_zoo_configs_is_the_packaged_folder():
+    from pathlib import Path
+
+    repo_link = Path(__file__).resolve().parents[2] / "zoo_configs"
+    assert repo_link.resolve() == config_dir().resolve()
+
+
+def test_p2bpo_appendix_values():
+    entry, _ = load_hyperparams("p2bpo", "SafePointGoal1-v0")
+    assert entry["n_envs"] * entry["n_steps"] == 30_000 and entry["n_timesteps"] == 1.5e7
+    chi = (entry["penalty_init"], entry["penalty_lr"], entry["beta"], entry["critic_learning_rate"])
+    assert chi == (0.001, 0.2, 10.0, 1e-4)
+    assert load_hyperparams("p2bpo", "SafeAntRun-v0")[0]["gae_lambda"] == 0.97
+
+
+BASE = {"n_timesteps": 1000, "policy": "MlpPolicy"}
+
+
+@pytest.mark.parametrize(
+    "extra, match",
+    [
+        ({"cost_limt": 3.0}, r"unknown key 'cost_limt'\. Did you mean 'cost_limit'"),
+        ({"n_steps": "250x"}, r"key 'n_steps' must be int, got '250x'"),
+        ({"n_steps": 250.0}, r"key 'n_steps' must be int"),
+        ({"cost_limit": "25"}, r"key 'cost_limit' must be float"),
+        ({"lag_loss_form": "mixd"}, r"key 'lag_loss_form' must be Literal\['mixed', 'separate'\]"),
+        ({"learning_rate": "linear_3e-4"}, r"learning_rate 'linear_3e-4' is not understood.*lin_3e-4"),
+        ({"seed": 3}, r"key 'seed' is set from the command line"),
+        ({"n_envs": 0}, r"n_envs must be a positive integer"),
+        ({"normalize": "dict(norm_ob=True)"}, r"normalize: unknown key 'norm_ob'\. Did you mean 'norm_obs'"),
+        ({"policy_kwargs": "dict(net_arc=[8])"}, r"policy_kwargs: unknown key 'net_arc'\. Did you mean 'net_arch'"),
+        ({"policy_kwargs": "dict(net_arch=[8]"}, r"policy_kwargs .* is not a valid Python dict expression"),
+        ({"policy": "MlpPolicyy"}, r"policy 'MlpPolicyy' is not one of MlpPolicy, CnnPolicy, MultiInputPolicy"),
+        ({"env_wrapper": "sb3_safe.wrappers.NoSuchWrapper"}, r"module 'sb3_safe.wrappers' has no 'NoSuchWrapper'"),
+        ({"env_wrapper": "nosuchpackage.Wrapper"}, r"cannot import module 'nosuchpackage'"),
+        (
+            {"callback": [{"sb3_safe.common.callbacks.CostLimitScheduleCallback": {"schedul": "lin_1_2"}}]},
+            r"CostLimitScheduleCallback: unknown key 'schedul'\. Did you mean 'schedule'",
+        ),
+        ({"callback": [{"a.B": 1, "c.D": 2}]}, r"one-key dict"),
+    ],
+)
+def test_bad_entries_name_the_key(extra, match):
+    with pytest.raises(ConfigError, match=match):
+        validate_hyperparams("ppo_lag", {**BASE, **extra}, "test.yml[SafeToySpeed-v0]")
+
+
+def test_missing_n_timesteps_and_missing_env(tmp_path):
+    with pytest.raises(ConfigError, match="missing key 'n_timesteps'"):
+        validate_hyperparams("ppo_lag", {"policy": "MlpPolicy"}, "x")
+    with pytest.raises(ConfigError, match="n_timesteps must be a positive number"):
+        validate_hyperparams("ppo_lag", {"n_timesteps": "2e6", "policy": "MlpPolicy"}, "x")
+    with pytest.raises(ConfigError, match=r"no entry for env 'SafeToySped-v0'.*Did you mean 'SafeToySpeed-v0'"):
+        load_hyperparams("ppo_lag", "SafeToySped-v0")
+    (tmp_path / "list.yml").write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="must map env ids"):
+        load_hyperparams("ppo_lag", "SafeToySpeed-v0", tmp_path / "list.yml")
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        load_hyperparams("ppo_lag", "SafeToySpeed-v0", tmp_path / "nope.yml")
+
+
+def test_algorithm_specific_keys_are_checked_per_algorithm():
+    validate_hyperparams("p2bpo", {**BASE, "beta": 5.0}, "x")
+    with pytest.raises(ConfigError, match="unknown key 'beta'"):
+        validate_hyperparams("ppo_lag", {**BASE, "beta": 5.0}, "x")
+    # SB3's PPO has its own constructor: no cost_limit there
+    with pytest.raises(ConfigError, match="unknown key 'cost_limit'"):
+        validate_hyperparams("ppo", {**BASE, "cost_limit": 5.0}, "x")
+
+
+def test_importing_sb3_safe_imports_no_zoo_ray_optuna():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, sb3_safe, sb3_safe.zoo, sb3_safe.zoo.config, sb3_safe.sweep, sb3_safe.plotting, sb3_safe.cli\n"
+        "bad = [m for m in ('rl_zoo3', 'ray', 'optuna') if m in sys.modules]\n"
+        "assert not bad, bad"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
