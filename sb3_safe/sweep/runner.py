@@ -26,6 +26,7 @@ import numpy as np
 
 RESULT_FILE = "result.json"
 ERROR_FILE = "error.txt"
+STARTED_FILE = "started.json"
 
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:
@@ -44,7 +45,8 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     """Train and evaluate one (algo, env, seed, hyperparams) run in ``spec["run_dir"]``; return its metrics.
 
     Writes ``model.zip``, ``vecnormalize.pkl`` (when normalised), ``progress.csv`` (SB3 CSV logger),
-    ``monitor/*.monitor.csv``, ``config.json`` and, last, ``result.json``. When ``result.json`` already exists
+    ``monitor/*.monitor.csv``, ``config.json``, ``started.json`` (pid of the process running it; removed at the
+    end) and, last, ``result.json``. When ``result.json`` already exists
     the run is not repeated (``"skipped": True`` in the returned dict) unless ``spec["force"]`` is true.
 
     :param spec: ``algo``, ``env``, ``seed``, ``hyperparams`` (a full config entry), ``run_dir``; optional
@@ -69,6 +71,8 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     algo, env_id, seed = spec["algo"], spec["env"], int(spec["seed"])
     config = process_hyperparams(algo, env_id, dict(spec["hyperparams"]), f"{algo} on {env_id}")
     (run_dir / "config.json").write_text(json.dumps({k: v for k, v in spec.items() if k != "force"}, indent=2, default=str))
+    # which process holds the run (for users watching a sweep, and to find a hung run to kill)
+    _write_json(run_dir / STARTED_FILE, {"pid": os.getpid(), "host": os.uname().nodename, "time": time.time()})
 
     env = config.make_env(seed=seed, monitor_dir=str(run_dir / "monitor"))
     model = build_model(config, env, seed=seed)
@@ -113,6 +117,7 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
         "run_dir": str(run_dir),
     }
     _write_json(run_dir / RESULT_FILE, result)
+    (run_dir / STARTED_FILE).unlink(missing_ok=True)
     return result
 
 
