@@ -159,7 +159,10 @@ def plot_learning_curves(
         ax_cost.set(title=f"{env}: episode cost", xlabel="env steps", ylabel="cost (mean of last 100 episodes)")
         for ax in (ax_ret, ax_cost):
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=8)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=8)
+        if not ax_cost.lines:
+            ax_cost.text(0.5, 0.5, "no episode cost logged", ha="center", va="center", transform=ax_cost.transAxes)
         fig.tight_layout()
         path = out_dir / f"{env}.png"
         fig.savefig(path, dpi=100)

@@ -1,0 +1,92 @@
+"""Learning-curve PNGs: one per env, mean ± std over seeds, cost limit drawn; from sweep and zoo run folders."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib import image
+
+from sb3_safe.plotting import find_run_dirs, load_run, plot_learning_curves
+
+
+def _fake_run(folder, algo, env, seed, cost_limit=25.0, limits=None, zoo=False):
+    folder.mkdir(parents=True)
+    steps = np.arange(1, 21) * 1000
+    rng = np.random.default_rng(seed)
+    frame = pd.DataFrame(
+        {
+            "time/total_timesteps": steps,
+            "rollout/ep_rew_mean": steps / 1000 + rng.normal(size=20),
+            "rollout/ep_cost_mean": 60 - steps / 500 + rng.normal(size=20),
+            "train/cost_limit": limits if limits is not None else np.full(20, cost_limit),
+        }
+    )
+    # an evaluation row as SafeEvalCallback writes it (no rollout values): must be skipped
+    frame = pd.concat([frame, pd.DataFrame({"time/total_timesteps": [5000], "eval/mean_reward": [1.0]})])
+    frame.to_csv(folder / "progress.csv", index=False)
+    if zoo:
+        (folder / env).mkdir()
+        (folder / env / "args.yml").write_text(f"algo: {algo}\nenv: {env}\nseed: {seed}\n")
+    else:
+        (folder / "config.json").write_text(json.dumps({"algo": algo, "env": env, "seed": seed, "override": None}))
+    return folder
+
+
+def _red_pixels(png):
+    pixels = image.imread(png)[..., :3]
+    return int(np.sum((pixels[..., 0] > 0.9) & (pixels[..., 1] < 0.15) & (pixels[..., 2] < 0.15)))
+
+
+def test_plot_sweep_folder(tmp_path):
+    for algo in ("ppo_lag", "p2bpo"):
+        for seed in range(3):
+            _fake_run(tmp_path / "sweep" / algo / "EnvA-v0" / f"seed_{seed}", algo, "EnvA-v0", seed)
+    _fake_run(tmp_path / "sweep" / "ppo_lag" / "EnvB-v0" / "seed_0", "ppo_lag", "EnvB-v0", 0)
+    assert len(find_run_dirs([tmp_path / "sweep"])) == 7
+    pngs = plot_learning_curves([tmp_path / "sweep"], tmp_path / "plots")
+    assert sorted(p.name for p in pngs) == ["EnvA-v0.png", "EnvB-v0.png"]
+    pixels = image.imread(pngs[0])
+    assert pixels.shape[:2] == (420, 1100)  # 11 x 4.2 inches at 100 dpi
+    assert _red_pixels(pngs[0]) > 100  # the dashed red cost-limit line
+
+
+def test_cost_limit_line_is_drawn_only_when_known(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    pd.DataFrame({"time/total_timesteps": [1000, 2000], "rollout/ep_rew_mean": [1.0, 2.0]}).to_csv(
+        run / "progress.csv", index=False
+    )
+    (run / "config.json").write_text(json.dumps({"algo": "ppo", "env": "EnvC-v0", "seed": 0}))
+    (png,) = plot_learning_curves([run], tmp_path / "no_limit")
+    assert _red_pixels(png) == 0
+    (png,) = plot_learning_curves([run], tmp_path / "with_limit", cost_limit=1.5)
+    assert _red_pixels(png) > 100
+
+
+def test_zoo_layout_and_changing_limit(tmp_path):
+    limits = np.linspace(50, 10, 20)
+    run = _fake_run(tmp_path / "logs" / "ppo_lag" / "EnvA-v0_1", "ppo_lag", "EnvA-v0", 4, limits=limits, zoo=True)
+    curve = load_run(run)
+    assert (curve.algo, curve.env, curve.seed) == ("ppo_lag", "EnvA-v0", 4)
+    assert len(curve.steps) == 20 and curve.limits == pytest.approx(limits)
+    (png,) = plot_learning_curves([run], tmp_path / "plots")
+    assert _red_pixels(png) > 100
+
+
+def test_missing_folders_are_reported(tmp_path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        plot_learning_curves([tmp_path / "nope"], tmp_path)
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(FileNotFoundError, match=r"no progress\.csv"):
+        plot_learning_curves([tmp_path / "empty"], tmp_path)
+
+
+def test_plot_cli(tmp_path, capsys):
+    from sb3_safe.cli import main
+
+    _fake_run(tmp_path / "run", "ppo_lag", "EnvA-v0", 0)
+    assert main(["plot", str(tmp_path / "run"), "--out", str(tmp_path / "out")]) == 0
+    assert (tmp_path / "out" / "EnvA-v0.png").stat().st_size > 10_000
+    assert main(["plot", str(tmp_path / "missing")]) == 1
+    assert "does not exist" in capsys.readouterr().err
