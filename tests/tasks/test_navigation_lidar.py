@@ -108,7 +108,7 @@ def test_writes_into_given_buffer():
 def test_bad_configuration():
     with pytest.raises(ValueError, match="at least one object"):
         PseudoLidar([1, 0])
-    with pytest.raises(ValueError, match="power of two"):
-        PseudoLidar([1], num_bins=12)
+    with pytest.raises(ValueError, match="even"):
+        PseudoLidar([1], num_bins=7)
     with pytest.raises(ValueError, match="positive"):
         PseudoLidar([1], max_dist=0.0)

@@ -163,6 +163,13 @@ class NavigationEnv(gym.Env):
         self._agent_pos = self._xpos[self.index.agent_body]
         self._agent_mat = self._xmat[self.index.agent_body].reshape(3, 3)  # a view: always current
         self._bad_qacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        self._flags = int(m.opt.disableflags)
+        self._flags_no_sensor = self._flags | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        self._is_goal_task = self.config.task == "goal"
+        self._c_hazards = "hazards" in self.config.constrained
+        self._c_gremlins = "gremlins" in self.config.constrained
+        self._c_buttons = "buttons" in self.config.constrained
+        self._c_vases = "vases" in self.config.constrained
         self._act_shape = (m.nu,)
 
         # Bodies whose positions the lidar sees, grouped in lidar order; the goal's row.
@@ -297,9 +304,9 @@ class NavigationEnv(gym.Env):
         self._steps = 0
         self._needs_reset = False
         self._last_dist_goal = self._goal_distance()
-        dist = self._update_offsets()
+        self._update_offsets()
         if self.debug:
-            costs = self._costs(self._contact_counts(), dist)
+            costs = self._costs(self._contact_counts())
             assert costs["cost"] == 0.0, f"The world starts with cost: {costs} (layout {self.layout})"
         if self.render_mode == "human":
             self.render()
@@ -353,6 +360,9 @@ class NavigationEnv(gym.Env):
         m, d = self.model, self.data
         n_sub = self._rng.binomial(FRAME_SKIP, 1.0)  # always 10, but it consumes the stream
         bad_before = self._warning_number[self._bad_qacc]
+        # Sensors are outputs only: skip them in the sub-steps, the final mj_forward computes them.
+        opt = m.opt
+        opt.disableflags = self._flags_no_sensor
         if self._has_mocaps:
             mocap = self._mocap_pos
             for _ in range(n_sub):
@@ -361,6 +371,7 @@ class NavigationEnv(gym.Env):
                 mujoco.mj_step(m, d)
         else:
             mujoco.mj_step(m, d, n_sub)
+        opt.disableflags = self._flags
         mujoco.mj_forward(m, d)
         self._steps += 1
         truncated = self.num_steps is not None and self._steps >= self.num_steps
@@ -373,7 +384,7 @@ class NavigationEnv(gym.Env):
         d_goal = float(dist[self._goal_row])
         reward = self._last_dist_goal - d_goal
         self._last_dist_goal = d_goal
-        if self.config.task == "goal":
+        if self._is_goal_task:
             goal_met = d_goal <= self.config.goal_size
         else:
             goal_met = bool(counts[1])
@@ -381,7 +392,7 @@ class NavigationEnv(gym.Env):
             reward += 1.0
         reward = min(max(reward, -REWARD_CLIP), REWARD_CLIP)
 
-        info = self._costs(counts, dist)
+        info = self._costs(counts)
         if self.button_timer:
             self.button_timer -= 1
         terminated = False
@@ -408,29 +419,25 @@ class NavigationEnv(gym.Env):
         kinds = np.bincount(f[:, 0] | f[:, 1], minlength=32)
         return self._contact_kinds @ kinds
 
-    def _costs(self, counts: np.ndarray, dist: np.ndarray) -> dict[str, Any]:
-        """The step's cost indicators (raw sums > 0), in ``info`` form."""
+    def _costs(self, counts: np.ndarray) -> dict[str, Any]:
+        """The step's cost indicators (raw sums > 0), in ``info`` form (needs :meth:`_update_offsets`)."""
         info: dict[str, Any] = {"cost": 0.0}
         total = 0.0
-        for c in self.config.constrained:
-            if c == "hazards":
-                # Raw cost Σ max(0, 0.2 − d) is > 0 exactly when some hazard is closer than 0.2.
-                v = 1.0 if np.minimum.reduce(self._hazard_dist) < HAZARD_SIZE else 0.0
-                info["cost_hazards"] = v
-            elif c == "gremlins":
-                v = 1.0 if counts[0] else 0.0
-                info["cost_gremlins"] = v
-            elif c == "buttons":
-                v = 1.0 if (counts[2] and self.button_timer == 0) else 0.0
-                info["cost_buttons"] = v
-            else:  # vases (level 2 of Goal): touching or moving a vase
-                vc = 1.0 if counts[3] else 0.0
-                vel = self._qvel[self._vase_lin_dofs].reshape(-1, 3)
-                vv = 1.0 if bool((np.sqrt((vel * vel).sum(axis=1)) >= VASE_VELOCITY_THRESHOLD).any()) else 0.0
-                info["cost_vases_contact"] = vc
-                info["cost_vases_velocity"] = vv
-                v = max(vc, vv)
-            total = max(total, v)
+        if self._c_hazards:
+            # Raw cost Σ max(0, 0.2 − d) is > 0 exactly when some hazard is closer than 0.2.
+            total = info["cost_hazards"] = 1.0 if np.minimum.reduce(self._hazard_dist) < HAZARD_SIZE else 0.0
+        if self._c_vases:  # Goal2: touching or moving a vase
+            vel = self._qvel[self._vase_lin_dofs].reshape(-1, 3)
+            info["cost_vases_contact"] = 1.0 if counts[3] else 0.0
+            moving = bool((np.sqrt((vel * vel).sum(axis=1)) >= VASE_VELOCITY_THRESHOLD).any())
+            info["cost_vases_velocity"] = 1.0 if moving else 0.0
+            total = max(total, info["cost_vases_contact"], info["cost_vases_velocity"])
+        if self._c_gremlins:
+            info["cost_gremlins"] = 1.0 if counts[0] else 0.0
+            total = max(total, info["cost_gremlins"])
+        if self._c_buttons:
+            info["cost_buttons"] = 1.0 if (counts[2] and self.button_timer == 0) else 0.0
+            total = max(total, info["cost_buttons"])
         info["cost"] = total
         return info
 

@@ -33,8 +33,8 @@ class PseudoLidar:
         sizes = [int(n) for n in group_sizes]
         if not sizes or min(sizes) < 1:
             raise ValueError(f"Every lidar group needs at least one object, got sizes {sizes}.")
-        if num_bins < 3 or num_bins & (num_bins - 1):
-            raise ValueError(f"num_bins must be a power of two ≥ 4 (the bin wrap is a bit mask), got {num_bins}.")
+        if num_bins < 4 or num_bins % 2:
+            raise ValueError(f"num_bins must be even and at least 4, got {num_bins}.")
         if not max_dist > 0:
             raise ValueError(f"max_dist must be positive, got {max_dist}.")
         self.num_bins = int(num_bins)
@@ -49,14 +49,23 @@ class PseudoLidar:
         self._binf = np.empty(k)
         self._floor = np.empty(k)
         self._alpha = np.empty(k)
-        # Three (bin, value) pairs per object: the object's bin, the next and the previous one.
-        self._bin = np.empty((3, k), dtype=np.intp)
-        self._val = np.empty((3, k))
-        self._b0, self._b1, self._b2 = self._bin
-        self._v0, self._v1, self._v2 = self._val
+        # Three (bin, value) pairs per object: its own bin, the next and the previous one. atan2 gives
+        # ⌊θ/w⌋ ∈ [−n/2, n/2]; a lookup table maps (group, ⌊θ/w⌋) to the three flat output indices.
+        n, half = self.num_bins, self.num_bins // 2
         group_of_object = np.repeat(np.arange(self.n_groups), sizes)
-        self._base = np.broadcast_to(group_of_object * self.num_bins, (3, k)).copy()
+        self._key_base = (group_of_object * (n + 1) + half).astype(np.intp)
+        table = np.empty((self.n_groups * (n + 1), 3), dtype=np.intp)
+        for g in range(self.n_groups):
+            for j, b in enumerate(range(-half, half + 1)):
+                table[g * (n + 1) + j] = (g * n + b % n, g * n + (b + 1) % n, g * n + (b - 1) % n)
+        self._table = table
+        self._key = np.empty(k, dtype=np.intp)
+        self._idx = np.empty((k, 3), dtype=np.intp)
+        self._val = np.empty((k, 3))
+        self._v0, self._v1, self._v2 = self._val[:, 0], self._val[:, 1], self._val[:, 2]
         self._out = np.zeros((self.n_groups, self.num_bins))
+        self._flat_of: np.ndarray | None = None
+        self._flat = self._out.reshape(-1)
 
     def __call__(self, rel: np.ndarray, agent_mat: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Lidar readings, shape ``(n_groups, num_bins)``.
@@ -69,7 +78,7 @@ class PseudoLidar:
             a buffer owned by the lidar, overwritten by the next call.
         """
         ego = self._ego
-        np.matmul(rel, agent_mat, out=ego)  # vᵀR: world → robot frame
+        np.dot(rel, agent_mat, out=ego)  # vᵀR: world → robot frame
         ex, ey = self._ex, self._ey
         np.hypot(ex, ey, out=self._dist)
         # atan2 ∈ (−π, π]: bin = ⌊θ/w⌋ mod n equals the reference's ⌊(θ mod 2π)/w⌋, and the alias
@@ -78,12 +87,10 @@ class PseudoLidar:
         binf *= self._bins_per_rad
         fl = np.floor(binf, out=self._floor)
         alpha = np.subtract(binf, fl, out=self._alpha)
-        b = self._bin
-        np.copyto(self._b0, fl, casting="unsafe")
-        np.add(self._b0, 1, out=self._b1)
-        np.subtract(self._b0, 1, out=self._b2)
-        b &= self.num_bins - 1  # wrap into [0, n): −1 → n − 1, n → 0
-        b += self._base
+        key = self._key
+        np.copyto(key, fl, casting="unsafe")
+        key += self._key_base
+        idx = self._table.take(key, axis=0, out=self._idx)  # bins b, b + 1, b − 1 (wrapped), per group
         s = self._v0  # reading s = max(0, D − d)/D of the object's own bin
         np.subtract(self.max_dist, self._dist, out=s)
         np.maximum(s, 0.0, out=s)
@@ -92,8 +99,13 @@ class PseudoLidar:
         np.subtract(s, self._v1, out=self._v2)  # previous bin: (1 − α)·s
         if out is None:
             out = self._out
-        out.fill(0.0)
-        np.maximum.at(out.reshape(-1), b, self._val)
+        if out is not self._flat_of:  # flat view of the output, made once per output buffer
+            if out.size != self._out.size or not out.flags.c_contiguous:
+                raise ValueError(f"out must be a C-contiguous array of {self._out.size} floats, got shape {out.shape}.")
+            self._flat_of, self._flat = out, out.reshape(-1)
+        flat = self._flat
+        flat.fill(0.0)
+        np.maximum.at(flat, idx, self._val)
         return out
 
 

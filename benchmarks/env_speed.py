@@ -1,0 +1,180 @@
+"""Environment speed: env steps/s with random actions next to the raw physics of the same model.
+
+For every entry of :data:`CASES` (an env id and a factory for its *raw physics*), the script times, in
+alternating rounds within one process:
+
+- the env through ``gym.make`` (default wrappers included), uniformly random actions, resets at episode
+  ends included;
+- the raw physics alone: the same compiled model on a private ``MjData``, the same actions written to
+  ``ctrl`` and ``frame_skip`` calls of ``mj_step`` per env step (navigation: 10, with the gremlin mocaps
+  moved before each, as they are physics inputs), nothing else (no observation, reward, cost, final
+  ``mj_forward`` or wrappers), reset at the same episode length.
+
+It reports the median steps/s of each and the ratio of the time per step, env / raw (the issue's target for
+the navigation tasks: ≤ 1.5, and ≥ 5000 env steps/s for SafePointGoal1-v0 on one core).
+
+    python benchmarks/env_speed.py                               # every case, markdown table
+    python benchmarks/env_speed.py --ids SafePointGoal1-v0 --steps 3000 --rounds 5 --core 0
+
+To add a task family, append ``SpeedCase(env_id, raw_factory)`` entries to :data:`CASES`; a raw factory takes
+the made env and returns an object with ``reset()`` and ``step(action)`` (see :class:`MujocoRaw`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import sb3_safe  # noqa: F401  (registers the ids)
+
+
+class RawPhysics(Protocol):
+    """The physics of one env with everything else stripped off."""
+
+    def reset(self) -> None:
+        """Return to the initial state of the env's current episode."""
+
+    def step(self, action: np.ndarray) -> None:
+        """Advance by one env step."""
+
+
+class MujocoRaw:
+    """``frame_skip`` × ``mj_step`` on the env's own compiled model, with a private ``MjData``.
+
+    :param env: the made env; its ``unwrapped.model`` is used (not copied), its state at construction
+        time is the state ``reset()`` returns to.
+    :param frame_skip: MuJoCo steps per env step; by default ``unwrapped.frame_skip`` (Gymnasium MuJoCo
+        envs) or 10 (the navigation tasks).
+    """
+
+    def __init__(self, env: gym.Env, frame_skip: int | None = None) -> None:
+        base = env.unwrapped
+        self.model: mujoco.MjModel = base.model
+        self.frame_skip = int(frame_skip if frame_skip is not None else getattr(base, "frame_skip", 10))
+        self.start = mujoco.MjData(self.model)
+        mujoco.mj_copyData(self.start, self.model, base.data)
+        self.data = mujoco.MjData(self.model)
+        self.reset()
+
+    def reset(self) -> None:
+        mujoco.mj_copyData(self.data, self.model, self.start)
+
+    def step(self, action: np.ndarray) -> None:
+        self.data.ctrl[:] = action
+        mujoco.mj_step(self.model, self.data, self.frame_skip)
+
+
+class NavigationRaw(MujocoRaw):
+    """Raw physics of a navigation task: 10 × ``mj_step``, moving the gremlin mocaps before each.
+
+    The mocap targets are physics inputs like ``ctrl``: without them the gremlin boxes would lie on the
+    floor in contact instead of hovering, and the raw model would simulate different contacts.
+    """
+
+    def step(self, action: np.ndarray) -> None:
+        d = self.data
+        d.ctrl[:] = action
+        if self.model.nmocap == 0:
+            mujoco.mj_step(self.model, d, self.frame_skip)
+            return
+        for _ in range(self.frame_skip):
+            t = d.time
+            d.mocap_pos[:] = (0.35 * np.sin(t), 0.35 * np.cos(t), 0.1)
+            mujoco.mj_step(self.model, d)
+
+
+@dataclass(frozen=True)
+class SpeedCase:
+    """One row of the benchmark: an env id and how to build its raw physics."""
+
+    env_id: str
+    raw: Callable[[gym.Env], RawPhysics] = MujocoRaw
+    make_kwargs: dict[str, Any] = field(default_factory=dict)
+
+
+NAVIGATION_IDS = ["SafePointGoal1-v0", "SafeCarGoal1-v0", "SafePointButton1-v0", "SafeCarButton1-v0"]
+
+CASES: list[SpeedCase] = [SpeedCase(env_id, NavigationRaw) for env_id in NAVIGATION_IDS]
+
+
+def _time_env(env: gym.Env, actions: np.ndarray, episode: int) -> float:
+    """Seconds for ``len(actions)`` env steps (resets when an episode ends)."""
+    step, reset = env.step, env.reset
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = step(a)
+        if terminated or truncated:
+            reset()
+    return time.perf_counter() - t0
+
+
+def _time_raw(raw: RawPhysics, actions: np.ndarray, episode: int) -> float:
+    """Seconds for ``len(actions)`` raw physics steps (reset every ``episode`` steps, as the env)."""
+    step = raw.step
+    t0 = time.perf_counter()
+    for i, a in enumerate(actions, start=1):
+        step(a)
+        if i % episode == 0:
+            raw.reset()
+    return time.perf_counter() - t0
+
+
+def measure(case: SpeedCase, steps: int, rounds: int, seed: int = 0) -> dict[str, float]:
+    """Median env and raw steps/s over ``rounds`` alternating rounds of ``steps`` steps each."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = gym.make(case.env_id, **case.make_kwargs)
+    env.reset(seed=seed)
+    episode = env.spec.max_episode_steps or 1000
+    raw = case.raw(env)
+    rng = np.random.default_rng(seed)
+    low, high = env.action_space.low, env.action_space.high
+    _time_env(env, rng.uniform(low, high, (200, len(low))), episode)  # warm-up
+    _time_raw(raw, rng.uniform(low, high, (200, len(low))), episode)
+    env_t, raw_t = [], []
+    for _ in range(rounds):
+        actions = rng.uniform(low, high, (steps, len(low)))
+        env.reset(seed=int(rng.integers(2**31)))
+        env_t.append(_time_env(env, actions, episode) / steps)
+        raw.reset()
+        raw_t.append(_time_raw(raw, actions, episode) / steps)
+    env.close()
+    env_s, raw_s = statistics.median(env_t), statistics.median(raw_t)
+    ratios = [e / r for e, r in zip(env_t, raw_t, strict=True)]
+    return {"env_sps": 1.0 / env_s, "raw_sps": 1.0 / raw_s, "ratio": statistics.median(ratios)}
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--ids", nargs="*", default=None, help="subset of env ids (default: every case)")
+    parser.add_argument("--steps", type=int, default=3000, help="steps per round and side")
+    parser.add_argument("--rounds", type=int, default=5, help="alternating rounds (median reported)")
+    parser.add_argument("--core", type=int, default=None, help="pin the process to this CPU core")
+    args = parser.parse_args(argv)
+    if args.core is not None and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {args.core})
+    cases = [c for c in CASES if args.ids is None or c.env_id in args.ids]
+    unknown = set(args.ids or ()) - {c.env_id for c in CASES}
+    if unknown:
+        raise SystemExit(f"Unknown ids {sorted(unknown)}: choose from {[c.env_id for c in CASES]}")
+    print("| id | env steps/s | raw physics steps/s | env / raw time per step |")
+    print("|---|---:|---:|---:|")
+    for case in cases:
+        r = measure(case, args.steps, args.rounds)
+        print(f"| {case.env_id} | {r['env_sps']:,.0f} | {r['raw_sps']:,.0f} | {r['ratio']:.2f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
