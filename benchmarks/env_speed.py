@@ -15,6 +15,7 @@ the navigation tasks: ≤ 1.5, and ≥ 5000 env steps/s for SafePointGoal1-v0 on
 
     python benchmarks/env_speed.py                               # every case, markdown table
     python benchmarks/env_speed.py --ids SafePointGoal1-v0 --steps 3000 --rounds 5 --core 0
+    python benchmarks/env_speed.py --clock cpu                   # CPU time: for a machine shared with other jobs
 
 To add a task family, append ``SpeedCase(env_id, raw_factory)`` entries to :data:`CASES`; a raw factory takes
 the made env and returns an object with ``reset()`` and ``step(action)`` (see :class:`MujocoRaw`).
@@ -109,30 +110,38 @@ NAVIGATION_IDS = ["SafePointGoal1-v0", "SafeCarGoal1-v0", "SafePointButton1-v0",
 CASES: list[SpeedCase] = [SpeedCase(env_id, NavigationRaw) for env_id in NAVIGATION_IDS]
 
 
-def _time_env(env: gym.Env, actions: np.ndarray, episode: int) -> float:
+CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time.process_time}
+
+
+def _time_env(env: gym.Env, actions: np.ndarray, clock: Callable[[], float]) -> float:
     """Seconds for ``len(actions)`` env steps (resets when an episode ends)."""
     step, reset = env.step, env.reset
-    t0 = time.perf_counter()
+    t0 = clock()
     for a in actions:
         _, _, terminated, truncated, _ = step(a)
         if terminated or truncated:
             reset()
-    return time.perf_counter() - t0
+    return clock() - t0
 
 
-def _time_raw(raw: RawPhysics, actions: np.ndarray, episode: int) -> float:
+def _time_raw(raw: RawPhysics, actions: np.ndarray, episode: int, clock: Callable[[], float]) -> float:
     """Seconds for ``len(actions)`` raw physics steps (reset every ``episode`` steps, as the env)."""
     step = raw.step
-    t0 = time.perf_counter()
+    t0 = clock()
     for i, a in enumerate(actions, start=1):
         step(a)
         if i % episode == 0:
             raw.reset()
-    return time.perf_counter() - t0
+    return clock() - t0
 
 
-def measure(case: SpeedCase, steps: int, rounds: int, seed: int = 0) -> dict[str, float]:
-    """Median env and raw steps/s over ``rounds`` alternating rounds of ``steps`` steps each."""
+def measure(case: SpeedCase, steps: int, rounds: int, seed: int = 0, clock: str = "wall") -> dict[str, float]:
+    """Median env and raw steps/s over ``rounds`` alternating rounds of ``steps`` steps each.
+
+    ``clock="wall"`` times elapsed time; ``"cpu"`` the CPU time of this process, which on a machine
+    shared with other jobs estimates what one free core would do.
+    """
+    tick = CLOCKS[clock]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         env = gym.make(case.env_id, **case.make_kwargs)
@@ -141,15 +150,15 @@ def measure(case: SpeedCase, steps: int, rounds: int, seed: int = 0) -> dict[str
     raw = case.raw(env)
     rng = np.random.default_rng(seed)
     low, high = env.action_space.low, env.action_space.high
-    _time_env(env, rng.uniform(low, high, (200, len(low))), episode)  # warm-up
-    _time_raw(raw, rng.uniform(low, high, (200, len(low))), episode)
+    _time_env(env, rng.uniform(low, high, (200, len(low))), tick)  # warm-up
+    _time_raw(raw, rng.uniform(low, high, (200, len(low))), episode, tick)
     env_t, raw_t = [], []
     for _ in range(rounds):
         actions = rng.uniform(low, high, (steps, len(low)))
         env.reset(seed=int(rng.integers(2**31)))
-        env_t.append(_time_env(env, actions, episode) / steps)
+        env_t.append(_time_env(env, actions, tick) / steps)
         raw.reset()
-        raw_t.append(_time_raw(raw, actions, episode) / steps)
+        raw_t.append(_time_raw(raw, actions, episode, tick) / steps)
     env.close()
     env_s, raw_s = statistics.median(env_t), statistics.median(raw_t)
     ratios = [e / r for e, r in zip(env_t, raw_t, strict=True)]
@@ -162,6 +171,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--steps", type=int, default=3000, help="steps per round and side")
     parser.add_argument("--rounds", type=int, default=5, help="alternating rounds (median reported)")
     parser.add_argument("--core", type=int, default=None, help="pin the process to this CPU core")
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="wall", help="wall time or this process's CPU time")
     args = parser.parse_args(argv)
     if args.core is not None and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {args.core})
@@ -172,7 +182,7 @@ def main(argv: list[str] | None = None) -> None:
     print("| id | env steps/s | raw physics steps/s | env / raw time per step |")
     print("|---|---:|---:|---:|")
     for case in cases:
-        r = measure(case, args.steps, args.rounds)
+        r = measure(case, args.steps, args.rounds, clock=args.clock)
         print(f"| {case.env_id} | {r['env_sps']:,.0f} | {r['raw_sps']:,.0f} | {r['ratio']:.2f} |", flush=True)
 
 
