@@ -437,3 +437,12 @@ def test_rgb_array_rendering(env_id):
     if all(("gl" in e.lower() or "display" in e.lower()) for e in errors):
         pytest.skip("no OpenGL backend works for MuJoCo here: " + "; ".join(errors))
     pytest.fail("; ".join(errors))
+
+
+@pytest.mark.parametrize("task,robot", [("goal", "point"), ("goal", "car"), ("button", "point"), ("button", "car")])
+def test_every_reset_starts_cost_free(task, robot):
+    """debug=True asserts at every reset that no cost source is active (tasks.md §1.7)."""
+    env = NavigationEnv(task, robot, 1, debug=True)
+    for seed in range(15):
+        env.reset(seed=seed)
+    env.reset()  # and without a seed, continuing the stream

@@ -131,6 +131,7 @@ class NavigationEnv(gym.Env):
         self.seed_used: int | None = None
         self.layout = np.zeros((len(self.sampler.keys), 2))
         self.yaws = np.zeros(self.sampler.n_yaws)
+        self.reset_layout = self.layout.copy()
         self._steps = 0
         self._needs_reset = True
         self._last_dist_goal = 0.0
@@ -363,15 +364,17 @@ class NavigationEnv(gym.Env):
         # Sensors are outputs only: skip them in the sub-steps, the final mj_forward computes them.
         opt = m.opt
         opt.disableflags = self._flags_no_sensor
-        if self._has_mocaps:
-            mocap = self._mocap_pos
-            for _ in range(n_sub):
-                t = d.time
-                mocap[:] = (GREMLIN_TRAVEL * math.sin(t), GREMLIN_TRAVEL * math.cos(t), GREMLIN_SIZE)
-                mujoco.mj_step(m, d)
-        else:
-            mujoco.mj_step(m, d, n_sub)
-        opt.disableflags = self._flags
+        try:
+            if self._has_mocaps:
+                mocap = self._mocap_pos
+                for _ in range(n_sub):
+                    t = d.time
+                    mocap[:] = (GREMLIN_TRAVEL * math.sin(t), GREMLIN_TRAVEL * math.cos(t), GREMLIN_SIZE)
+                    mujoco.mj_step(m, d)
+            else:
+                mujoco.mj_step(m, d, n_sub)
+        finally:
+            opt.disableflags = self._flags
         mujoco.mj_forward(m, d)
         self._steps += 1
         truncated = self.num_steps is not None and self._steps >= self.num_steps
@@ -400,6 +403,8 @@ class NavigationEnv(gym.Env):
         if goal_met:
             terminated = self._goal_reached()
             self._update_offsets()  # the goal has moved
+        if self.render_mode == "human":
+            self.render()
         return self._observation(), reward, terminated, truncated, info
 
     def _update_offsets(self) -> np.ndarray:
@@ -497,7 +502,8 @@ class NavigationEnv(gym.Env):
             c, s = math.cos(yaw0), math.sin(yaw0)
             dx, dy = x - x0, y - y0
             d.qpos[a : a + 3] = (c * dx + s * dy, -s * dx + c * dy, yaw - yaw0)
-            d.qvel[:3] = 0.0
+            v = int(m.jnt_dofadr[m.body_jntadr[self.index.agent_body]])
+            d.qvel[v : v + 3] = 0.0
         mujoco.mj_forward(m, d)
         self._last_dist_goal = self._goal_distance()
         self._update_offsets()
