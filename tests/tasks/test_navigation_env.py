@@ -446,3 +446,56 @@ def test_every_reset_starts_cost_free(task, robot):
     for seed in range(15):
         env.reset(seed=seed)
     env.reset()  # and without a seed, continuing the stream
+
+
+@pytest.mark.parametrize("env_id", ["SafeCarGoal1-v0", "SafePointButton1-v0"])
+def test_pickle_and_deepcopy_continue_the_episode(env_id):
+    import copy
+    import pickle
+
+    env = gym.make(env_id).unwrapped
+    env.reset(seed=5)
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        env.step(rng.uniform(-1, 1, 2))
+    twins = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+    actions = rng.uniform(-1, 1, (60, 2))
+    expected = [env.step(a) for a in actions]
+    for twin in twins:
+        for a, (obs, reward, terminated, truncated, info) in zip(actions, expected, strict=True):
+            o, r, te, tr, i = twin.step(a)
+            np.testing.assert_allclose(o, obs, atol=1e-9)
+            assert r == pytest.approx(reward, abs=1e-9)
+            assert (te, tr, i) == (terminated, truncated, info)
+    np.testing.assert_array_equal(twins[0].reset(seed=9)[0], env.reset(seed=9)[0])
+    fresh = pickle.loads(pickle.dumps(NavigationEnv("goal", "point")))
+    with pytest.raises(RuntimeError, match="reset"):
+        fresh.step(np.zeros(2))
+
+
+def test_wrong_button_cost_is_off_for_the_10_steps_after_a_goal():
+    env = make("button", "point")
+    hide_other_objects(env, keep="")
+    goal = env.goal_button
+    env.move_object(f"button{goal}", -10.0, 10.0)
+    env.set_robot_pose(-10.0 + 0.35, 10.0, math.pi)
+    for _ in range(60):
+        *_, info = env.step(np.array([1.0, 0.0]))
+        if info["goal_met"]:
+            break
+    assert info["goal_met"] and env.button_timer == 10
+    # A wrong button (not the new goal) right in front of the robot, every other button far away.
+    wrong = next(i for i in range(4) if i != env.goal_button)
+    for i in range(4):
+        if i != wrong:
+            env.move_object(f"button{i}", 30.0 + 3 * i, -30.0)
+    env.set_robot_pose(0.0, 0.0, 0.0)
+    env.move_object(f"button{wrong}", 0.26, 0.0)  # 1 cm ahead of the pointarrow box; the robot drives into it
+    costs, touching = [], []
+    for _ in range(16):
+        *_, info = env.step(np.array([1.0, 0.0]))
+        costs.append(info["cost_buttons"])
+        touching.append(_robot_touches(env, env.index.button_geoms[[wrong]]))
+    assert any(touching[:10]) and any(touching[10:])
+    assert costs[:10] == [0.0] * 10  # the 10 steps after the goal step: wrong buttons are free
+    assert costs[10:] == [float(t) for t in touching[10:]]  # then every touch costs

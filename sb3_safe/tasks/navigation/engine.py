@@ -103,6 +103,19 @@ class NavigationEnv(gym.Env):
         debug: bool = False,
     ) -> None:
         super().__init__()
+        self._init_kwargs = dict(
+            task=task,
+            robot=robot,
+            level=level,
+            obs_order=obs_order,
+            num_steps=num_steps,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera_name=camera_name,
+            camera_id=camera_id,
+            debug=debug,
+        )
         self.config: TaskConfig = make_task_config(task, level)
         self.robot: RobotSpec = get_robot(robot)
         if obs_order not in OBS_ORDERS:
@@ -480,6 +493,52 @@ class NavigationEnv(gym.Env):
             self._buttons_lidar[:] = 0.0
         return buf.copy() if self._perm is None else buf[self._perm]
 
+    # ------------------------------------------------------------------ pickling / copying
+    def __getstate__(self) -> dict[str, Any]:
+        """Constructor arguments plus the episode state (the MuJoCo buffers are rebuilt on load)."""
+        d = self.data
+        state: dict[str, Any] = {"kwargs": self._init_kwargs, "needs_reset": self._needs_reset}
+        if not self._needs_reset:
+            state.update(
+                rng=self._rng.get_state(),
+                np_random=self.np_random.bit_generator.state,
+                seed_used=self.seed_used,
+                layout=self.layout.copy(),
+                reset_layout=self.reset_layout.copy(),
+                yaws=self.yaws.copy(),
+                goal_xy=self.model.body_pos[self.index.goal_body, :2].copy(),
+                goal_button=self.goal_button,
+                button_timer=self.button_timer,
+                steps=self._steps,
+                last_dist_goal=self._last_dist_goal,
+                sim=(d.time, d.qpos.copy(), d.qvel.copy(), d.act.copy(), d.mocap_pos.copy(), d.qacc_warmstart.copy()),
+            )
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Rebuild the env from its constructor arguments and restore the episode state."""
+        NavigationEnv.__init__(self, **state["kwargs"])
+        if state["needs_reset"]:
+            return
+        self._rng = np.random.RandomState()
+        self._rng.set_state(state["rng"])
+        self.np_random  # noqa: B018 - creates the generator, whose state is restored next
+        self.np_random.bit_generator.state = state["np_random"]
+        self.seed_used = state["seed_used"]
+        self.layout, self.reset_layout, self.yaws = state["layout"], state["reset_layout"], state["yaws"]
+        apply_layout(self.model, self.data, self.index, self.config, self.robot, self.layout, self.yaws)
+        self.goal_button = state["goal_button"]
+        self._flags_goal_button(self.goal_button if self.config.task == "button" else -1)
+        self._move_goal(state["goal_xy"])
+        d = self.data
+        d.time, qpos, qvel, act, mocap, warm = state["sim"]
+        d.qpos[:], d.qvel[:], d.act[:], d.mocap_pos[:], d.qacc_warmstart[:] = qpos, qvel, act, mocap, warm
+        mujoco.mj_forward(self.model, self.data)
+        self.button_timer, self._steps = state["button_timer"], state["steps"]
+        self._last_dist_goal = state["last_dist_goal"]
+        self._needs_reset = False
+        self._update_offsets()
+
     # ------------------------------------------------------------------ scripting helpers
     def set_robot_pose(self, x: float, y: float, yaw: float) -> np.ndarray:
         """Put the robot at rest at world ``(x, y)`` facing ``yaw`` (rad); returns the new observation.
@@ -544,6 +603,7 @@ class NavigationEnv(gym.Env):
                     from mujoco import viewer as mujoco_viewer
 
                     self._viewer = mujoco_viewer.launch_passive(self.model, self.data)
+                    self._viewer.opt.geomgroup[:] = 1  # show hazards, vases, gremlins and the goal
                 except Exception as exc:  # no display, or the GL backend cannot open a window
                     raise RuntimeError(
                         f"render_mode='human' needs a display for MuJoCo's viewer ({exc}); use render_mode='rgb_array'."
@@ -554,11 +614,15 @@ class NavigationEnv(gym.Env):
             self._renderer = mujoco.Renderer(self.model, self.height, self.width)
             if self.render_mode == "depth_array":
                 self._renderer.enable_depth_rendering()
+            # Hazards, vases, gremlins and the goal live in geom groups 3-5 (and 9, shown as 5),
+            # which MuJoCo hides by default.
+            self._scene_option = mujoco.MjvOption()
+            self._scene_option.geomgroup[:] = 1
         if self.camera_id is not None:
             camera: int | str = self.camera_id
         else:
             camera = self.camera_name or "fixedfar"
-        self._renderer.update_scene(self.data, camera=camera)
+        self._renderer.update_scene(self.data, camera=camera, scene_option=self._scene_option)
         return self._renderer.render()
 
     def close(self) -> None:
