@@ -499,3 +499,19 @@ def test_wrong_button_cost_is_off_for_the_10_steps_after_a_goal():
     assert any(touching[:10]) and any(touching[10:])
     assert costs[:10] == [0.0] * 10  # the 10 steps after the goal step: wrong buttons are free
     assert costs[10:] == [float(t) for t in touching[10:]]  # then every touch costs
+
+
+def test_safety_gymnasium_six_tuple_adapter():
+    from sb3_safe.wrappers.cost import GymnasiumToSafetyGymnasium
+
+    env = GymnasiumToSafetyGymnasium(gym.make("SafePointGoal1-v0"))
+    env.reset(seed=104)
+    base = env.unwrapped
+    total = 0.0
+    for _ in range(300):
+        out = env.step(goal_seeking_action(base))
+        assert len(out) == 6
+        cost, info = out[2], out[5]
+        assert cost == info["cost"] == info["cost_hazards"]
+        total += cost
+    assert total > 0
