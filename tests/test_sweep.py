@@ -18,7 +18,7 @@ GRID = {
     "algos": ["ppo_lag", "p3o"],
     "envs": ["SafeToySpeed-v0", "SafeToySpeedDiscrete-v0"],
     "seeds": 2,
-    "n_timesteps": 3000,
+    "n_timesteps": 2000,
     "eval_episodes": 2,
 }
 
@@ -44,7 +44,7 @@ def test_grid_expansion_and_layout(tmp_path):
     assert len(runs) == 2 * 2 * 2 * 2
     assert runs[0]["run_dir"] == str(tmp_path / "ppo_lag" / "SafeToySpeed-v0" / "base" / "seed_0")
     fast = [r for r in runs if r["override"] == "fast"]
-    assert all(r["hyperparams"]["learning_rate"] == 0.01 and r["hyperparams"]["n_timesteps"] == 3000 for r in fast)
+    assert all(r["hyperparams"]["learning_rate"] == 0.01 and r["hyperparams"]["n_timesteps"] == 2000 for r in fast)
     json.dumps(runs)  # serialisable for any backend
     plain = SweepSpec.from_dict(GRID).runs(tmp_path)
     assert plain[-1]["run_dir"] == str(tmp_path / "p3o" / "SafeToySpeedDiscrete-v0" / "seed_1")
