@@ -24,6 +24,7 @@ SafeToySpeed-v0: &toy
   learning_rate: 0.003
   target_kl: null
   cost_limit: 25.0
+  kappa: 1.0  # kappa 20 is too strong on the toy: the policy runs backwards (return -100)
   policy_kwargs: "dict(net_arch=[32])"
 
 SafeToySpeedDict-v0:
