@@ -110,3 +110,18 @@ def test_ep_cost_mean_equals_true_episode_sums():
     model.learn(12, callback=callback)
     assert list(model.ep_cost_buffer) == [1.75] * 4
     assert np.concatenate(callback.seen).sum() == pytest.approx(7.0)
+
+
+def test_batched_cost_values_equal_per_step_values():
+    """The rollout's cost values, computed in one batched pass, equal the cost head evaluated at each step."""
+    model = PPOLag("MultiInputPolicy", "SafeToySpeedDict-v0", n_steps=37, batch_size=37, seed=0)
+    _, callback = model._setup_learn(37, None)
+    callback.on_training_start(locals(), globals())
+    model.collect_rollouts(model.env, callback, model.rollout_buffer, 37)
+    buf = model.rollout_buffer
+    for t in (0, 17, 36):
+        obs = {key: th.as_tensor(value[t]) for key, value in buf.observations.items()}
+        with th.no_grad():
+            _, _, cost_value, _ = model.policy.forward_with_cost(obs)
+        assert buf.cost_values[t, 0] == pytest.approx(cost_value.item(), abs=1e-6)
+    assert np.unique(buf.cost_values).size > 1

@@ -127,11 +127,15 @@ class _CostBufferMixin:
         self.cost_returns = np.zeros(shape, dtype=np.float32)
         super().reset()  # type: ignore[misc]
 
-    def add(self, *args, cost: np.ndarray, cost_value: th.Tensor, raw_cost: np.ndarray | None = None, **kwargs) -> None:
-        """SB3's ``add`` plus the keyword-only ``cost`` (bootstrapped) and ``cost_value`` (and ``raw_cost``)."""
+    def add(
+        self, *args, cost: np.ndarray, cost_value: th.Tensor | None = None, raw_cost: np.ndarray | None = None, **kwargs
+    ) -> None:
+        """SB3's ``add`` plus the keyword-only ``cost`` (after the timeout bootstrap), ``raw_cost`` (as the env
+        gave it) and ``cost_value`` (may be left out and filled for the whole rollout afterwards)."""
         self.costs[self.pos] = cost
         self.raw_costs[self.pos] = cost if raw_cost is None else raw_cost
-        self.cost_values[self.pos] = cost_value.detach().cpu().numpy().flatten()
+        if cost_value is not None:
+            self.cost_values[self.pos] = cost_value.detach().cpu().numpy().flatten()
         super().add(*args, **kwargs)  # type: ignore[misc]
 
     def compute_cost_returns_and_advantage(self, last_cost_values: th.Tensor, dones: np.ndarray) -> None:

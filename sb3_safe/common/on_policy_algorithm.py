@@ -275,7 +275,9 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
 
             with th.no_grad():
                 obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
-                actions, values, cost_values, log_probs = self.policy.forward_with_cost(obs_tensor)
+                # SB3's forward: the cost values of the rollout's observations are computed afterwards in
+                # one batched pass (`_fill_cost_values`), which halves the cost head's share of the step time.
+                actions, values, log_probs = self.policy(obs_tensor)
             actions = actions.cpu().numpy()
 
             clipped_actions = actions
@@ -335,7 +337,6 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
                 values,
                 log_probs,
                 cost=buffer_costs,
-                cost_value=cost_values,
                 raw_cost=costs,
             )
             self._last_obs = new_obs  # type: ignore[assignment]
@@ -343,6 +344,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
 
         with th.no_grad():
             values, cost_values = self.policy.predict_values_with_cost(obs_as_tensor(new_obs, self.device))  # type: ignore[arg-type]
+        self._fill_cost_values(rollout_buffer)
 
         rollout_buffer.compute_returns_and_advantage(last_values=values, dones=dones)
         rollout_buffer.compute_cost_returns_and_advantage(last_cost_values=cost_values, dones=dones)
@@ -351,6 +353,32 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         callback.update_locals(locals())
         callback.on_rollout_end()
         return True
+
+    def _fill_cost_values(self, rollout_buffer: CostRolloutBuffer | CostDictRolloutBuffer, chunk: int = 4096) -> None:
+        """``V_c`` of every observation of the rollout, batched (the policy does not change during a rollout).
+
+        Identical to evaluating the cost head at each step (sb3-integration §6 step 2 does that) but one
+        forward pass per ``chunk`` observations instead of one per step; the chunks bound the memory of
+        image observations.
+        """
+        observations = rollout_buffer.observations
+        n = rollout_buffer.buffer_size * rollout_buffer.n_envs
+        flat: Any
+        if isinstance(observations, dict):
+            flat = {key: obs.reshape(n, *obs.shape[2:]) for key, obs in observations.items()}
+        else:
+            flat = observations.reshape(n, *observations.shape[2:])
+        out = np.empty(n, dtype=np.float32)
+        with th.no_grad():
+            for start in range(0, n, chunk):
+                if isinstance(flat, dict):
+                    batch = {key: obs[start : start + chunk] for key, obs in flat.items()}
+                else:
+                    batch = flat[start : start + chunk]
+                out[start : start + chunk] = (
+                    self.policy.predict_cost_values(obs_as_tensor(batch, self.device)).cpu().numpy().ravel()
+                )  # type: ignore[arg-type]
+        rollout_buffer.cost_values = out.reshape(rollout_buffer.buffer_size, rollout_buffer.n_envs)
 
     # ------------------------------------------------------------------------------------------
     # The episode-cost estimate J_c (algorithms.md §1.4)
