@@ -309,7 +309,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         # rl-zoo3 parses these flags itself (every zoo flag works unchanged)
         try:
             return int(_run_zoo(argv[0], argv[1:]))
-        except (ImportError, FileNotFoundError, ValueError) as error:
+        except (ImportError, FileNotFoundError, ValueError, AssertionError) as error:
+            # rl-zoo3 reports bad paths with assertions ("The logs/p3o folder was not found")
             print(f"sb3-safe {argv[0]}: error: {error}", file=sys.stderr)
             return 1
     parser = build_parser()

@@ -140,3 +140,30 @@ def test_ray_backend(tmp_path):
     summary = pd.read_csv(out / "summary.csv")
     assert len(summary) == 8 and (summary["status"] == "done").all()
     assert len(pd.read_csv(out / "summary_aggregated.csv")) == 4
+
+
+def test_main_job_run_command(tmp_path, capsys):
+    """`sb3-safe run` (make run): P2BPO when exported, progress bar, return and cost vs the limit, the curve PNG."""
+    from sb3_safe.cli import main
+    from sb3_safe.zoo import ALGOS
+
+    algo = "p2bpo" if "p2bpo" in ALGOS else "ppo_lag"
+    assert main(["run", "-n", "2000", "--out", str(tmp_path), "--eval-episodes", "2"]) == 0
+    output = capsys.readouterr()
+    assert "on SafeToySpeed-v0 after 2000 steps" in output.out
+    assert "vs limit 25:" in output.out and ("satisfied" in output.out or "VIOLATED" in output.out)
+    run = tmp_path / algo / "SafeToySpeed-v0" / "seed_0"
+    assert (run / "SafeToySpeed-v0.png").stat().st_size > 10_000 and (run / "model.zip").is_file()
+    assert read_result(run)["n_timesteps"] == 2000
+
+
+def test_sweep_dry_run_lists_runs(tmp_path, capsys):
+    from sb3_safe.cli import main
+
+    grid = _write_grid(tmp_path / "grid.yml")
+    assert main(["sweep", str(grid), "--dry-run", "--out", str(tmp_path / "out")]) == 0
+    listed = [line for line in capsys.readouterr().out.splitlines() if "seed_" in line]
+    assert len(listed) == 8 and not (tmp_path / "out").exists()
+    (tmp_path / "typo.yml").write_text("algos: [ppo_lag]\nenvs: [SafeToySpeed-v0]\nseed: [0]\n")
+    assert main(["sweep", str(tmp_path / "typo.yml")]) == 1
+    assert "unknown key 'seed'. Did you mean 'seeds'" in capsys.readouterr().err

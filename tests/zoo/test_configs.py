@@ -120,3 +120,18 @@ def test_importing_sb3_safe_imports_no_zoo_ray_optuna():
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
+
+
+def test_missing_optional_extras_say_how_to_install(monkeypatch):
+    import sys
+
+    from sb3_safe.sweep.ray_backend import import_ray
+    from sb3_safe.zoo import register_zoo_algos
+
+    monkeypatch.setitem(sys.modules, "ray", None)  # makes `import ray` fail as if it were not installed
+    with pytest.raises(ImportError, match=r"pip install 'sb3-safe\[ray\]'"):
+        import_ray()
+    monkeypatch.setitem(sys.modules, "rl_zoo3", None)
+    monkeypatch.setitem(sys.modules, "rl_zoo3.hyperparams_opt", None)
+    with pytest.raises(ImportError, match=r"pip install 'sb3-safe\[zoo\]'"):
+        register_zoo_algos()
