@@ -135,3 +135,22 @@ def test_missing_optional_extras_say_how_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "rl_zoo3.hyperparams_opt", None)
     with pytest.raises(ImportError, match=r"pip install 'sb3-safe\[zoo\]'"):
         register_zoo_algos()
+
+
+class _FirstChoiceTrial:
+    """Stands in for an optuna trial: the first category, the lower bound of floats."""
+
+    def suggest_categorical(self, name, choices):
+        return choices[-1]
+
+    def suggest_float(self, name, low, high, log=False):
+        return low
+
+
+@pytest.mark.parametrize("algo", list(SAFE_ALGO_CLASS_NAMES))
+def test_optuna_samplers_give_valid_hyperparameters(algo):
+    from sb3_safe.zoo.hyperparams_opt import SAFE_SAMPLERS, convert_safe_params
+
+    sampled = SAFE_SAMPLERS[algo](_FirstChoiceTrial(), 1, 1, {})
+    assert sampled["batch_size"] <= sampled["n_steps"]  # clipped to the rollout size with one env
+    validate_hyperparams(algo, {**BASE, **convert_safe_params(sampled)}, f"sampler of {algo}")
