@@ -14,6 +14,16 @@ pytest.importorskip("rl_zoo3", reason="rl-zoo3 is not installed (pip install 'sb
 from tests.zoo.helpers import REPO
 
 
+def _setuptools_builds_wheels() -> bool:
+    from importlib import metadata
+
+    try:
+        version = tuple(int(part) for part in metadata.version("setuptools").split(".")[:2])
+    except (metadata.PackageNotFoundError, ValueError):
+        return False
+    return version >= (70, 1)
+
+
 @pytest.mark.slow
 def test_wheel_ships_configs_and_trains(tmp_path):
     # build from a copy so the work tree gets no build/ or egg-info
@@ -23,9 +33,13 @@ def test_wheel_ships_configs_and_trains(tmp_path):
         shutil.copy(REPO / name, source / name)
     shutil.copytree(REPO / "sb3_safe", source / "sb3_safe", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     pip = [sys.executable, "-m", "pip"]
+    # offline and fast with this venv's setuptools when it can build wheels itself (>= 70.1 has bdist_wheel built in);
+    # otherwise pip's isolated build fetches the build requirements of pyproject.toml
+    isolation = [] if _setuptools_builds_wheels() else ["--use-pep517"]
+    no_isolation = ["--no-build-isolation"] if not isolation else []
     build = subprocess.run(
-        [*pip, "wheel", str(source), "--no-deps", "--no-build-isolation", "-w", str(tmp_path / "dist"), "-q"],
-        capture_output=True, text=True, timeout=180,
+        [*pip, "wheel", str(source), "--no-deps", *no_isolation, *isolation, "-w", str(tmp_path / "dist"), "-q"],
+        capture_output=True, text=True, timeout=300,
     )
     assert build.returncode == 0, build.stdout + build.stderr
     (wheel,) = (tmp_path / "dist").glob("sb3_safe-*.whl")
