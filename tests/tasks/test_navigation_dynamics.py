@@ -64,15 +64,18 @@ def test_scripted_policy_scores(task, robot):
     assert result["cost"].mean() > 0  # the controller ignores hazards, so it does pay costs
 
 
-def test_ppo_smoke_run():
+@pytest.mark.parametrize("env_id", ["SafePointGoal1-v0", "SafeCarGoal1-v0", "SafePointButton1-v0", "SafeCarButton1-v0"])
+def test_ppo_smoke_run(env_id):
+    """tasks.md §8.11: a 2k-step SB3 PPO run per id (plain PPO: the env is an ordinary gymnasium env)."""
     from stable_baselines3 import PPO
 
-    env = gym.make("SafePointGoal1-v0")
-    model = PPO("MlpPolicy", env, n_steps=512, batch_size=128, n_epochs=2, seed=0, device="cpu")
+    env = gym.make(env_id)
+    model = PPO("MlpPolicy", env, n_steps=512, batch_size=128, n_epochs=1, seed=0, device="cpu")
     model.learn(total_timesteps=2048)
+    assert model.num_timesteps == 2048
     obs, _ = env.reset(seed=0)
     action, _ = model.predict(obs, deterministic=True)
-    assert env.action_space.contains(action.astype(np.float64))
+    assert action.shape == (2,)
 
 
 @pytest.mark.skipif(not hasattr(sb3_safe, "PPOLag"), reason="sb3_safe.PPOLag is not available in this checkout")

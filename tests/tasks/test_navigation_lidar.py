@@ -100,9 +100,13 @@ def test_matches_loop_reference_on_random_scenes():
 
 def test_writes_into_given_buffer():
     lidar = PseudoLidar([2])
+    rel = object_offsets(np.stack([at(10, 1.0), at(200, 2.0)]), AGENT)
+    expected = lidar(rel, np.eye(3)).copy()
     out = np.full((1, 16), 7.0)
-    res = lidar(object_offsets(np.stack([at(10, 1.0), at(200, 2.0)]), AGENT), np.eye(3), out=out)
-    assert res is out and np.all(out <= 1)
+    assert lidar(rel, np.eye(3), out=out) is out
+    np.testing.assert_array_equal(out, expected)
+    with pytest.raises(ValueError, match="C-contiguous"):
+        lidar(rel, np.eye(3), out=np.zeros((16, 2))[:, 0])
 
 
 def test_bad_configuration():
