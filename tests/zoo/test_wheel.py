@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("rl_zoo3", reason="rl-zoo3 is not installed (pip install 'sb3-safe[zoo]')")
 
-from tests.zoo.helpers import REPO
+from .helpers import REPO
 
 
 def _setuptools_builds_wheels() -> bool:

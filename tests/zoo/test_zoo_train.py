@@ -16,7 +16,7 @@ pytest.importorskip("rl_zoo3", reason="rl-zoo3 is not installed (pip install 'sb
 
 from sb3_safe.wrappers.step_limit import MARATHON_ENTRY_POINT
 from sb3_safe.zoo import ALGOS, safe_algos
-from tests.zoo.helpers import cli
+from .helpers import cli
 
 ENV = "SafeToySpeed-v0"
 MARATHON_ENV = "MarathonToy-v0"
