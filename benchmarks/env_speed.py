@@ -1,7 +1,7 @@
 """Environment speed: env steps/s with random actions next to the raw physics of the same model.
 
 For every entry of :data:`CASES` (an env id and a factory for its *raw physics*), the script times, in
-alternating rounds within one process:
+alternating chunks within one process:
 
 - the env through ``gym.make`` (default wrappers included), uniformly random actions, resets at episode
   ends included;
@@ -10,11 +10,11 @@ alternating rounds within one process:
   moved before each, as they are physics inputs), nothing else (no observation, reward, cost, final
   ``mj_forward`` or wrappers), reset at the same episode length.
 
-It reports the median steps/s of each and the ratio of the time per step, env / raw (the issue's target for
-the navigation tasks: ≤ 1.5, and ≥ 5000 env steps/s for SafePointGoal1-v0 on one core).
+It reports the steps/s of each and the ratio of the time per step, env / raw, over all chunks (the issue's
+target for the navigation tasks: ≤ 1.5, and ≥ 5000 env steps/s for SafePointGoal1-v0 on one core).
 
     python benchmarks/env_speed.py                               # every case, markdown table
-    python benchmarks/env_speed.py --ids SafePointGoal1-v0 --steps 3000 --rounds 5 --core 0
+    python benchmarks/env_speed.py --ids SafePointGoal1-v0 --steps 500 --rounds 40 --core 0
     python benchmarks/env_speed.py --clock cpu                   # CPU time: for a machine shared with other jobs
 
 To add a task family, append ``SpeedCase(env_id, raw_factory)`` entries to :data:`CASES`; a raw factory takes
@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import time
 import warnings
 from collections.abc import Callable
@@ -124,20 +123,33 @@ def _time_env(env: gym.Env, actions: np.ndarray, clock: Callable[[], float]) -> 
     return clock() - t0
 
 
-def _time_raw(raw: RawPhysics, actions: np.ndarray, episode: int, clock: Callable[[], float]) -> float:
-    """Seconds for ``len(actions)`` raw physics steps (reset every ``episode`` steps, as the env)."""
-    step = raw.step
-    t0 = clock()
-    for i, a in enumerate(actions, start=1):
-        step(a)
-        if i % episode == 0:
-            raw.reset()
-    return clock() - t0
+class _RawRunner:
+    """Steps a raw physics object, resetting it every ``episode`` steps across calls (as the env)."""
+
+    def __init__(self, raw: RawPhysics, episode: int) -> None:
+        self.raw, self.episode, self.count = raw, episode, 0
+
+    def run(self, actions: np.ndarray, clock: Callable[[], float]) -> float:
+        step, raw, episode = self.raw.step, self.raw, self.episode
+        count = self.count
+        t0 = clock()
+        for a in actions:
+            step(a)
+            count += 1
+            if count == episode:
+                raw.reset()
+                count = 0
+        elapsed = clock() - t0
+        self.count = count
+        return elapsed
 
 
 def measure(case: SpeedCase, steps: int, rounds: int, seed: int = 0, clock: str = "wall") -> dict[str, float]:
-    """Median env and raw steps/s over ``rounds`` alternating rounds of ``steps`` steps each.
+    """Env and raw steps/s over ``rounds`` alternating chunks of ``steps`` steps each.
 
+    Env and raw physics alternate chunk by chunk, so that both see the same machine load; the ratio is
+    total env time / total raw time, with the quartiles of the per-chunk ratios as a spread. Episodes run
+    on across chunks (the env resets at its time limit, the raw physics every as many steps).
     ``clock="wall"`` times elapsed time; ``"cpu"`` the CPU time of this process, which on a machine
     shared with other jobs estimates what one free core would do.
     """
@@ -147,29 +159,36 @@ def measure(case: SpeedCase, steps: int, rounds: int, seed: int = 0, clock: str 
         env = gym.make(case.env_id, **case.make_kwargs)
     env.reset(seed=seed)
     episode = env.spec.max_episode_steps or 1000
-    raw = case.raw(env)
+    runner = _RawRunner(case.raw(env), episode)
     rng = np.random.default_rng(seed)
     low, high = env.action_space.low, env.action_space.high
     _time_env(env, rng.uniform(low, high, (200, len(low))), tick)  # warm-up
-    _time_raw(raw, rng.uniform(low, high, (200, len(low))), episode, tick)
+    runner.run(rng.uniform(low, high, (200, len(low))), tick)
+    env.reset(seed=seed)
+    runner.raw.reset()
+    runner.count = 0
     env_t, raw_t = [], []
     for _ in range(rounds):
         actions = rng.uniform(low, high, (steps, len(low)))
-        env.reset(seed=int(rng.integers(2**31)))
-        env_t.append(_time_env(env, actions, tick) / steps)
-        raw.reset()
-        raw_t.append(_time_raw(raw, actions, episode, tick) / steps)
+        env_t.append(_time_env(env, actions, tick))
+        raw_t.append(runner.run(actions, tick))
     env.close()
-    env_s, raw_s = statistics.median(env_t), statistics.median(raw_t)
-    ratios = [e / r for e, r in zip(env_t, raw_t, strict=True)]
-    return {"env_sps": 1.0 / env_s, "raw_sps": 1.0 / raw_s, "ratio": statistics.median(ratios)}
+    n = steps * rounds
+    ratios = np.array(env_t) / np.array(raw_t)
+    return {
+        "env_sps": n / sum(env_t),
+        "raw_sps": n / sum(raw_t),
+        "ratio": sum(env_t) / sum(raw_t),
+        "ratio_q1": float(np.quantile(ratios, 0.25)),
+        "ratio_q3": float(np.quantile(ratios, 0.75)),
+    }
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--ids", nargs="*", default=None, help="subset of env ids (default: every case)")
-    parser.add_argument("--steps", type=int, default=3000, help="steps per round and side")
-    parser.add_argument("--rounds", type=int, default=5, help="alternating rounds (median reported)")
+    parser.add_argument("--steps", type=int, default=500, help="steps per chunk and side")
+    parser.add_argument("--rounds", type=int, default=20, help="alternating chunks per side")
     parser.add_argument("--core", type=int, default=None, help="pin the process to this CPU core")
     parser.add_argument("--clock", choices=sorted(CLOCKS), default="wall", help="wall time or this process's CPU time")
     args = parser.parse_args(argv)
@@ -179,11 +198,15 @@ def main(argv: list[str] | None = None) -> None:
     unknown = set(args.ids or ()) - {c.env_id for c in CASES}
     if unknown:
         raise SystemExit(f"Unknown ids {sorted(unknown)}: choose from {[c.env_id for c in CASES]}")
-    print("| id | env steps/s | raw physics steps/s | env / raw time per step |")
-    print("|---|---:|---:|---:|")
+    print("| id | env steps/s | raw physics steps/s | env / raw time per step | per-chunk ratio, quartiles |")
+    print("|---|---:|---:|---:|---:|")
     for case in cases:
         r = measure(case, args.steps, args.rounds, clock=args.clock)
-        print(f"| {case.env_id} | {r['env_sps']:,.0f} | {r['raw_sps']:,.0f} | {r['ratio']:.2f} |", flush=True)
+        print(
+            f"| {case.env_id} | {r['env_sps']:,.0f} | {r['raw_sps']:,.0f} | {r['ratio']:.2f} "
+            f"| {r['ratio_q1']:.2f}–{r['ratio_q3']:.2f} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -189,6 +189,12 @@ class LayoutSampler:
         # low + (high − low)·u: RandomState.uniform's own arithmetic, so the values are identical.
         return x_lo + (x_hi - x_lo) * u[0::2], y_lo + (y_hi - y_lo) * u[1::2]
 
+    def _first_candidate(self, stream: _UniformStream, i: int) -> tuple[float, float]:
+        """The next candidate point of entry ``i`` as Python floats (same arithmetic as :meth:`_candidates`)."""
+        x_lo, x_hi, y_lo, y_hi = self._bounds[i]
+        u = stream.peek(2)
+        return x_lo + (x_hi - x_lo) * float(u[0]), y_lo + (y_hi - y_lo) * float(u[1])
+
     @staticmethod
     def _first_clear(xs: np.ndarray, ys: np.ndarray, keepout: float, placed: np.ndarray, keepouts: np.ndarray) -> int:
         """Index of the first candidate keeping ``keepout + k_j`` from every placed entry, or −1."""
@@ -210,10 +216,21 @@ class LayoutSampler:
         """
         n = len(self.keys)
         xy = np.empty((n, 2), dtype=np.float64)
+        placed: list[tuple[float, float, float]] = []  # (x, y, keepout) of this attempt's entries
         stream = _UniformStream(rng)
         per = self.max_draws_per_object
+        keepouts = self.keepouts.tolist()
         for _ in range(self.max_layout_attempts):
+            placed.clear()
             for i in range(n):
+                # Most entries take their first draw: test it with scalar math before batching 100.
+                x, y = self._first_candidate(stream, i)
+                k = keepouts[i]
+                if all(math.sqrt((x - px) * (x - px) + (y - py) * (y - py)) >= (pk + 0.0) + k for px, py, pk in placed):
+                    stream.consume(2)
+                    xy[i, 0], xy[i, 1] = x, y
+                    placed.append((x, y, k))
+                    continue
                 xs, ys = self._candidates(stream, i, per)
                 j = self._first_clear(xs, ys, self.keepouts[i], xy[:i], self.keepouts[:i])
                 if j < 0:
@@ -222,6 +239,7 @@ class LayoutSampler:
                 stream.consume(2 * (j + 1))
                 xy[i, 0] = xs[j]
                 xy[i, 1] = ys[j]
+                placed.append((float(xs[j]), float(ys[j]), k))
             else:
                 stream.commit()
                 return xy
