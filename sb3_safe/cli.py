@@ -146,7 +146,10 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         ),
     )
     parser.add_argument("grid", metavar="GRID.yml", help="the grid file (algos, envs, seeds, overrides, ...)")
-    parser.add_argument("--backend", choices=["local", "ray"], default="local", help="local processes (default) or Ray")
+    parser.add_argument(
+        "--backend", choices=["local", "ray", "serial"], default="local",
+        help="local worker processes (default), Ray, or serial (in this process, for debugging)",
+    )
     parser.add_argument("--workers", type=_positive_int, default=2, help="local worker processes (default 2)")
     parser.add_argument("--address", default=None, help="Ray cluster address, e.g. auto (default: start a local Ray)")
     parser.add_argument("--num-cpus", type=_positive_int, default=None, help="CPUs of a local Ray instance")

@@ -123,11 +123,14 @@ def test_failed_run_is_reported_and_others_go_on(tmp_path):
     )
     from sb3_safe.sweep import run_sweep
 
-    per_run, aggregated = run_sweep(spec, tmp_path, workers=1)
+    per_run, aggregated = run_sweep(spec, tmp_path, backend="serial")
     assert list(per_run["status"]) == ["failed", "done"]
     assert "no_such_key" in per_run["error"].iloc[0]
     assert "MissingCostError" in (Path(per_run["run_dir"].iloc[0]) / "error.txt").read_text()
     assert list(aggregated["override"]) == ["ok"]
+    # the same grid on the local worker pool: the finished run is skipped, the failed one fails again
+    per_run, _ = run_sweep(spec, tmp_path, workers=1)
+    assert list(per_run["status"]) == ["failed", "done"]
 
 
 def test_ray_backend(tmp_path):

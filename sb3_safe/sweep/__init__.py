@@ -14,10 +14,10 @@ from typing import Any
 
 import pandas as pd
 
-from sb3_safe.sweep.runner import read_result, run_local, run_one
+from sb3_safe.sweep.runner import read_result, run_local, run_one, run_serial
 from sb3_safe.sweep.spec import SweepSpec
 
-BACKENDS = ("local", "ray")
+BACKENDS = ("local", "ray", "serial")
 SUMMARY_COLUMNS = [
     "algo", "env", "override", "seed", "status", "final_return", "final_return_std", "final_cost", "final_cost_std",
     "cost_limit", "satisfied", "n_timesteps", "train_seconds", "error", "run_dir",
@@ -71,7 +71,7 @@ def run_sweep(
 
     :param spec: the grid
     :param out_dir: the sweep folder (None: ``spec.out``)
-    :param backend: ``"local"`` (spawned worker processes) or ``"ray"``
+    :param backend: ``"local"`` (spawned worker processes, default), ``"ray"``, or ``"serial"`` (in this process)
     :param workers: local worker processes
     :param address: Ray cluster address (None: a local Ray instance with ``num_cpus`` CPUs)
     :param num_cpus: CPUs of a local Ray instance
@@ -84,6 +84,8 @@ def run_sweep(
     specs = spec.runs(root)
     if backend == "local":
         rows = run_local(specs, workers=workers, on_result=on_result)
+    elif backend == "serial":
+        rows = run_serial(specs, on_result=on_result)
     else:
         from sb3_safe.sweep.ray_backend import run_ray
 
@@ -91,4 +93,4 @@ def run_sweep(
     return summarize(rows, root)
 
 
-__all__ = ["BACKENDS", "SweepSpec", "read_result", "run_local", "run_one", "run_sweep", "summarize"]
+__all__ = ["BACKENDS", "SweepSpec", "read_result", "run_local", "run_one", "run_serial", "run_sweep", "summarize"]

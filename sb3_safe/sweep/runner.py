@@ -157,6 +157,25 @@ def _worker_loop(conn: Connection) -> None:
             conn.send(("error", traceback.format_exc()))
 
 
+def run_serial(
+    specs: Sequence[dict[str, Any]], on_result: Callable[[dict[str, Any]], None] | None = None
+) -> list[dict[str, Any]]:
+    """Run ``specs`` one after the other in this process (debugging: no spawn; a hard crash ends the sweep).
+
+    A run that raises is reported as failed and the next one starts, as in the other backends.
+    """
+    rows = []
+    for spec in specs:
+        try:
+            row = run_one(spec)
+        except Exception:
+            row = failed_result(spec, "failed", traceback.format_exc())
+        rows.append(row)
+        if on_result is not None:
+            on_result(row)
+    return rows
+
+
 class _WorkerPool:
     """Long-lived spawned workers, each holding at most one run; a dead worker's run is reported as crashed."""
 
