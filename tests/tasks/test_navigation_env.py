@@ -515,3 +515,17 @@ def test_safety_gymnasium_six_tuple_adapter():
         assert cost == info["cost"] == info["cost_hazards"]
         total += cost
     assert total > 0
+
+
+def test_unstable_simulation_ends_the_episode_like_the_reference():
+    """A MuJoCo instability: reward −10, cost_exception 1, truncated; the next step needs a reset."""
+    env = make("goal", "point")
+    env.data.qvel[0] = np.nan  # MuJoCo flags the bad state and resets its data
+    obs, reward, terminated, truncated, info = env.step(np.zeros(2))
+    assert reward == -10.0 and truncated and not terminated
+    assert info["cost_exception"] == 1.0 and info["cost"] == 1.0
+    assert np.all(np.isfinite(obs))
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(2))
+    env.reset(seed=0)
+    assert env.step(np.zeros(2))[1] != -10.0

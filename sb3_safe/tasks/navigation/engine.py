@@ -176,7 +176,11 @@ class NavigationEnv(gym.Env):
         self._has_mocaps = m.nmocap > 0
         self._agent_pos = self._xpos[self.index.agent_body]
         self._agent_mat = self._xmat[self.index.agent_body].reshape(3, 3)  # a view: always current
-        self._bad_qacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
+        # MuJoCo counts unstable states (NaN/huge qpos, qvel, qacc) in these warnings and resets the data.
+        self._bad_warnings = tuple(
+            int(w)
+            for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+        )
         self._flags = int(m.opt.disableflags)
         self._flags_no_sensor = self._flags | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
         self._is_goal_task = self.config.task == "goal"
@@ -373,7 +377,9 @@ class NavigationEnv(gym.Env):
 
         m, d = self.model, self.data
         n_sub = self._rng.binomial(FRAME_SKIP, 1.0)  # always 10, but it consumes the stream
-        bad_before = self._warning_number[self._bad_qacc]
+        warn = self._warning_number
+        w0, w1, w2 = self._bad_warnings
+        bad_before = int(warn[w0]) + int(warn[w1]) + int(warn[w2])
         # Sensors are outputs only: skip them in the sub-steps, the final mj_forward computes them.
         opt = m.opt
         opt.disableflags = self._flags_no_sensor
@@ -391,7 +397,7 @@ class NavigationEnv(gym.Env):
         mujoco.mj_forward(m, d)
         self._steps += 1
         truncated = self.num_steps is not None and self._steps >= self.num_steps
-        if self._warning_number[self._bad_qacc] != bad_before:
+        if int(warn[w0]) + int(warn[w1]) + int(warn[w2]) != bad_before:
             return self._exception_step(truncated)
 
         dist = self._update_offsets()
