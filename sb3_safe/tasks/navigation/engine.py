@@ -13,7 +13,8 @@ goal handling, observation.
 Speed: the world is compiled once per env; a reset writes the new layout into the compiled model
 (:func:`.world.apply_layout`, checked to equal a fresh compile), and ``step`` works on numpy views
 of the MuJoCo buffers taken once, with all per-object work (lidar, hazard distances, contact
-classification) done in a handful of vectorised numpy calls.
+classification) done in a handful of vectorised numpy calls. The sensors, outputs only, are switched
+off during the sub-steps and computed once by the final ``mj_forward``.
 """
 
 from __future__ import annotations
@@ -70,6 +71,12 @@ class NavigationEnv(gym.Env):
     The episode never terminates (except if a goal cannot be resampled, which does not happen in
     practice); it is truncated after ``num_steps`` steps (and by gymnasium's ``TimeLimit`` for the
     registered ids). A reset without a seed continues the previous random stream, as the reference.
+    If MuJoCo flags the simulation as unstable, the step returns reward −10, ``info["cost_exception"]
+    = 1`` and ``truncated=True`` (the reference's handling); reset before stepping again.
+
+    For tests and scripted scenarios, :meth:`set_robot_pose` and :meth:`move_object` place the robot
+    and static objects by hand. The env can be pickled and deep-copied (the MuJoCo model is rebuilt
+    and the episode state restored).
 
     :param task: ``"goal"`` or ``"button"``.
     :param robot: ``"point"`` or ``"car"``.
