@@ -88,8 +88,7 @@ def comparison_plot(checkpoints: pd.DataFrame, selection: dict, path: str, title
                 values = [s["rules"][rule][metric] for s in runs if s["rules"][rule] is not None]
                 x = r + (m - 0.5) * width
                 if values:
-                    ax.bar(x, np.median(values), width=width * 0.9, color=f"C{m}", alpha=0.5,
-                           label=method if r == 0 else None)
+                    ax.bar(x, np.median(values), width=width * 0.9, color=f"C{m}", alpha=0.5, label=method if r == 0 else None)
                     ax.scatter(np.full(len(values), x), values, color=f"C{m}", s=14, zorder=3)
         ax.set_xticks(range(len(RULES)), RULES, fontsize=8)
         ax.set_title(f"{metric} of the selected checkpoint")
@@ -145,8 +144,10 @@ def main() -> None:
     result = selection.run(os.path.join(args.out, "selection"))
     eval_seconds = time.time() - eval_start
     table = headline_table(result.summary)
-    print(f"\nHopper-v5, PPO, {args.timesteps} steps/run, {args.train_seeds} runs/method, {args.eval_seeds} eval seeds, "
-          f"unlimited eval capped at {args.safety_cap} steps. Median over runs:")
+    print(
+        f"\nHopper-v5, PPO, {args.timesteps} steps/run, {args.train_seeds} runs/method, {args.eval_seeds} eval seeds, "
+        f"unlimited eval capped at {args.safety_cap} steps. Median over runs:"
+    )
     print(table.round(3).to_string())
     capped = result.checkpoints.groupby("method")["n_capped"].sum()
     print("capped evaluation episodes per method:", capped.to_dict())

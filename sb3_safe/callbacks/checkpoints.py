@@ -233,9 +233,7 @@ class EvenCheckpointCallback(CheckpointCallback):
 
     def _maybe_save(self) -> None:
         progress = self._progress()
-        crossed = [
-            k for k, boundary in enumerate(self.boundaries, start=1) if k not in self.saved and progress >= boundary
-        ]
+        crossed = [k for k, boundary in enumerate(self.boundaries, start=1) if k not in self.saved and progress >= boundary]
         if not crossed:
             return
         k_save = max(crossed)

@@ -29,8 +29,9 @@ def plot_run(checkpoints: pd.DataFrame, run_selection: dict[str, Any], path: str
     fig, (ax_scatter, ax_curve) = plt.subplots(1, 2, figsize=(12, 4.8))
     ax_scatter.scatter(table["Speed"], table["Distance"], color="tab:blue", s=25, zorder=2, label="checkpoint")
     for _, row in table.iterrows():
-        ax_scatter.annotate(str(int(row["checkpoint"])), (row["Speed"], row["Distance"]), fontsize=7,
-                            xytext=(3, 3), textcoords="offset points")
+        ax_scatter.annotate(
+            str(int(row["checkpoint"])), (row["Speed"], row["Distance"]), fontsize=7, xytext=(3, 3), textcoords="offset points"
+        )
     for offset, (rule, style) in enumerate(_RULE_STYLE.items()):
         picked = run_selection["rules"].get(rule)
         if picked is None:

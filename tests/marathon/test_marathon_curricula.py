@@ -93,8 +93,9 @@ def test_fewer_than_n_episodes_carry_over_to_the_next_rollout():
 
 def test_rollout_fraction_decision():
     env = fake_vec_env(fall_at=[None, None, 2])  # 2 of 3 reach the limit
-    curriculum = DynamicLimitCurriculum([(100, 5), (50, 10)], decision="rollout_fraction", min_episodes=3,
-                                        threshold="two_thirds")
+    curriculum = DynamicLimitCurriculum(
+        [(100, 5), (50, 10)], decision="rollout_fraction", min_episodes=3, threshold="two_thirds"
+    )
     A2C("MlpPolicy", env, n_steps=12, device="cpu").learn(12, callback=curriculum)
     assert curriculum.schedule.index == 1  # 2/3 >= 2/3 under the paper-text reading
 

@@ -32,8 +32,9 @@ class BatchRecorder(BaseCallback):
         self.batches, self._lengths = [], []
 
     def _on_step(self):
-        self._lengths += [info["episode"]["l"] for done, info in zip(self.locals["dones"], self.locals["infos"],
-                                                                       strict=True) if done]
+        self._lengths += [
+            info["episode"]["l"] for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True) if done
+        ]
         return True
 
     def _on_rollout_end(self):
@@ -104,8 +105,9 @@ def test_buffer_finalize_and_reset():
 def test_needs_a_single_env_and_saves_and_loads(tmp_path):
     with pytest.raises(ValueError, match="n_envs=1"):
         EpisodeBatchPPO("MlpPolicy", make_vec_env(lambda: make_marathon_env(helpers.FAKE_ID, 5), n_envs=2), device="cpu")
-    model = EpisodeBatchPPO("MlpPolicy", fake_env(5), n_steps=20, batch_size=10, n_epochs=1, episodes_per_batch=2,
-                            device="cpu")
+    model = EpisodeBatchPPO(
+        "MlpPolicy", fake_env(5), n_steps=20, batch_size=10, n_epochs=1, episodes_per_batch=2, device="cpu"
+    )
     model.learn(20, callback=EvenCheckpointCallback(20, n_checkpoints=1, save_path=str(tmp_path)))
     sidecar = load_sidecars(str(tmp_path))[0]
     assert sidecar["algo"] == "sb3_safe.callbacks.episode_batches:EpisodeBatchPPO"

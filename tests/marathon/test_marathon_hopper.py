@@ -77,16 +77,20 @@ def tiny_hopper_run(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("hopper") / "ppo_dynamic"
     env = hopper_env(1000)
     model = PPO("MlpPolicy", env, n_steps=50, batch_size=50, n_epochs=1, device="cpu", seed=1)
-    model.learn(200, callback=[DynamicLimitCurriculum([(4, 25), (2, 50), (1, 100)]),
-                               EvenCheckpointCallback(200, n_checkpoints=2, save_path=str(run_dir))])
+    model.learn(
+        200,
+        callback=[
+            DynamicLimitCurriculum([(4, 25), (2, 50), (1, 100)]),
+            EvenCheckpointCallback(200, n_checkpoints=2, save_path=str(run_dir)),
+        ],
+    )
     return run_dir
 
 
 def test_cli_select_on_a_real_hopper_run_writes_tables_and_png(tiny_hopper_run, capsys):
     out = tiny_hopper_run.parent / "selection"
     # unlimited evaluation (default safety cap); the sidecars give the algorithm class
-    code = main(["select", str(tiny_hopper_run), "--env", "Hopper-v5", "--n-seeds", "2", "--out", str(out),
-                 "--no-progress"])
+    code = main(["select", str(tiny_hopper_run), "--env", "Hopper-v5", "--n-seeds", "2", "--out", str(out), "--no-progress"])
     assert code == 0
     for name in ("episodes.csv", "checkpoints.csv", "selection.json", "summary.csv"):
         assert os.path.getsize(out / name) > 0

@@ -59,22 +59,39 @@ def synthetic_episodes(table):
     rows = []
     for k, episodes in table.items():
         for seed, (steps, speed) in enumerate(episodes):
-            rows.append({"run": "r", "method": "m", "checkpoint": k, "alias_of": None, "num_timesteps": 100 * k,
-                         "seed": seed, "steps": steps, "speed": speed, "distance": steps * speed,
-                         "displacement_m": 0.0, "return": float(steps), "cost": 0.0, "ctrl_energy": 0.0,
-                         "terminated": True, "capped": False})
+            rows.append(
+                {
+                    "run": "r",
+                    "method": "m",
+                    "checkpoint": k,
+                    "alias_of": None,
+                    "num_timesteps": 100 * k,
+                    "seed": seed,
+                    "steps": steps,
+                    "speed": speed,
+                    "distance": steps * speed,
+                    "displacement_m": 0.0,
+                    "return": float(steps),
+                    "cost": 0.0,
+                    "ctrl_energy": 0.0,
+                    "terminated": True,
+                    "capped": False,
+                }
+            )
     return pd.DataFrame(rows)
 
 
 def test_selection_rules_and_ties_go_to_the_earliest():
-    episodes = synthetic_episodes({
-        1: [(100, 1.0), (100, 1.0)],  # Steps 100, Speed 1, Distance 100
-        2: [(400, 0.5), (400, 0.5)],  # Steps 400 (max)       Distance 200
-        3: [(100, 3.0), (100, 3.0)],  # Speed 3 (max)         Distance 300
-        4: [(300, 2.0), (300, 2.0)],  # Distance 600 (max)
-        5: [(200, 3.0), (200, 3.0)],  # ties: Speed 3 with k=3, Distance 600 with k=4
-        6: [(400, 0.1), (400, 0.1)],  # ties: Steps 400 with k=2; the last checkpoint
-    })
+    episodes = synthetic_episodes(
+        {
+            1: [(100, 1.0), (100, 1.0)],  # Steps 100, Speed 1, Distance 100
+            2: [(400, 0.5), (400, 0.5)],  # Steps 400 (max)       Distance 200
+            3: [(100, 3.0), (100, 3.0)],  # Speed 3 (max)         Distance 300
+            4: [(300, 2.0), (300, 2.0)],  # Distance 600 (max)
+            5: [(200, 3.0), (200, 3.0)],  # ties: Speed 3 with k=3, Distance 600 with k=4
+            6: [(400, 0.1), (400, 0.1)],  # ties: Steps 400 with k=2; the last checkpoint
+        }
+    )
     selection = select_run(aggregate_checkpoints(episodes), n_expected=6)
     picks = {rule: p["checkpoint"] for rule, p in selection["rules"].items()}
     assert picks == {"Last": 6, "BestSteps": 2, "BestSpeed": 3, "BestDistance": 4}
@@ -85,10 +102,12 @@ def test_selection_rules_and_ties_go_to_the_earliest():
 
 
 def test_product_of_means_differs_from_mean_of_products():
-    episodes = synthetic_episodes({
-        1: [(100, 1.0), (300, 3.0)],  # product of means 200 * 2 = 400, mean of products (100 + 900) / 2 = 500
-        2: [(200, 2.2), (200, 2.2)],  # 440 either way
-    })
+    episodes = synthetic_episodes(
+        {
+            1: [(100, 1.0), (300, 3.0)],  # product of means 200 * 2 = 400, mean of products (100 + 900) / 2 = 500
+            2: [(200, 2.2), (200, 2.2)],  # 440 either way
+        }
+    )
     product = aggregate_checkpoints(episodes, "product_of_means")
     mean = aggregate_checkpoints(episodes, "mean_of_products")
     assert product.loc[0, "Distance"] == pytest.approx(400.0) and mean.loc[0, "Distance"] == pytest.approx(500.0)
@@ -109,9 +128,21 @@ def test_missing_checkpoints_select_among_present_and_flag_the_run():
 
 def test_summary_over_runs():
     selection = {
-        f"run{i}": {"method": "dyn", "rules": {r: {"checkpoint": i + 1, "Speed": float(i), "Distance": 10.0 * i,
-                                                    "Steps": 100.0, "DistanceMean": 0.0, "Return": 0.0, "Cost": 0.0}
-                                                for r in ("Last", "BestSteps", "BestSpeed", "BestDistance")}}
+        f"run{i}": {
+            "method": "dyn",
+            "rules": {
+                r: {
+                    "checkpoint": i + 1,
+                    "Speed": float(i),
+                    "Distance": 10.0 * i,
+                    "Steps": 100.0,
+                    "DistanceMean": 0.0,
+                    "Return": 0.0,
+                    "Cost": 0.0,
+                }
+                for r in ("Last", "BestSteps", "BestSpeed", "BestDistance")
+            },
+        }
         for i in range(4)
     }
     summary = summarize(selection, n_bootstrap=200)
@@ -153,8 +184,14 @@ def test_same_seed_same_start_observation_for_every_checkpoint(tmp_path):
 def test_smoke_curriculum_checkpoints_selection_under_60s(tmp_path):
     start = time.time()
     runs = [train_fake_run(tmp_path / f"run{i}", seed=i) for i in range(2)]
-    selection = CheckpointSelection([str(r) for r in runs], env_id=helpers.FAKE_ID_FOR_WORKERS, seeds=range(3),
-                                    safety_cap=50, env_kwargs={"fall_at": 30}, progress_bar=False)
+    selection = CheckpointSelection(
+        [str(r) for r in runs],
+        env_id=helpers.FAKE_ID_FOR_WORKERS,
+        seeds=range(3),
+        safety_cap=50,
+        env_kwargs={"fall_at": 30},
+        progress_bar=False,
+    )
     result = selection.run(str(tmp_path / "out"))
     assert time.time() - start < 60
     for name in ("episodes.csv", "checkpoints.csv", "selection.json", "summary.csv", "plots/run0.png", "plots/run1.png"):
@@ -166,8 +203,14 @@ def test_smoke_curriculum_checkpoints_selection_under_60s(tmp_path):
     assert saved["runs"] == json.loads(json.dumps(result.selection))
     assert saved["runs"]["run0"]["rules"]["Last"]["checkpoint"] == 4
     # evaluating the same checkpoints again gives an identical table
-    again = CheckpointSelection([str(r) for r in runs], env_id=helpers.FAKE_ID_FOR_WORKERS, seeds=range(3),
-                                safety_cap=50, env_kwargs={"fall_at": 30}, progress_bar=False).run(str(tmp_path / "out2"))
+    again = CheckpointSelection(
+        [str(r) for r in runs],
+        env_id=helpers.FAKE_ID_FOR_WORKERS,
+        seeds=range(3),
+        safety_cap=50,
+        env_kwargs={"fall_at": 30},
+        progress_bar=False,
+    ).run(str(tmp_path / "out2"))
     pd.testing.assert_frame_equal(again.episodes, result.episodes)
     with open(tmp_path / "out" / "episodes.csv") as a, open(tmp_path / "out2" / "episodes.csv") as b:
         assert a.read() == b.read()
@@ -179,8 +222,9 @@ def test_aliases_are_expanded_in_the_tables(tmp_path):
         A2C("MlpPolicy", env, n_steps=10, device="cpu").learn(
             20, callback=EvenCheckpointCallback(20, n_checkpoints=4, save_path=str(tmp_path / "run"))
         )
-    selection = CheckpointSelection([str(tmp_path / "run")], env_id=helpers.FAKE_ID, seeds=[0], safety_cap=20,
-                                    progress_bar=False)
+    selection = CheckpointSelection(
+        [str(tmp_path / "run")], env_id=helpers.FAKE_ID, seeds=[0], safety_cap=20, progress_bar=False
+    )
     result = selection.select(selection.evaluate())
     assert list(result.checkpoints["checkpoint"]) == [1, 2, 3, 4]
     assert list(result.checkpoints["alias_of"].astype("Int64").fillna(0)) == [2, 0, 4, 0]

@@ -146,8 +146,9 @@ def test_monitor_is_outside_the_limit_and_reports_cut_episodes():
         lengths += [info["episode"]["l"] for done, info in zip(dones, infos, strict=True) if done]
     assert lengths == [6, 6, 6, 6]
     # the pitfall the factory avoids: wrapper_class puts the limit outside Monitor, Monitor never sees the cut
-    outside = make_vec_env(lambda: gym.make(helpers.FAKE_ID), n_envs=1, wrapper_class=MutableStepLimit,
-                           wrapper_kwargs={"limit": 6})
+    outside = make_vec_env(
+        lambda: gym.make(helpers.FAKE_ID), n_envs=1, wrapper_class=MutableStepLimit, wrapper_kwargs={"limit": 6}
+    )
     outside.reset()
     for _ in range(6):
         _, _, dones, infos = outside.step(np.zeros((1, 1)))
@@ -157,8 +158,9 @@ def test_monitor_is_outside_the_limit_and_reports_cut_episodes():
 @pytest.mark.parametrize("vec_env_cls", [DummyVecEnv, SubprocVecEnv])
 def test_limit_propagates_to_every_env(vec_env_cls):
     kwargs = {"start_method": "spawn"} if vec_env_cls is SubprocVecEnv else None
-    venv = make_vec_env(lambda: make_marathon_env(helpers.FAKE_ID, 5), n_envs=2, vec_env_cls=vec_env_cls,
-                        vec_env_kwargs=kwargs)
+    venv = make_vec_env(
+        lambda: make_marathon_env(helpers.FAKE_ID, 5), n_envs=2, vec_env_cls=vec_env_cls, vec_env_kwargs=kwargs
+    )
     try:
         curriculum = DynamicLimitCurriculum([(4, 5), (2, 10), (1, 20)])
         # 2 envs x 10 steps = 4 episodes of 5 steps -> one advance to L=10
