@@ -56,7 +56,9 @@ def add_select_parser(subparsers: argparse._SubParsersAction) -> argparse.Argume
     )
     parser.add_argument("--stochastic", action="store_true", help="sample actions instead of deterministic ones")
     parser.add_argument(
-        "--distance-rule", choices=["product_of_means", "mean_of_products"], default="product_of_means",
+        "--distance-rule",
+        choices=["product_of_means", "mean_of_products"],
+        default="product_of_means",
         help="Distance = Steps x Speed (default, reference code) or the mean per-episode distance",
     )
     parser.add_argument("--workers", type=_positive_int, default=1, help="evaluation processes (default 1)")
@@ -147,7 +149,9 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
     )
     parser.add_argument("grid", metavar="GRID.yml", help="the grid file (algos, envs, seeds, overrides, ...)")
     parser.add_argument(
-        "--backend", choices=["local", "ray", "serial"], default="local",
+        "--backend",
+        choices=["local", "ray", "serial"],
+        default="local",
         help="local worker processes (default), Ray, or serial (in this process, for debugging)",
     )
     parser.add_argument("--workers", type=_positive_int, default=2, help="local worker processes (default 2)")
@@ -188,7 +192,12 @@ def _run_sweep(args: argparse.Namespace) -> int:
             print(f"  {run['run_dir']}")
         return 0
     per_run, aggregated = run_sweep(
-        spec, out, backend=args.backend, workers=args.workers, address=args.address, num_cpus=args.num_cpus,
+        spec,
+        out,
+        backend=args.backend,
+        workers=args.workers,
+        address=args.address,
+        num_cpus=args.num_cpus,
         on_result=_print_run_row,
     )
     with pd.option_context("display.width", 160, "display.max_columns", 20):

@@ -33,8 +33,13 @@ def _write_grid(path: Path, **extra) -> Path:
 def _sweep(args, cwd, **kwargs):
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
     return subprocess.Popen(
-        [sys.executable, "-m", "sb3_safe.cli", "sweep", *args], cwd=cwd, env=env, stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True, **kwargs,
+        [sys.executable, "-m", "sb3_safe.cli", "sweep", *args],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kwargs,
     )
 
 
@@ -118,8 +123,14 @@ def test_local_sweep_kill_one_run_and_resume(tmp_path):
 def test_failed_run_is_reported_and_others_go_on(tmp_path):
     # the cost is read from a key the env does not have: that run raises at its first step, the other finishes
     spec = SweepSpec.from_dict(
-        {"algos": ["ppo_lag"], "envs": ["SafeToySpeed-v0"], "seeds": [0], "n_timesteps": 1000, "eval_episodes": 1,
-         "overrides": [{"name": "broken", "cost_info_key": "no_such_key"}, {"name": "ok"}]}
+        {
+            "algos": ["ppo_lag"],
+            "envs": ["SafeToySpeed-v0"],
+            "seeds": [0],
+            "n_timesteps": 1000,
+            "eval_episodes": 1,
+            "overrides": [{"name": "broken", "cost_info_key": "no_such_key"}, {"name": "ok"}],
+        }
     )
     from sb3_safe.sweep import run_sweep
 

@@ -19,8 +19,21 @@ from sb3_safe.sweep.spec import SweepSpec
 
 BACKENDS = ("local", "ray", "serial")
 SUMMARY_COLUMNS = [
-    "algo", "env", "override", "seed", "status", "final_return", "final_return_std", "final_cost", "final_cost_std",
-    "cost_limit", "satisfied", "n_timesteps", "train_seconds", "error", "run_dir",
+    "algo",
+    "env",
+    "override",
+    "seed",
+    "status",
+    "final_return",
+    "final_return_std",
+    "final_cost",
+    "final_cost_std",
+    "cost_limit",
+    "satisfied",
+    "n_timesteps",
+    "train_seconds",
+    "error",
+    "run_dir",
 ]
 
 
@@ -51,8 +64,18 @@ def summarize(rows: list[dict[str, Any]], out_dir: str | Path) -> tuple[pd.DataF
         )
     aggregated = pd.DataFrame(
         groups,
-        columns=["algo", "env", "override", "n_seeds", "return_mean", "return_std", "cost_mean", "cost_std", "cost_limit",
-                 "satisfied_fraction"],
+        columns=[
+            "algo",
+            "env",
+            "override",
+            "n_seeds",
+            "return_mean",
+            "return_std",
+            "cost_mean",
+            "cost_std",
+            "cost_limit",
+            "satisfied_fraction",
+        ],
     )
     aggregated.to_csv(out_dir / "summary_aggregated.csv", index=False)
     return per_run, aggregated

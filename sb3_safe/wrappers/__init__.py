@@ -3,11 +3,15 @@ monitor episode costs, and change the episode step limit during training."""
 
 from sb3_safe.wrappers.cost import CostWrapper, GymnasiumToSafetyGymnasium, SafetyGymnasiumToGymnasium
 from sb3_safe.wrappers.monitor import CostMonitor, EpisodeCostWrapper
+from sb3_safe.wrappers.step_limit import ElapsedTimeFeature, MutableStepLimit, make_marathon_env
 
 __all__ = [
     "CostMonitor",
     "CostWrapper",
+    "ElapsedTimeFeature",
     "EpisodeCostWrapper",
     "GymnasiumToSafetyGymnasium",
+    "MutableStepLimit",
     "SafetyGymnasiumToGymnasium",
+    "make_marathon_env",
 ]

@@ -277,7 +277,7 @@ def _eval_dict(value: Any, key: str, where: str) -> dict[str, Any]:
             raise ConfigError(f"{where}: {key} {value!r} is not a valid Python dict expression ({error}).") from None
         if isinstance(result, dict):
             return result
-    raise ConfigError(f"{where}: {key} must be a dict or a string such as \"dict(net_arch=[64, 64])\", got {value!r}.")
+    raise ConfigError(f'{where}: {key} must be a dict or a string such as "dict(net_arch=[64, 64])", got {value!r}.')
 
 
 def _check_kwargs_against(cls: type, kwargs: dict[str, Any], key: str, where: str, skip: tuple[str, ...] = ()) -> None:
@@ -402,8 +402,9 @@ class RunConfig:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
 
-    def make_env(self, n_envs: int | None = None, seed: int | None = None, monitor_dir: str | None = None,
-                 eval_env: bool = False) -> VecEnv:
+    def make_env(
+        self, n_envs: int | None = None, seed: int | None = None, monitor_dir: str | None = None, eval_env: bool = False
+    ) -> VecEnv:
         """The VecEnv rl-zoo3 would build: Monitor, ``env_wrapper``, DummyVecEnv, ``vec_env_wrapper``,
         VecNormalize (frozen, raw rewards for evaluation), VecFrameStack."""
         wrappers = self.env_wrappers
@@ -467,8 +468,14 @@ def process_hyperparams(algo: str, env_id: str, hyperparams: dict[str, Any], whe
     return config
 
 
-def build_model(config: RunConfig, env: VecEnv, seed: int | None = None, verbose: int = 0, device: str = "cpu",
-                tensorboard_log: str | None = None) -> Any:
+def build_model(
+    config: RunConfig,
+    env: VecEnv,
+    seed: int | None = None,
+    verbose: int = 0,
+    device: str = "cpu",
+    tensorboard_log: str | None = None,
+) -> Any:
     """Instantiate the algorithm of ``config`` on ``env``."""
     return get_algo(config.algo)(
         env=env, seed=seed, verbose=verbose, device=device, tensorboard_log=tensorboard_log, **config.algo_kwargs

@@ -23,15 +23,13 @@ import gymnasium as gym
 import optuna
 from rl_zoo3.exp_manager import ExperimentManager
 from rl_zoo3.hyperparams_opt import HYPERPARAMS_SAMPLER
-from rl_zoo3.utils import ALGOS, SimpleLinearSchedule, get_callback_list
+from rl_zoo3.utils import ALGOS, get_callback_list
+from stable_baselines3.common.utils import ConstantSchedule, LinearSchedule
 from stable_baselines3.common.callbacks import EvalCallback
 
 from sb3_safe.common.callbacks import ProgressCSVCallback, SafeEvalCallback
 from sb3_safe.common.on_policy_algorithm import SafeOnPolicyAlgorithm
-from sb3_safe.zoo.config import ConfigError, load_config_file, validate_hyperparams
-
-#: schedules the zoo does not parse but our algorithms accept
-_EXTRA_SCHEDULE_KEYS = ("critic_learning_rate", "clip_range_cost_vf")
+from sb3_safe.zoo.config import SCHEDULE_KEYS, ConfigError, load_config_file, validate_hyperparams
 
 
 class SafeTrialEvalCallback(SafeEvalCallback):
@@ -102,10 +100,16 @@ class SafeExperimentManager(ExperimentManager):
 
     @staticmethod
     def _preprocess_schedules(hyperparams: dict[str, Any]) -> dict[str, Any]:
-        for key in _EXTRA_SCHEDULE_KEYS:
-            if isinstance(hyperparams.get(key), str):
-                hyperparams[key] = SimpleLinearSchedule(float(hyperparams[key].split("_", 1)[1]))
-        return ExperimentManager._preprocess_schedules(hyperparams)
+        """``lin_<x>`` and numbers become schedules, as rl-zoo3 does, but with SB3's own schedule classes
+        (``LinearSchedule``/``ConstantSchedule``): rl-zoo3's would be pickled into the saved model, which then
+        could not be loaded without rl-zoo3 installed (and loading it would import rl-zoo3)."""
+        for key in sorted(SCHEDULE_KEYS):
+            value = hyperparams.get(key)
+            if isinstance(value, str):
+                hyperparams[key] = LinearSchedule(float(value.split("_", 1)[1]), 0.0, 1.0)
+            elif isinstance(value, (float, int)) and not isinstance(value, bool) and value >= 0:
+                hyperparams[key] = ConstantSchedule(float(value))
+        return hyperparams
 
     # -- callbacks ---------------------------------------------------------------------------------------------------
     def _uses_costs(self) -> bool:
@@ -138,8 +142,12 @@ class SafeExperimentManager(ExperimentManager):
         kwargs.update(sampled)
         env = self.create_envs(n_envs, no_log=True)
         model = ALGOS[self.algo](
-            env=env, tensorboard_log=None, seed=None, verbose=self.verbose if self.verbose >= 2 else 0,
-            device=self.device, **kwargs,
+            env=env,
+            tensorboard_log=None,
+            seed=None,
+            verbose=self.verbose if self.verbose >= 2 else 0,
+            device=self.device,
+            **kwargs,
         )
         eval_env = self.create_envs(n_envs=self.n_eval_envs, eval_env=True)
         eval_freq = max(int(self.n_timesteps / self.n_evaluations) // self.n_envs, 1)

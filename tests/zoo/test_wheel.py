@@ -1,5 +1,6 @@
 """A wheel built by `pip wheel .` ships the zoo configs: installed in a fresh venv, `sb3-safe train` finds them."""
 
+import importlib.util
 import shutil
 import site
 import subprocess
@@ -9,7 +10,9 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("rl_zoo3", reason="rl-zoo3 is not installed (pip install 'sb3-safe[zoo]')")
+# find_spec, not importorskip: importing rl_zoo3 here would patch gymnasium's TimeLimit for every other test
+if importlib.util.find_spec("rl_zoo3") is None:
+    pytest.skip("rl-zoo3 is not installed (pip install 'sb3-safe[zoo]')", allow_module_level=True)
 
 from .helpers import REPO
 
@@ -39,7 +42,9 @@ def test_wheel_ships_configs_and_trains(tmp_path):
     no_isolation = ["--no-build-isolation"] if not isolation else []
     build = subprocess.run(
         [*pip, "wheel", str(source), "--no-deps", *no_isolation, *isolation, "-w", str(tmp_path / "dist"), "-q"],
-        capture_output=True, text=True, timeout=300,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert build.returncode == 0, build.stdout + build.stderr
     (wheel,) = (tmp_path / "dist").glob("sb3_safe-*.whl")
@@ -54,23 +59,52 @@ def test_wheel_ships_configs_and_trains(tmp_path):
     python = venv / "bin" / "python"
     install = subprocess.run(
         [*pip, "--python", str(python), "install", "--no-deps", "--no-index", str(wheel), "-q"],
-        capture_output=True, text=True, timeout=180,
+        capture_output=True,
+        text=True,
+        timeout=180,
     )
     assert install.returncode == 0, install.stdout + install.stderr
     new_site = Path(
-        subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                       capture_output=True, text=True, check=True).stdout.strip()
+        subprocess.run(
+            [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
     )
     (new_site / "borrowed_deps.pth").write_text("\n".join(site.getsitepackages()) + "\n")
     run_dir = tmp_path / "run"
     run_dir.mkdir()
-    where = subprocess.run([str(python), "-c", "import sb3_safe; print(sb3_safe.__file__)"], cwd=run_dir,
-                           capture_output=True, text=True, timeout=120)
+    where = subprocess.run(
+        [str(python), "-c", "import sb3_safe; print(sb3_safe.__file__)"],
+        cwd=run_dir,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert where.returncode == 0 and where.stdout.strip().startswith(str(new_site)), where.stdout + where.stderr
     train = subprocess.run(
-        [str(venv / "bin" / "sb3-safe"), "train", "--algo", "ppo_lag", "--env", "SafeToySpeed-v0", "-n", "1000",
-         "--eval-freq", "-1", "--seed", "0", "-f", "logs"],
-        cwd=run_dir, capture_output=True, text=True, timeout=180, env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"},
+        [
+            str(venv / "bin" / "sb3-safe"),
+            "train",
+            "--algo",
+            "ppo_lag",
+            "--env",
+            "SafeToySpeed-v0",
+            "-n",
+            "1000",
+            "--eval-freq",
+            "-1",
+            "--seed",
+            "0",
+            "-f",
+            "logs",
+        ],
+        cwd=run_dir,
+        capture_output=True,
+        text=True,
+        timeout=180,
+        env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"},
     )
     assert train.returncode == 0, train.stdout[-3000:] + train.stderr[-3000:]
     assert f"Loading hyperparameters from: {new_site}/sb3_safe/zoo_configs/ppo_lag.yml" in train.stdout

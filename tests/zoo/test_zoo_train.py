@@ -4,6 +4,7 @@ All zoo commands of this module run in **one** subprocess (rl-zoo3 patches gymna
 import); the tests then check each command's exit code, output and files.
 """
 
+import importlib.util
 import fcntl
 import json
 import os
@@ -12,7 +13,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-pytest.importorskip("rl_zoo3", reason="rl-zoo3 is not installed (pip install 'sb3-safe[zoo]')")
+# find_spec, not importorskip: importing rl_zoo3 here would patch gymnasium's TimeLimit for every other test
+if importlib.util.find_spec("rl_zoo3") is None:
+    pytest.skip("rl-zoo3 is not installed (pip install 'sb3-safe[zoo]')", allow_module_level=True)
 
 from sb3_safe.wrappers.step_limit import MARATHON_ENTRY_POINT
 from sb3_safe.zoo import ALGOS, safe_algos
@@ -79,15 +82,51 @@ def _run_zoo_commands(folder):
     for algo in ALGOS:
         commands[f"train {algo}"] = ["train", "--algo", algo, "--env", ENV, *TRAIN]
         commands[f"enjoy {algo}"] = ["enjoy", "--algo", algo, "--env", ENV, "--no-render", "-n", "250", "--seed", "1"]
-    commands["keys"] = ["train", "--algo", "ppo_lag", "--env", MARATHON_ENV, *TRAIN, "-conf", "keys.yml",
-                        "--gym-packages", "toy_marathon", "-f", "keys_logs"]
+    commands["keys"] = [
+        "train",
+        "--algo",
+        "ppo_lag",
+        "--env",
+        MARATHON_ENV,
+        *TRAIN,
+        "-conf",
+        "keys.yml",
+        "--gym-packages",
+        "toy_marathon",
+        "-f",
+        "keys_logs",
+    ]
     commands["bad key"] = ["train", "--algo", "ppo_lag", "--env", ENV, "-conf", "bad.yml", "-f", "bad_logs"]
     commands["bad type"] = ["train", "--algo", "ppo_lag", "--env", ENV, "-f", "bad_logs", "-params", "n_steps:'many'"]
     commands["bad env"] = ["train", "--algo", "ppo_lag", "--env", "CartPole-v1", "-f", "bad_logs"]
     commands["bad algo"] = ["train", "--algo", "ppo_lagg", "--env", ENV]
-    commands["optimize"] = ["train", "--algo", "ppo_lag", "--env", ENV, "-n", "1000", "-f", "opt_logs", "-optimize",
-                            "--n-trials", "2", "--n-evaluations", "1", "--sampler", "random", "--pruner", "none",
-                            "--no-optim-plots", "--eval-episodes", "2", "--seed", "0", "-params", "n_envs:2"]
+    commands["optimize"] = [
+        "train",
+        "--algo",
+        "ppo_lag",
+        "--env",
+        ENV,
+        "-n",
+        "1000",
+        "-f",
+        "opt_logs",
+        "-optimize",
+        "--n-trials",
+        "2",
+        "--n-evaluations",
+        "1",
+        "--sampler",
+        "random",
+        "--pruner",
+        "none",
+        "--no-optim-plots",
+        "--eval-episodes",
+        "2",
+        "--seed",
+        "0",
+        "-params",
+        "n_envs:2",
+    ]
     results = cli(*commands.values(), cwd=folder, timeout=400)
     return folder, dict(zip(commands, results, strict=True))
 
