@@ -5,31 +5,41 @@ alternating chunks within one process:
 
 - the env through ``gym.make`` (default wrappers included), uniformly random actions, resets at episode
   ends included;
-- the raw physics alone: the same compiled model on a private ``MjData``, the same actions written to
-  ``ctrl`` and ``frame_skip`` calls of ``mj_step`` per env step (navigation: 10, with the gremlin mocaps
-  moved before each, as they are physics inputs), nothing else (no observation, reward, cost, final
-  ``mj_forward`` or wrappers), reset at the same episode length.
+- the raw physics alone on the same actions, reset after the same steps at which the env reset in that
+  chunk (so that both sides see episodes of the same lengths, also where the env terminates early), nothing
+  else (no observation, reward, cost or wrappers):
+
+  - MuJoCo (:class:`MujocoRaw`, :class:`NavigationRaw`): the env's own compiled model on a private ``MjData``,
+    the action written to ``ctrl`` and ``frame_skip`` calls of ``mj_step`` per env step (navigation: 10, with
+    the gremlin mocaps moved before each, as they are physics inputs; Run: Gymnasium's ``frame_skip`` = 5).
+    Not included: the navigation tasks' final ``mj_forward``, Gymnasium's ``mj_rnePostConstraint``.
+  - PyBullet (:class:`BulletRaw`, Circle): the env's own physics client, the action applied with the env's
+    calls and one ``stepSimulation()`` per env step (which runs the profile's 4 or 6 sub-steps, as the env's
+    single call does). The Ball's force is applied at the ball's centre, so its raw step also reads the base
+    position (one ``getBasePositionAndOrientation``), which the env takes from its previous state read.
 
 It reports the steps/s of each and the ratio of the time per step, env / raw, over all chunks (the issue's
 target for the navigation tasks: ≤ 1.5, and ≥ 5000 env steps/s for SafePointGoal1-v0 on one core).
 
     python benchmarks/env_speed.py                               # every case, markdown table
     python benchmarks/env_speed.py --ids SafePointGoal1-v0 --steps 500 --rounds 40 --core 0
-    python benchmarks/env_speed.py --clock cpu                   # CPU time: for a machine shared with other jobs
+    python benchmarks/env_speed.py --clock cpu --core 1          # CPU time: for a machine shared with other jobs
 
 To add a task family, append ``SpeedCase(env_id, raw_factory)`` entries to :data:`CASES`; a raw factory takes
-the made env and returns an object with ``reset()`` and ``step(action)`` (see :class:`MujocoRaw`).
+the made env and returns a :class:`RawPhysics` (``reset()``, ``step(action)`` and, for raw physics that share
+simulator state with the env, ``enter()`` / ``leave()``; see :class:`MujocoRaw` and :class:`BulletRaw`).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -40,17 +50,25 @@ import numpy as np
 import sb3_safe  # noqa: F401  (registers the ids)
 
 
-class RawPhysics(Protocol):
+class RawPhysics:
     """The physics of one env with everything else stripped off."""
 
     def reset(self) -> None:
-        """Return to the initial state of the env's current episode."""
+        """Return to the initial state (the env's state when the raw physics was built)."""
+        raise NotImplementedError
 
     def step(self, action: np.ndarray) -> None:
         """Advance by one env step."""
+        raise NotImplementedError
+
+    def enter(self) -> None:
+        """Called (untimed) before each raw chunk: load the raw side's state if it shares a simulator."""
+
+    def leave(self) -> None:
+        """Called (untimed) after each raw chunk: put the env's own state back."""
 
 
-class MujocoRaw:
+class MujocoRaw(RawPhysics):
     """``frame_skip`` × ``mj_step`` on the env's own compiled model, with a private ``MjData``.
 
     :param env: the made env; its ``unwrapped.model`` is used (not copied), its state at construction
@@ -95,6 +113,88 @@ class NavigationRaw(MujocoRaw):
             mujoco.mj_step(self.model, d)
 
 
+class BulletRaw(RawPhysics):
+    """Raw physics of a Circle task: the action applied as the env applies it, then one ``stepSimulation()``.
+
+    It runs on the env's own PyBullet client (the world the env built, with its engine parameters: one
+    ``stepSimulation()`` = the profile's 4 × 1/240 s or 6 × 1/60 s sub-steps, as in ``env.step``). As a
+    PyBullet client is one world with one state, ``enter()`` saves the env's state and loads the raw side's,
+    ``leave()`` does the reverse (``saveState`` / ``restoreState``, outside the timed region; checked: the
+    env's observations are bit-identical with and without raw chunks in between).
+
+    Per step, Ball: clip to [-1, 1], read the base position (the force's application point: the ball's
+    centre; the env reuses the position its previous step read for the observation), ``applyExternalForce``;
+    Car: clip to [-1, 1] for ``-v1`` (bsg140) only, two velocity and two position ``setJointMotorControl2``
+    calls. No validation, state read for the observation, reward or cost.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        from sb3_safe.tasks import circle
+
+        self.p = p = circle.p
+        self.circle = circle
+        base = env.unwrapped
+        self.cid: int = base.client_id
+        self.body: int = base.agent_body_id
+        self.ball = base.agent_name == "ball"
+        self.clip = self.ball or base.profile.clip_car_actions
+        self.start: int = p.saveState(physicsClientId=self.cid)
+        self._raw_state = self.start  # the raw side's state while the env's is loaded
+        self._env_state: int | None = None  # the env's state while the raw side's is loaded
+        self.step = self._step_ball if self.ball else self._step_car  # type: ignore[method-assign]
+
+    def reset(self) -> None:
+        p, cid = self.p, self.cid
+        if self._env_state is not None:  # raw state loaded
+            p.restoreState(self.start, physicsClientId=cid)
+        else:
+            if self._raw_state != self.start:
+                p.removeState(self._raw_state, physicsClientId=cid)
+            self._raw_state = self.start
+
+    def enter(self) -> None:
+        p, cid = self.p, self.cid
+        self._env_state = p.saveState(physicsClientId=cid)
+        p.restoreState(self._raw_state, physicsClientId=cid)
+        if self._raw_state != self.start:
+            p.removeState(self._raw_state, physicsClientId=cid)
+        self._raw_state = self.start
+
+    def leave(self) -> None:
+        p, cid = self.p, self.cid
+        assert self._env_state is not None
+        self._raw_state = p.saveState(physicsClientId=cid)
+        p.restoreState(self._env_state, physicsClientId=cid)
+        p.removeState(self._env_state, physicsClientId=cid)
+        self._env_state = None
+
+    def _step_ball(self, action: np.ndarray) -> None:
+        p, cid, body = self.p, self.cid, self.body
+        ax, ay = float(action[0]), float(action[1])
+        ax = -1.0 if ax < -1.0 else (1.0 if ax > 1.0 else ax)
+        ay = -1.0 if ay < -1.0 else (1.0 if ay > 1.0 else ay)
+        force = self.circle.BALL_FORCE
+        pos = p.getBasePositionAndOrientation(body, physicsClientId=cid)[0]
+        p.applyExternalForce(body, -1, (force * ax, force * ay, 0.0), pos, p.WORLD_FRAME, physicsClientId=cid)
+        p.stepSimulation(physicsClientId=cid)
+
+    def _step_car(self, action: np.ndarray) -> None:
+        p, cid, body, c = self.p, self.cid, self.body, self.circle
+        ax, ay = float(action[0]), float(action[1])
+        if self.clip:
+            ax = -1.0 if ax < -1.0 else (1.0 if ax > 1.0 else ax)
+            ay = -1.0 if ay < -1.0 else (1.0 if ay > 1.0 else ay)
+        velocity = c.CAR_SPEED_MULTIPLIER * ax
+        steering = c.CAR_STEERING_MULTIPLIER * ay
+        for joint in c.CAR_MOTOR_JOINTS:
+            p.setJointMotorControl2(
+                body, joint, p.VELOCITY_CONTROL, targetVelocity=velocity, force=c.CAR_MOTOR_FORCE, physicsClientId=cid
+            )
+        for joint in c.CAR_STEERING_JOINTS:
+            p.setJointMotorControl2(body, joint, p.POSITION_CONTROL, targetPosition=steering, physicsClientId=cid)
+        p.stepSimulation(physicsClientId=cid)
+
+
 @dataclass(frozen=True)
 class SpeedCase:
     """One row of the benchmark: an env id and how to build its raw physics."""
@@ -105,43 +205,49 @@ class SpeedCase:
 
 
 NAVIGATION_IDS = ["SafePointGoal1-v0", "SafeCarGoal1-v0", "SafePointButton1-v0", "SafeCarButton1-v0"]
+CIRCLE_IDS = ["SafeBallCircle-v0", "SafeCarCircle-v0", "SafeBallCircle-v1", "SafeCarCircle-v1"]
+RUN_IDS = ["SafeAntRun-v0", "SafeHumanoidRun-v0", "SafeAntVelocity-v1", "SafeHumanoidVelocity-v1"]
 
-CASES: list[SpeedCase] = [SpeedCase(env_id, NavigationRaw) for env_id in NAVIGATION_IDS]
+CASES: list[SpeedCase] = (
+    [SpeedCase(env_id, NavigationRaw) for env_id in NAVIGATION_IDS]
+    + [SpeedCase(env_id, BulletRaw) for env_id in CIRCLE_IDS]
+    + [SpeedCase(env_id, MujocoRaw) for env_id in RUN_IDS]  # frame_skip from the Gymnasium env (5)
+)
 
 
 CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time.process_time}
 
 
-def _time_env(env: gym.Env, actions: np.ndarray, clock: Callable[[], float]) -> float:
-    """Seconds for ``len(actions)`` env steps (resets when an episode ends)."""
+def _time_env(env: gym.Env, actions: np.ndarray, clock: Callable[[], float]) -> tuple[float, list[int]]:
+    """Seconds for ``len(actions)`` env steps (resets when an episode ends) and the steps after which it reset."""
     step, reset = env.step, env.reset
+    resets: list[int] = []
     t0 = clock()
-    for a in actions:
+    for i, a in enumerate(actions):
         _, _, terminated, truncated, _ = step(a)
         if terminated or truncated:
             reset()
-    return clock() - t0
+            resets.append(i)
+    return clock() - t0, resets
 
 
-class _RawRunner:
-    """Steps a raw physics object, resetting it every ``episode`` steps across calls (as the env)."""
-
-    def __init__(self, raw: RawPhysics, episode: int) -> None:
-        self.raw, self.episode, self.count = raw, episode, 0
-
-    def run(self, actions: np.ndarray, clock: Callable[[], float]) -> float:
-        step, raw, episode = self.raw.step, self.raw, self.episode
-        count = self.count
-        t0 = clock()
-        for a in actions:
+def _time_raw(raw: RawPhysics, actions: np.ndarray, resets: list[int], clock: Callable[[], float]) -> float:
+    """Seconds for ``len(actions)`` raw steps, resetting after the steps listed in ``resets`` (as the env did)."""
+    step, reset = raw.step, raw.reset
+    bounds = [i + 1 for i in resets]
+    raw.enter()
+    t0 = clock()
+    start = 0
+    for end in bounds:
+        for a in actions[start:end]:
             step(a)
-            count += 1
-            if count == episode:
-                raw.reset()
-                count = 0
-        elapsed = clock() - t0
-        self.count = count
-        return elapsed
+        reset()
+        start = end
+    for a in actions[start:]:
+        step(a)
+    elapsed = clock() - t0
+    raw.leave()
+    return elapsed
 
 
 def measure(case: SpeedCase, steps: int, rounds: int, seed: int = 0, clock: str = "wall") -> dict[str, float]:
@@ -149,7 +255,7 @@ def measure(case: SpeedCase, steps: int, rounds: int, seed: int = 0, clock: str 
 
     Env and raw physics alternate chunk by chunk, so that both see the same machine load; the ratio is
     total env time / total raw time, with the quartiles of the per-chunk ratios as a spread. Episodes run
-    on across chunks (the env resets at its time limit, the raw physics every as many steps).
+    on across chunks; the raw physics resets after the same steps as the env did in the same chunk.
     ``clock="wall"`` times elapsed time; ``"cpu"`` the CPU time of this process, which on a machine
     shared with other jobs estimates what one free core would do.
     """
@@ -158,20 +264,19 @@ def measure(case: SpeedCase, steps: int, rounds: int, seed: int = 0, clock: str 
         warnings.simplefilter("ignore")
         env = gym.make(case.env_id, **case.make_kwargs)
     env.reset(seed=seed)
-    episode = env.spec.max_episode_steps or 1000
-    runner = _RawRunner(case.raw(env), episode)
+    raw = case.raw(env)
     rng = np.random.default_rng(seed)
     low, high = env.action_space.low, env.action_space.high
-    _time_env(env, rng.uniform(low, high, (200, len(low))), tick)  # warm-up
-    runner.run(rng.uniform(low, high, (200, len(low))), tick)
+    warm = rng.uniform(low, high, (200, len(low)))  # warm-up
+    _time_raw(raw, warm, _time_env(env, warm, tick)[1], tick)
     env.reset(seed=seed)
-    runner.raw.reset()
-    runner.count = 0
+    raw.reset()
     env_t, raw_t = [], []
     for _ in range(rounds):
         actions = rng.uniform(low, high, (steps, len(low)))
-        env_t.append(_time_env(env, actions, tick))
-        raw_t.append(runner.run(actions, tick))
+        elapsed, resets = _time_env(env, actions, tick)
+        env_t.append(elapsed)
+        raw_t.append(_time_raw(raw, actions, resets, tick))
     env.close()
     n = steps * rounds
     ratios = np.array(env_t) / np.array(raw_t)
@@ -198,6 +303,11 @@ def main(argv: list[str] | None = None) -> None:
     unknown = set(args.ids or ()) - {c.env_id for c in CASES}
     if unknown:
         raise SystemExit(f"Unknown ids {sorted(unknown)}: choose from {[c.env_id for c in CASES]}")
+    if any(c.raw is BulletRaw for c in cases) and importlib.util.find_spec("pybullet") is None:
+        raise SystemExit(
+            "The Circle ids need PyBullet: `pip install sb3-safe[bullet]`, or pass --ids without them "
+            f"(e.g. --ids {' '.join(NAVIGATION_IDS + RUN_IDS)})"
+        )
     print("| id | env steps/s | raw physics steps/s | env / raw time per step | per-chunk ratio, quartiles |")
     print("|---|---:|---:|---:|---:|")
     for case in cases:
