@@ -73,3 +73,12 @@ def test_cnn_policy_on_images():
     model = ALGOS[0]("CnnPolicy", env, seed=0, n_steps=64, batch_size=32, n_epochs=1)
     model.learn(128)
     assert model.num_timesteps == 128
+
+
+@pytest.mark.parametrize("algo", ALGOS, ids=ALGO_IDS)
+def test_paper_profile_is_valid(algo):
+    """Every ``paper_profile`` names real constructor arguments and trains (sized down)."""
+    model = algo("MlpPolicy", "SafeToySpeed-v0", **{**algo.paper_profile, "n_steps": 100, "batch_size": 50, "n_epochs": 1})
+    assert model.ep_cost_source == "last_rollout" and model.cost_adv_norm == "standardize"
+    model.learn(200)
+    assert np.isfinite(model.dual.value)

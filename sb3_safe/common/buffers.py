@@ -101,10 +101,25 @@ class _CostBufferMixin:
     generator_ready: bool
     full: bool
 
-    def _init_cost_params(self, cost_gamma: float | None, cost_gae_lambda: float | None) -> None:
-        # Must run before the SB3 __init__, which calls reset().
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        device: th.device | str = "auto",
+        gae_lambda: float = 1,
+        gamma: float = 0.99,
+        n_envs: int = 1,
+        *,
+        cost_gamma: float | None = None,
+        cost_gae_lambda: float | None = None,
+    ):
+        # Set before the SB3 __init__, which calls reset().
         self._cost_gamma = cost_gamma
         self._cost_gae_lambda = cost_gae_lambda
+        super().__init__(  # type: ignore[call-arg]
+            buffer_size, observation_space, action_space, device, gae_lambda=gae_lambda, gamma=gamma, n_envs=n_envs
+        )
 
     @property
     def cost_gamma(self) -> float:
@@ -182,24 +197,6 @@ class CostRolloutBuffer(_CostBufferMixin, RolloutBuffer):
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     """
 
-    def __init__(
-        self,
-        buffer_size: int,
-        observation_space: spaces.Space,
-        action_space: spaces.Space,
-        device: th.device | str = "auto",
-        gae_lambda: float = 1,
-        gamma: float = 0.99,
-        n_envs: int = 1,
-        *,
-        cost_gamma: float | None = None,
-        cost_gae_lambda: float | None = None,
-    ):
-        self._init_cost_params(cost_gamma, cost_gae_lambda)
-        super().__init__(
-            buffer_size, observation_space, action_space, device, gae_lambda=gae_lambda, gamma=gamma, n_envs=n_envs
-        )
-
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> CostRolloutBufferSamples:  # type: ignore[override]
         base = super()._get_samples(batch_inds, env)
         return CostRolloutBufferSamples(*base, *self._cost_fields(batch_inds))
@@ -207,24 +204,6 @@ class CostRolloutBuffer(_CostBufferMixin, RolloutBuffer):
 
 class CostDictRolloutBuffer(_CostBufferMixin, DictRolloutBuffer):
     """``DictRolloutBuffer`` with costs and cost GAE (same parameters as ``CostRolloutBuffer``)."""
-
-    def __init__(
-        self,
-        buffer_size: int,
-        observation_space: spaces.Dict,
-        action_space: spaces.Space,
-        device: th.device | str = "auto",
-        gae_lambda: float = 1,
-        gamma: float = 0.99,
-        n_envs: int = 1,
-        *,
-        cost_gamma: float | None = None,
-        cost_gae_lambda: float | None = None,
-    ):
-        self._init_cost_params(cost_gamma, cost_gae_lambda)
-        super().__init__(
-            buffer_size, observation_space, action_space, device, gae_lambda=gae_lambda, gamma=gamma, n_envs=n_envs
-        )
 
     def _get_samples(  # type: ignore[override]
         self, batch_inds: np.ndarray, env: VecNormalize | None = None

@@ -28,6 +28,14 @@ KLCheck = Literal["per_epoch_exact", "sb3"]
 #: ratio = exp(log_ratio) with log_ratio clamped here in the unclipped cost surrogates (algorithms.md §7)
 MAX_LOG_RATIO = 20.0
 
+#: SafePO-legacy's loop settings that the P2BPO paper's baselines ran with (its ``paper_profile`` dicts build on this)
+SAFEPO_LEGACY_PROFILE: dict[str, Any] = {
+    "ep_cost_source": "last_rollout",
+    "cost_adv_norm": "standardize",
+    "n_steps": 30_000,
+    "critic_learning_rate": 1e-3,
+}
+
 #: the actor's default learning rate: 3e-4 decayed linearly to 0 over training (OmniSafe, SafePO)
 DEFAULT_LEARNING_RATE = LinearSchedule(3e-4, 0.0, 1.0)
 

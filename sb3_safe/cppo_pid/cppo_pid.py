@@ -9,7 +9,7 @@ from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_safe.common.constraints import PIDLagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
-from sb3_safe.common.ppo_base import SafePPOBase, clipped_surrogate, pessimistic_cost_surrogate
+from sb3_safe.common.ppo_base import SAFEPO_LEGACY_PROFILE, SafePPOBase, clipped_surrogate, pessimistic_cost_surrogate
 
 
 class CPPOPID(SafePPOBase):
@@ -45,15 +45,12 @@ class CPPOPID(SafePPOBase):
 
     #: the P2BPO paper's CPPO-PID baseline (SafePO-legacy): ``CPPOPID("MlpPolicy", env, **CPPOPID.paper_profile)``
     paper_profile: ClassVar[dict[str, Any]] = {
+        **SAFEPO_LEGACY_PROFILE,
         "pid_kp": 0.01,
         "pid_ki": 0.01,
         "pid_kd": 0.01,
         "lagrangian_multiplier_init": 0.001,
         "pid_loss_form": "separate",
-        "ep_cost_source": "last_rollout",
-        "cost_adv_norm": "standardize",
-        "n_steps": 30_000,
-        "critic_learning_rate": 1e-3,
     }
     dual: PIDLagrangeMultiplier
 

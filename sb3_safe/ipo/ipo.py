@@ -10,7 +10,7 @@ import torch as th
 from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_safe.common.policies import CostActorCriticPolicy
-from sb3_safe.common.ppo_base import SafePPOBase, clipped_surrogate, pessimistic_cost_surrogate
+from sb3_safe.common.ppo_base import SAFEPO_LEGACY_PROFILE, SafePPOBase, clipped_surrogate, pessimistic_cost_surrogate
 
 #: the argument of the log barrier below which the barrier falls back to the capped penalty
 LOG_BARRIER_EPS = 1e-6
@@ -52,12 +52,9 @@ class IPO(SafePPOBase):
 
     #: the P2BPO paper's IPO baseline (SafePO-legacy): ``IPO("MlpPolicy", env, **IPO.paper_profile)``
     paper_profile: ClassVar[dict[str, Any]] = {
+        **SAFEPO_LEGACY_PROFILE,
         "kappa": 0.01,
         "ipo_mode": "separate",
-        "ep_cost_source": "last_rollout",
-        "cost_adv_norm": "standardize",
-        "n_steps": 30_000,
-        "critic_learning_rate": 1e-3,
     }
 
     def __init__(

@@ -10,7 +10,7 @@ from torch.nn import functional as F
 
 from sb3_safe.common.constraints import LagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
-from sb3_safe.common.ppo_base import SafePPOBase, clipped_surrogate, cost_surrogate
+from sb3_safe.common.ppo_base import SAFEPO_LEGACY_PROFILE, SafePPOBase, clipped_surrogate, cost_surrogate
 from sb3_safe.p3o.p3o import violation_scale
 
 
@@ -75,6 +75,7 @@ class P2BPO(SafePPOBase):
 
     #: the appendix's profile (Table 2 and SafePO-legacy's loop settings that the shared loop can express)
     paper_profile: ClassVar[dict[str, Any]] = {
+        **SAFEPO_LEGACY_PROFILE,
         "penalty_init": 0.001,
         "penalty_lr": 0.2,
         "beta": 10.0,
@@ -83,9 +84,6 @@ class P2BPO(SafePPOBase):
         "gamma": 0.99,
         "gae_lambda": 0.95,
         "critic_learning_rate": 1e-4,
-        "n_steps": 30_000,
-        "ep_cost_source": "last_rollout",
-        "cost_adv_norm": "standardize",
         "policy_kwargs": {"net_arch": {"pi": [64, 64], "vf": [64, 64], "vc": [64, 64]}},
     }
     dual: LagrangeMultiplier

@@ -9,7 +9,7 @@ from stable_baselines3.common.type_aliases import GymEnv
 from torch.nn import functional as F
 
 from sb3_safe.common.policies import CostActorCriticPolicy
-from sb3_safe.common.ppo_base import SafePPOBase, clipped_surrogate, cost_surrogate
+from sb3_safe.common.ppo_base import SAFEPO_LEGACY_PROFILE, SafePPOBase, clipped_surrogate, cost_surrogate
 
 
 def violation_scale(scale: float | str, gamma: float) -> float:
@@ -44,11 +44,8 @@ class P3O(SafePPOBase):
 
     #: the P2BPO paper's P3O baseline (SafePO-legacy): ``P3O("MlpPolicy", env, **P3O.paper_profile)``
     paper_profile: ClassVar[dict[str, Any]] = {
+        **SAFEPO_LEGACY_PROFILE,
         "kappa": 20.0,
-        "ep_cost_source": "last_rollout",
-        "cost_adv_norm": "standardize",
-        "n_steps": 30_000,
-        "critic_learning_rate": 1e-3,
     }
 
     def __init__(

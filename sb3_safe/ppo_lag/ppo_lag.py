@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import torch as th
 from stable_baselines3.common.type_aliases import GymEnv
 
 from sb3_safe.common.constraints import LagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
-from sb3_safe.common.ppo_base import SafePPOBase, clipped_surrogate
+from sb3_safe.common.ppo_base import SAFEPO_LEGACY_PROFILE, SafePPOBase, clipped_surrogate
 
 
 class PPOLag(SafePPOBase):
@@ -22,7 +22,7 @@ class PPOLag(SafePPOBase):
     Defaults are OmniSafe's (``lambda_lr=0.035``, init 0.001, Adam, ``n_epochs=40``; the shared
     defaults of ``SafePPOBase``). The P2BPO paper's baseline profile (SafePO-legacy) is
     ``lambda_lr=0.2``, ``lagrangian_multiplier_init=0.001``, ``lag_loss_form="separate"``,
-    ``ep_cost_source="last_rollout"``, ``cost_adv_norm="standardize"``.
+    ``ep_cost_source="last_rollout"``, ``cost_adv_norm="standardize"`` (``PPOLag.paper_profile``).
 
     :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy)
     :param env: The environment to learn from; it must put the per-step cost in ``info["cost"]``
@@ -35,6 +35,13 @@ class PPOLag(SafePPOBase):
     :param kwargs: the shared arguments of ``SafePPOBase`` (``cost_limit``, ``n_steps``, ``batch_size``, ...)
     """
 
+    #: the P2BPO paper's PPO-Lag baseline (SafePO-legacy): ``PPOLag("MlpPolicy", env, **PPOLag.paper_profile)``
+    paper_profile: ClassVar[dict[str, Any]] = {
+        **SAFEPO_LEGACY_PROFILE,
+        "lagrangian_multiplier_init": 0.001,
+        "lambda_lr": 0.2,
+        "lag_loss_form": "separate",
+    }
     dual: LagrangeMultiplier
 
     def __init__(
