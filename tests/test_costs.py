@@ -83,3 +83,11 @@ def test_bad_hyperparameters():
         from stable_baselines3.common.policies import ActorCriticPolicy
 
         PPOLag(ActorCriticPolicy, "SafeToySpeed-v0")
+
+
+def test_check_cost_env():
+    from sb3_safe.common.env_checker import check_cost_env
+
+    check_cost_env(gym.make("SafeToySpeed-v0"))
+    with pytest.raises(MissingCostError, match="CostWrapper"):
+        check_cost_env(gym.make("Pendulum-v1"))
