@@ -2,10 +2,12 @@
 
 Same env (Hopper-v5 with a speed cost through ``CostWrapper``; PPO gets the same wrapped env and simply
 ignores the cost), identical hyperparameters (SB3 PPO's defaults, no KL stop, no critic L2), one torch
-thread. Runs alternate PPO, PPOLag, PPO, CPPOPID, ... in one process pool, so drifts of the machine's
-speed hit every algorithm alike; the figure is median(algorithm) / median(PPO).
+thread. Runs alternate PPO, PPOLag, PPO, CPPOPID, ... in one process pool, each safe run right after a PPO
+run with the same seed, so drifts of the machine's speed hit both sides of a pair alike. The figure is the
+median over repeats of the paired ratio time(algorithm) / time(PPO), in CPU time of the worker process
+(steadier than wall time on a shared machine) and in wall time.
 
-    python benchmarks/overhead.py --timesteps 20480 --repeats 3 --workers 1
+    taskset -c 0 python benchmarks/overhead.py --timesteps 10240 --repeats 5 --workers 1
 """
 
 from __future__ import annotations
@@ -31,8 +33,8 @@ def _make_env():
     return CostWrapper(gym.make("Hopper-v5"), lambda obs, act, next_obs, info: abs(info["x_velocity"]))
 
 
-def run_one(algo: str, timesteps: int, seed: int) -> float:
-    """Train ``algo`` for ``timesteps`` and return the wall time of ``learn`` in seconds."""
+def run_one(algo: str, timesteps: int, seed: int) -> tuple[float, float]:
+    """Train ``algo`` for ``timesteps``; return the (CPU, wall) time of ``learn`` in seconds."""
     import torch as th
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
@@ -45,39 +47,43 @@ def run_one(algo: str, timesteps: int, seed: int) -> float:
         model = PPO("MlpPolicy", env, seed=seed, **SHARED)
     else:
         model = getattr(sb3_safe, algo)("MlpPolicy", env, seed=seed, **SHARED, **SAFE_ONLY)
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     model.learn(timesteps)
-    return time.perf_counter() - start
+    return time.process_time() - start_cpu, time.perf_counter() - start
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--timesteps", type=int, default=20480)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--timesteps", type=int, default=10240)
+    parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--algos", nargs="+", default=SAFE_ALGOS)
     parser.add_argument("--out", default=None, help="write the raw times and ratios as JSON here")
     args = parser.parse_args()
 
-    order = []
-    for repeat in range(args.repeats):
-        for algo in args.algos:
-            order += [("PPO", repeat), (algo, repeat)]
-    times: dict[str, list[float]] = {}
+    pairs = [(algo, repeat) for repeat in range(args.repeats) for algo in args.algos]
+    results: dict[str, list[dict[str, float]]] = {algo: [] for algo in args.algos}
     with ProcessPoolExecutor(max_workers=args.workers, mp_context=get_context("spawn")) as pool:
-        futures = [(algo, pool.submit(run_one, algo, args.timesteps, repeat)) for algo, repeat in order]
-        for algo, future in futures:
-            times.setdefault(algo, []).append(future.result())
-    ppo = statistics.median(times["PPO"])
-    print(f"{'algorithm':10s} {'median s':>9s} {'ratio vs PPO':>13s}   runs")
-    print(f"{'PPO':10s} {ppo:9.2f} {1.0:13.3f}   {len(times['PPO'])}")
-    ratios = {}
-    for algo in args.algos:
-        ratios[algo] = statistics.median(times[algo]) / ppo
-        print(f"{algo:10s} {statistics.median(times[algo]):9.2f} {ratios[algo]:13.3f}   {len(times[algo])}")
+        futures = [
+            (algo, pool.submit(run_one, "PPO", args.timesteps, r), pool.submit(run_one, algo, args.timesteps, r))
+            for algo, r in pairs
+        ]
+        for algo, ppo_future, algo_future in futures:
+            (ppo_cpu, ppo_wall), (cpu, wall) = ppo_future.result(), algo_future.result()
+            results[algo].append({"ppo_cpu": ppo_cpu, "ppo_wall": ppo_wall, "cpu": cpu, "wall": wall})
+    print(f"{'algorithm':10s} {'CPU ratio':>10s} {'wall ratio':>11s} {'PPO CPU s':>10s} {'algo CPU s':>11s}   pairs")
+    summary = {}
+    for algo, runs in results.items():
+        cpu_ratio = statistics.median(r["cpu"] / r["ppo_cpu"] for r in runs)
+        wall_ratio = statistics.median(r["wall"] / r["ppo_wall"] for r in runs)
+        summary[algo] = {"cpu_ratio": cpu_ratio, "wall_ratio": wall_ratio}
+        print(
+            f"{algo:10s} {cpu_ratio:10.3f} {wall_ratio:11.3f} {statistics.median(r['ppo_cpu'] for r in runs):10.2f} "
+            f"{statistics.median(r['cpu'] for r in runs):11.2f}   {len(runs)}"
+        )
     if args.out:
         with open(args.out, "w") as handle:
-            json.dump({"args": vars(args), "times": times, "ratios": ratios}, handle, indent=2)
+            json.dump({"args": vars(args), "runs": results, "ratios": summary}, handle, indent=2)
 
 
 if __name__ == "__main__":

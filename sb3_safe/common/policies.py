@@ -89,7 +89,19 @@ class CostActorCriticPolicy(ActorCriticPolicy):
             self.cost_mlp.apply(lambda module: self.init_weights(module, gain=np.sqrt(2)))
             self.init_weights(self.cost_value_net, gain=1.0)
         # super()._build created the optimizer before the cost head existed: re-create it with param groups.
-        self.optimizer = self.optimizer_class(self.param_groups(lr_schedule(1)), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
+        self.optimizer = self.optimizer_class(self.param_groups(lr_schedule(1)), lr=lr_schedule(1), **self._optimizer_kwargs())  # type: ignore[call-arg]
+
+    def _optimizer_kwargs(self) -> dict[str, Any]:
+        """``optimizer_kwargs``, plus ``fused=True`` for Adam/AdamW unless the user chose ``fused`` or ``foreach``.
+
+        The fused kernels do the same update about three times faster on the CPU for these small networks,
+        which pays for most of the cost head's share of an update. (Not stored in ``optimizer_kwargs``, so a
+        saved policy records only what the user asked for.)
+        """
+        kwargs = dict(self.optimizer_kwargs)
+        if self.optimizer_class in (th.optim.Adam, th.optim.AdamW) and not {"fused", "foreach"} & kwargs.keys():
+            kwargs["fused"] = True
+        return kwargs
 
     def param_groups(self, lr: float) -> list[dict[str, Any]]:
         """The parameters split into the actor, reward-critic and cost-critic groups."""
