@@ -15,7 +15,10 @@ from tests.algos import ALGO_IDS, ALGOS
 LIMIT = 25.0
 SHARED = dict(n_steps=250, batch_size=250, n_epochs=10, learning_rate=3e-3, seed=0, policy_kwargs=dict(net_arch=[32]))
 SAFE = dict(target_kl=None, ep_cost_source="last_rollout", cost_limit=LIMIT)
-OWN = {"PPOLag": dict(lambda_lr=0.1)}
+# P3O's default κ = 20 meets the limit here by running backwards at full speed (return ≈ −100): the unnormalised
+# penalty drives the Gaussian mean past the action bound, where clipping hides the reward's gradient. κ = 2 shows
+# the method working on this tiny task.
+OWN = {"PPOLag": dict(lambda_lr=0.1), "P3O": dict(kappa=2.0)}
 
 
 def _last_costs(model):
@@ -35,3 +38,5 @@ def test_safe_algorithm_meets_limit(algo):
     env = make_vec_env("SafeToySpeed-v0", n_envs=4, seed=0)
     model = algo("MlpPolicy", env, **SHARED, **SAFE, **OWN.get(algo.__name__, {})).learn(30_000)
     assert _last_costs(model) <= LIMIT
+    # ...and not by standing still or running backwards: PPO's return is ~100, standing still gives 0
+    assert np.mean([info["r"] for info in list(model.ep_info_buffer)[-20:]]) > 10.0
