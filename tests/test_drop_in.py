@@ -105,7 +105,9 @@ def test_fused_adam_by_default_and_user_choice_kept():
     policy = PPOLag("MlpPolicy", "SafeToySpeed-v0", n_steps=8, batch_size=8).policy
     assert policy.optimizer.defaults["fused"] is True
     assert "fused" not in policy.optimizer_kwargs  # not saved as if the user had asked for it
-    chosen = PPOLag("MlpPolicy", "SafeToySpeed-v0", n_steps=8, batch_size=8, policy_kwargs=dict(optimizer_kwargs=dict(foreach=True)))
+    chosen = PPOLag(
+        "MlpPolicy", "SafeToySpeed-v0", n_steps=8, batch_size=8, policy_kwargs=dict(optimizer_kwargs=dict(foreach=True))
+    )
     assert chosen.policy.optimizer.defaults["foreach"] is True and not chosen.policy.optimizer.defaults["fused"]
     sgd = PPOLag("MlpPolicy", "SafeToySpeed-v0", n_steps=8, batch_size=8, policy_kwargs=dict(optimizer_class=th.optim.SGD))
     assert isinstance(sgd.policy.optimizer, th.optim.SGD)
