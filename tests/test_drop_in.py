@@ -111,3 +111,21 @@ def test_fused_adam_by_default_and_user_choice_kept():
     assert chosen.policy.optimizer.defaults["foreach"] is True and not chosen.policy.optimizer.defaults["fused"]
     sgd = PPOLag("MlpPolicy", "SafeToySpeed-v0", n_steps=8, batch_size=8, policy_kwargs=dict(optimizer_class=th.optim.SGD))
     assert isinstance(sgd.policy.optimizer, th.optim.SGD)
+
+
+def test_per_group_gradient_clipping_equals_clip_grad_norm():
+    model = PPOLag("MlpPolicy", "SafeToySpeed-v0", n_steps=8, batch_size=8, max_grad_norm=0.3)
+    th.manual_seed(0)
+    for p in model.policy.parameters():
+        p.grad = th.randn_like(p) * 3
+    expected = []
+    for group in model.policy.optimizer.param_groups:
+        grads = [p.grad.clone() for p in group["params"]]
+        total = th.linalg.vector_norm(th.stack([g.norm() for g in grads]))
+        expected += [g * min(1.0, 0.3 / (total.item() + 1e-6)) for g in grads]
+    model._clip_gradients()
+    actual = [p.grad for group in model.policy.optimizer.param_groups for p in group["params"]]
+    for a, e in zip(actual, expected, strict=True):
+        assert th.allclose(a, e, atol=1e-6)
+    for group in model.policy.optimizer.param_groups:
+        assert th.linalg.vector_norm(th.stack([p.grad.norm() for p in group["params"]])).item() <= 0.3 + 1e-5

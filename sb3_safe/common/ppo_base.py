@@ -262,8 +262,24 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         return F.mse_loss(returns, values)
 
     def _clip_gradients(self) -> None:
+        """Clip the gradient norm of each param group (actor, reward critic, cost critic) to ``max_grad_norm``.
+
+        The same as ``clip_grad_norm_`` group by group, but with one norm pass over all gradients (the three
+        separate calls cost about twice as much, a few percent of an update).
+        """
+        grads: list[th.Tensor] = []
+        bounds: list[tuple[int, int]] = []
         for group in self.policy.optimizer.param_groups:
-            th.nn.utils.clip_grad_norm_(group["params"], self.max_grad_norm)
+            start = len(grads)
+            grads.extend(p.grad for p in group["params"] if p.grad is not None)
+            bounds.append((start, len(grads)))
+        if not grads:
+            return
+        norms = th._foreach_norm(grads)
+        for start, end in bounds:
+            if end > start:
+                total = th.linalg.vector_norm(th.stack(norms[start:end]))
+                th._foreach_mul_(grads[start:end], th.clamp(self.max_grad_norm / (total + 1e-6), max=1.0))
 
     def train(self) -> None:  # noqa: C901
         """One update from the rollout buffer (algorithms.md §1.5)."""
