@@ -82,3 +82,25 @@ def test_paper_profile_is_valid(algo):
     assert model.ep_cost_source == "last_rollout" and model.cost_adv_norm == "standardize"
     model.learn(200)
     assert np.isfinite(model.dual.value)
+
+
+@pytest.mark.parametrize("algo", ALGOS, ids=ALGO_IDS)
+def test_logging_keys(algo, tmp_path):
+    """README decision 4: SB3's keys unchanged, plus the cost keys and each algorithm's own."""
+    from stable_baselines3.common.logger import configure
+
+    model = algo("MlpPolicy", "SafeToySpeed-v0", seed=0, n_steps=100, batch_size=50, n_epochs=1)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(400)
+    header = set((tmp_path / "progress.csv").read_text().splitlines()[0].split(","))
+    shared = {"rollout/ep_rew_mean", "rollout/ep_cost_mean", "rollout/cost_rate", "train/approx_kl", "train/value_loss",
+              "train/policy_gradient_loss", "train/cost_value_loss", "train/ep_cost_estimate", "train/cost_limit",
+              "train/cost_violation", "train/dual_update_skipped"}  # fmt: skip
+    own = {
+        "PPOLag": {"train/lagrange_multiplier"},
+        "CPPOPID": {"train/lagrange_multiplier", "train/pid_p", "train/pid_i", "train/pid_d"},
+        "IPO": {"train/penalty", "train/ipo_infeasible"},
+        "P3O": {"train/penalty", "train/p3o_cost_loss", "train/p3o_active_frac"},
+        "P2BPO": {"train/penalty", "train/p2bpo_chi", "train/p2bpo_violation", "train/p2bpo_barrier", "train/p2bpo_gate"},
+    }[algo.__name__]
+    assert shared | own <= header, sorted((shared | own) - header)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.distributions import Distribution
@@ -306,9 +305,9 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
                 old_distribution = self.policy.get_distribution(full.observations)
 
         critic_weights = self.policy.critic_parameters() if self.critic_l2_coef > 0 else []
-        entropy_losses, pg_losses, value_losses, cost_value_losses, clip_fractions = [], [], [], [], []
-        approx_kl_divs: list[float] = []
-        extra_logs: dict[str, list[float]] = {}
+        # Per-minibatch statistics stay 0-d tensors until the end: no float conversion inside the loop.
+        stats: dict[str, list[th.Tensor]] = {}
+        approx_kl_divs: list[th.Tensor] = []
         n_skipped = 0
         epochs_run = 0
         kl = 0.0
@@ -340,20 +339,23 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
                     loss = loss + self.critic_l2_coef * sum(w.pow(2).sum() for w in critic_weights)
 
                 with th.no_grad():
-                    approx_kl_div = th.mean((th.exp(log_ratio) - 1) - log_ratio).item()
-                approx_kl_divs.append(approx_kl_div)
-                pg_losses.append(policy_loss.item())
-                value_losses.append(value_loss.item())
-                cost_value_losses.append(cost_value_loss.item())
-                entropy_losses.append(entropy_loss.item())
-                clip_fractions.append(th.mean((th.abs(ratio - 1) > clip_range).float()).item())
-                for key, value in extra.items():
-                    extra_logs.setdefault(key, []).append(float(value))
+                    approx_kl_div = th.mean((th.exp(log_ratio) - 1) - log_ratio)
+                    approx_kl_divs.append(approx_kl_div)
+                    minibatch_stats = {
+                        "policy_gradient_loss": policy_loss,
+                        "value_loss": value_loss,
+                        "cost_value_loss": cost_value_loss,
+                        "entropy_loss": entropy_loss,
+                        "clip_fraction": th.mean((th.abs(ratio - 1) > clip_range).float()),
+                        **extra,
+                    }
+                    for key, value in minibatch_stats.items():
+                        stats.setdefault(key, []).append(value.detach())
 
-                if self.kl_check == "sb3" and self.target_kl is not None and approx_kl_div > 1.5 * self.target_kl:
+                if self.kl_check == "sb3" and self.target_kl is not None and approx_kl_div.item() > 1.5 * self.target_kl:
                     continue_training = False
                     if self.verbose >= 1:
-                        print(f"Early stopping at step {epoch} due to reaching max kl: {approx_kl_div:.2f}")
+                        print(f"Early stopping at step {epoch} due to reaching max kl: {approx_kl_div.item():.2f}")
                     break
 
                 if not th.isfinite(loss):
@@ -378,14 +380,11 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
                 break
 
         buffer = self.rollout_buffer
-        self.logger.record("train/entropy_loss", np.mean(entropy_losses))
-        self.logger.record("train/policy_gradient_loss", np.mean(pg_losses))
-        self.logger.record("train/value_loss", np.mean(value_losses))
-        self.logger.record("train/cost_value_loss", np.mean(cost_value_losses))
-        self.logger.record("train/approx_kl", np.mean(approx_kl_divs) if approx_kl_divs else 0.0)
+        for key, values_ in stats.items():  # SB3's keys (policy_gradient_loss, value_loss, ...) and the algorithm's
+            self.logger.record(f"train/{key}", th.stack(values_).float().mean().item())
+        self.logger.record("train/approx_kl", th.stack(approx_kl_divs).mean().item() if approx_kl_divs else 0.0)
         if exact_kl_check:
             self.logger.record("train/kl", kl)
-        self.logger.record("train/clip_fraction", np.mean(clip_fractions))
         self.logger.record("train/loss", loss.item())
         self.logger.record("train/explained_variance", explained_variance(buffer.values.flatten(), buffer.returns.flatten()))
         self.logger.record(
@@ -404,6 +403,4 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         self.logger.record("train/ep_cost_estimate", jc)
         self.logger.record("train/cost_limit", self.cost_limit)
         self.logger.record("train/cost_violation", jc - self.cost_limit)
-        for key, values_ in extra_logs.items():
-            self.logger.record(f"train/{key}", float(np.mean(values_)))
         self._record_penalty_logs(jc)
