@@ -27,11 +27,10 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import yaml
 
 import sb3_safe  # noqa: F401  (registers the task ids)
 from sb3_safe.zoo import get_algo
-from sb3_safe.zoo.config import ConfigError, load_hyperparams, validate_hyperparams
+from sb3_safe.zoo.config import ConfigError, load_hyperparams, read_yaml_mapping, validate_hyperparams
 
 GRID_KEYS = (
     "algos",
@@ -67,14 +66,7 @@ class SweepSpec:
     def from_yaml(cls, path: str | Path) -> SweepSpec:
         """Read a grid file; unknown top-level keys fail naming the key."""
         path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"grid file {path} does not exist.")
-        try:
-            data = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as error:
-            raise ConfigError(f"{path} is not valid YAML: {error}") from None
-        if not isinstance(data, dict):
-            raise ConfigError(f"{path} must be a mapping with keys {', '.join(GRID_KEYS)}.")
+        data = read_yaml_mapping(path, "grid file", f"be a mapping with keys {', '.join(GRID_KEYS)}")
         return cls.from_dict(data, where=str(path), default_out=str(Path("sweeps") / path.stem))
 
     @classmethod

@@ -69,18 +69,27 @@ _EVAL_NAMES: dict[str, Any] = {"nn": nn, "th": th, "dict": dict, "list": list, "
 # ---------------------------------------------------------------------------------------------------------------------
 # Loading
 # ---------------------------------------------------------------------------------------------------------------------
-def load_config_file(path: str | Path) -> dict[str, Any]:
-    """Read a YAML config (top-level keys: env ids, optionally ``default``)."""
+def read_yaml_mapping(path: str | Path, kind: str, expected: str) -> dict[str, Any]:
+    """Read a YAML file whose top level must be a mapping; errors name the file and say what was expected.
+
+    :param kind: what the file is, for the messages ("config file", "grid file")
+    :param expected: what the top level should hold, e.g. "map env ids to hyperparameter dicts"
+    """
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"config file {path} does not exist.")
+        raise FileNotFoundError(f"{kind} {path} does not exist.")
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as error:
         raise ConfigError(f"{path} is not valid YAML: {error}") from None
     if not isinstance(data, dict):
-        raise ConfigError(f"{path} must map env ids to hyperparameter dicts, got a {type(data).__name__}.")
+        raise ConfigError(f"{path} must {expected}, got a {type(data).__name__}.")
     return data
+
+
+def load_config_file(path: str | Path) -> dict[str, Any]:
+    """Read a YAML config (top-level keys: env ids, optionally ``default``)."""
+    return read_yaml_mapping(path, "config file", "map env ids to hyperparameter dicts")
 
 
 def load_hyperparams(algo: str, env_id: str, conf_file: str | Path | None = None) -> tuple[dict[str, Any], Path]:
