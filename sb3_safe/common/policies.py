@@ -13,7 +13,6 @@ from typing import Any
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import (
     CombinedExtractor,
@@ -154,16 +153,12 @@ class CostActorCriticPolicy(ActorCriticPolicy):
 
     def evaluate_actions_with_cost(
         self, obs: PyTorchObs, actions: th.Tensor
-    ) -> tuple[th.Tensor, th.Tensor, th.Tensor, th.Tensor | None, Distribution]:
-        """Like ``evaluate_actions`` plus the cost value and the distribution.
-
-        :return: ``(values, cost_values, log_prob, entropy, distribution)``; the distribution is
-            returned so callers can compute an exact KL without a second forward pass.
-        """
+    ) -> tuple[th.Tensor, th.Tensor, th.Tensor, th.Tensor | None]:
+        """Like ``evaluate_actions`` plus the cost value: ``(values, cost_values, log_prob, entropy)``."""
         latent_pi, latent_vf, latent_vc = self._latents(obs)
         distribution = self._get_action_dist_from_latent(latent_pi)
         log_prob = distribution.log_prob(actions)
-        return self.value_net(latent_vf), self.cost_value_net(latent_vc), log_prob, distribution.entropy(), distribution
+        return self.value_net(latent_vf), self.cost_value_net(latent_vc), log_prob, distribution.entropy()
 
     def predict_cost_values(self, obs: PyTorchObs) -> th.Tensor:
         """Cost value ``V_c(s)``, shape ``(n, 1)``."""

@@ -320,7 +320,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
                 if isinstance(self.action_space, spaces.Discrete):
                     actions = rollout_data.actions.long().flatten()
 
-                values, cost_values, log_prob, entropy, _ = self.policy.evaluate_actions_with_cost(
+                values, cost_values, log_prob, entropy = self.policy.evaluate_actions_with_cost(
                     rollout_data.observations, actions
                 )
                 log_ratio = log_prob - rollout_data.old_log_prob
