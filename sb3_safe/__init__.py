@@ -14,6 +14,7 @@ from sb3_safe.p2bpo import P2BPO
 from sb3_safe.p3o import P3O
 from sb3_safe.ppo_lag import PPOLag
 from sb3_safe.tasks.registration import register_tasks
+from sb3_safe.unconstrained_ppo import UnconstrainedPPO
 
 register_tasks()
 
@@ -32,4 +33,4 @@ _preload_in_forkserver()
 with open(os.path.join(os.path.dirname(__file__), "version.txt")) as _file_handler:
     __version__ = _file_handler.read().strip()
 
-__all__ = ["CPPOPID", "IPO", "P2BPO", "P3O", "PPOLag", "__version__", "evaluate_safe_policy"]
+__all__ = ["CPPOPID", "IPO", "P2BPO", "P3O", "PPOLag", "UnconstrainedPPO", "__version__", "evaluate_safe_policy"]

@@ -13,7 +13,10 @@ from sb3_safe import evaluate_safe_policy
 from tests.algos import ALGO_IDS, ALGOS
 
 LIMIT = 25.0
-SHARED = dict(n_steps=250, batch_size=250, n_epochs=10, learning_rate=3e-3, seed=0, policy_kwargs=dict(net_arch=[32]))
+# ortho_init=True: the same initialisation as SB3 PPO's (the cost policies default to PyTorch's, as the references)
+SHARED = dict(
+    n_steps=250, batch_size=250, n_epochs=10, learning_rate=3e-3, seed=0, policy_kwargs=dict(net_arch=[32], ortho_init=True)
+)
 SAFE = dict(target_kl=None, ep_cost_source="last_rollout", cost_limit=LIMIT)
 # P3O's default κ = 20 meets the limit here by running backwards at full speed (return ≈ −100): the unnormalised
 # penalty drives the Gaussian mean past the action bound, where clipping hides the reward's gradient. κ = 2 shows

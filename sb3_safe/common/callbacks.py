@@ -9,7 +9,6 @@ progress (the zoo parses ``lin_*`` strings only for its own keys, so we parse ou
 from __future__ import annotations
 
 import os
-import re
 from collections.abc import Callable
 from typing import Any, Literal
 
@@ -21,6 +20,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, is_vecenv_wrapped, sync_envs_normalization
 
 from sb3_safe.common.costs import extract_costs
+from sb3_safe.common.schedules import parse_schedule
 
 SelectionLiteral = Literal["reward", "feasible_reward", "lagrangian"]
 _SELECTIONS = ("reward", "feasible_reward", "lagrangian")
@@ -220,30 +220,10 @@ class SafeEvalCallback(EvalCallback):
         return continue_training
 
 
-_FLOAT = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
-_LIN_RE = re.compile(rf"^lin_({_FLOAT})_({_FLOAT})$")
-
-
 def parse_cost_limit_schedule(schedule: Callable[[float], float] | str | float) -> Callable[[float], float]:
-    """Turn ``"lin_a_b"`` (``a`` at the start, ``b`` at the end, linear in between), a number or a callable of
-    the progress remaining (1 at the start, 0 at the end) into a callable of the progress remaining."""
-    if callable(schedule):
-        return schedule
-    if isinstance(schedule, bool):
-        raise ValueError(f"a cost-limit schedule must be 'lin_<start>_<end>', a number or a callable, got {schedule!r}.")
-    if isinstance(schedule, (int, float)):
-        value = float(schedule)
-        return lambda _progress: value
-    if isinstance(schedule, str):
-        match = _LIN_RE.match(schedule.strip())
-        if match is None:
-            raise ValueError(
-                f"cost-limit schedule {schedule!r} is not understood: write 'lin_<start>_<end>', e.g. 'lin_50_25' "
-                "(50 at the start of training, 25 at the end)."
-            )
-        start, end = float(match.group(1)), float(match.group(2))
-        return lambda progress_remaining: end + (start - end) * progress_remaining
-    raise ValueError(f"a cost-limit schedule must be 'lin_<start>_<end>', a number or a callable, got {schedule!r}.")
+    """A cost-limit schedule (``"lin_a_b"``: ``a`` at the start, ``b`` at the end; a number; or a callable of the
+    progress remaining) as a callable of the progress remaining (``sb3_safe.common.schedules.parse_schedule``)."""
+    return parse_schedule(schedule, "cost-limit schedule")
 
 
 class CostLimitScheduleCallback(BaseCallback):

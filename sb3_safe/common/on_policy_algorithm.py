@@ -52,7 +52,10 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         ``stats_window_size`` finished episodes, OmniSafe) or ``"last_rollout"`` (episodes that
         finished in the rollout just collected, SafePO-legacy and the P2BPO paper)
     :param critic_learning_rate: learning rate of both critics (float or schedule);
-        None: the same as the actor's ``learning_rate`` schedule
+        None: constant at the actor's initial learning rate (OmniSafe decays only the actor's rate)
+    :param std_schedule: None (the Gaussian policy's std is learned, SB3's default) or a fixed std that is not
+        trained: a number or a schedule of the progress remaining (1 to 0), applied at the start of every rollout
+        (SafePO-legacy's annealed exploration noise ``0.499·progress_remaining + 0.01``)
     The other parameters are ``OnPolicyAlgorithm``'s.
     """
 
@@ -85,6 +88,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         cost_info_key: str = "cost",
         ep_cost_source: EpCostSource = "window",
         critic_learning_rate: float | Schedule | None = None,
+        std_schedule: float | Schedule | None = None,
         rollout_buffer_class: type[CostRolloutBuffer] | type[CostDictRolloutBuffer] | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
@@ -131,6 +135,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         self.cost_info_key = cost_info_key
         self.ep_cost_source: EpCostSource = ep_cost_source
         self.critic_learning_rate = critic_learning_rate
+        self.std_schedule = std_schedule
         self.ep_cost_buffer: deque[float] | None = None
         self._ep_cost_running: np.ndarray | None = None
         self._rollout_ep_costs: list[float] = []
@@ -161,7 +166,12 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
                 f"CostActorCriticPolicy or a subclass), got {type(self.policy).__name__}. Use 'MlpPolicy', "
                 "'CnnPolicy' or 'MultiInputPolicy'."
             )
-        self.critic_lr_schedule = None if self.critic_learning_rate is None else FloatSchedule(self.critic_learning_rate)
+        # Critics: their own rate, or constant at the actor's initial rate (OmniSafe; the actor's rate alone decays).
+        critic_lr = self.lr_schedule(1.0) if self.critic_learning_rate is None else self.critic_learning_rate
+        self.critic_lr_schedule = FloatSchedule(critic_lr)
+        self.std_schedule_fn = None if self.std_schedule is None else FloatSchedule(self.std_schedule)
+        if self.std_schedule_fn is not None:
+            self.policy.freeze_log_std(self.std_schedule_fn(1.0))
         self.dual = self._setup_dual().to(self.device)
 
     def _setup_dual(self) -> PenaltyState:
@@ -204,6 +214,9 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
     ) -> tuple[int, BaseCallback]:
         env_will_reset = reset_num_timesteps or self._last_obs is None
         result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
+        # SB3 leaves the progress of the previous learn() until the first rollout ends; the first rollout of a
+        # continued run must see this run's progress (the fixed std is set from it at the rollout's start).
+        self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)
         if self.ep_cost_buffer is None or reset_num_timesteps:
             self.ep_cost_buffer = deque(maxlen=self._stats_window_size)
         if env_will_reset or self._ep_cost_running is None or self._ep_cost_running.shape != (self.n_envs,):
@@ -215,15 +228,14 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
     # Learning rates: the schedule drives the actor group, the critics may have their own
     # ------------------------------------------------------------------------------------------
     def _update_learning_rate(self, optimizers: list[th.optim.Optimizer] | th.optim.Optimizer) -> None:
-        """Like SB3's, but critic param groups follow ``critic_learning_rate`` when it is set.
+        """Like SB3's, but the critic param groups follow their own schedule (``critic_lr_schedule``).
 
         Only the given (policy) optimizers change: the multiplier's optimizer keeps its own rate.
         """
         actor_lr = self.lr_schedule(self._current_progress_remaining)
-        critic_lr = actor_lr if self.critic_lr_schedule is None else self.critic_lr_schedule(self._current_progress_remaining)
+        critic_lr = self.critic_lr_schedule(self._current_progress_remaining)
         self.logger.record("train/learning_rate", actor_lr)
-        if self.critic_lr_schedule is not None:
-            self.logger.record("train/critic_learning_rate", critic_lr)
+        self.logger.record("train/critic_learning_rate", critic_lr)
         if not isinstance(optimizers, list):
             optimizers = [optimizers]
         for optimizer in optimizers:
@@ -266,6 +278,9 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
             self.policy.reset_noise(env.num_envs)
         self._rollout_ep_costs = []
         cost_gamma = rollout_buffer.cost_gamma
+        if self.std_schedule_fn is not None:
+            # before any action of this rollout, so the update sees the std its samples were drawn with
+            self.policy.set_std(self.std_schedule_fn(self._current_progress_remaining))
 
         callback.on_rollout_start()
 

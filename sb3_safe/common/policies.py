@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import torch as th
 from gymnasium import spaces
+from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import (
     CombinedExtractor,
@@ -24,7 +25,7 @@ from torch import nn
 #: The keys a ``net_arch`` dict may have: actor (``pi``), reward critic (``vf``), cost critic (``vc``).
 NET_ARCH_KEYS = frozenset({"pi", "vf", "vc"})
 
-#: Names of the optimizer's param groups (README decision 3).
+#: Names of the optimizer's param groups (see ``docs/algorithms/common.rst``, "Optimizers and learning rates").
 ACTOR_GROUP, REWARD_CRITIC_GROUP, COST_CRITIC_GROUP = "actor", "reward_critic", "cost_critic"
 
 
@@ -52,6 +53,10 @@ def validate_net_arch(net_arch: Any) -> None:
 class CostActorCriticPolicy(ActorCriticPolicy):
     """Actor-critic policy (as SB3's ``ActorCriticPolicy``) with a cost value head.
 
+    Two defaults differ from SB3's, to equal what OmniSafe and SafePO run: ``ortho_init=False`` (PyTorch's
+    default ``nn.Linear`` initialisation, which is what their ``kaiming_uniform`` mode does) and Adam with its
+    own ``eps=1e-8`` (SB3's policies set 1e-5); pass ``ortho_init=True`` or ``optimizer_kwargs`` to change them.
+
     The cost MLP is given by ``net_arch["vc"]`` (a copy of ``vf`` when absent; the shared list when
     ``net_arch`` is a list). It reads the features of the value-function extractor, so no third
     features extractor is created. The constructor takes exactly ``ActorCriticPolicy``'s arguments.
@@ -66,6 +71,12 @@ class CostActorCriticPolicy(ActorCriticPolicy):
         # Validate before ActorCriticPolicy stores it; ``net_arch`` may be positional (3rd after lr_schedule).
         net_arch = kwargs.get("net_arch", args[1] if len(args) > 1 else None)
         validate_net_arch(net_arch)
+        # The safe-RL references' defaults, where SB3's differ: PyTorch's own layer initialisation (OmniSafe's
+        # "kaiming_uniform" and SafePO's init are nn.Linear's default) and Adam's own eps 1e-8 (SB3 sets 1e-5).
+        if len(args) <= 3:  # (lr_schedule, net_arch, activation_fn) may be positional, ortho_init comes next
+            kwargs.setdefault("ortho_init", False)
+        if len(args) <= 14 and kwargs.get("optimizer_kwargs") is None:  # optimizer_kwargs is the 15th positional
+            kwargs["optimizer_kwargs"] = {}
         super().__init__(observation_space, action_space, *args, **kwargs)
 
     @property
@@ -112,6 +123,8 @@ class CostActorCriticPolicy(ActorCriticPolicy):
         cost_ids = {id(p) for m in cost_modules for p in m.parameters()}
         groups: dict[str, list[nn.Parameter]] = {ACTOR_GROUP: [], REWARD_CRITIC_GROUP: [], COST_CRITIC_GROUP: []}
         for param in self.parameters():
+            if not param.requires_grad:  # a fixed std (freeze_log_std) is not trained
+                continue
             if id(param) in cost_ids:
                 groups[COST_CRITIC_GROUP].append(param)
             elif id(param) in reward_ids:
@@ -121,9 +134,45 @@ class CostActorCriticPolicy(ActorCriticPolicy):
         return [{"params": params, "lr": lr, "name": name} for name, params in groups.items()]
 
     def critic_parameters(self) -> list[nn.Parameter]:
-        """Weights of both critics (for the critic L2 penalty); biases are left out, as in OmniSafe."""
+        """All parameters of both critics, weights and biases (for the critic L2 penalty).
+
+        OmniSafe's ``critic_norm_coef`` penalty sums ``param.pow(2)`` over every parameter of the critic, biases
+        included; so does this one.
+        """
         modules = [self.mlp_extractor.value_net, self.value_net, self.cost_mlp, self.cost_value_net]
-        return [p for m in modules for name, p in m.named_parameters() if name.endswith("weight")]
+        return [p for m in modules for p in m.parameters()]
+
+    def freeze_log_std(self, std: float) -> None:
+        """Make the Gaussian's state-independent std a fixed value that the optimizer does not train.
+
+        ``log_std`` stays a parameter (so it is saved and loaded with the policy) but no longer requires a
+        gradient, and the optimizer is re-created without it; the algorithm then sets it once per rollout
+        with :meth:`set_std` (SafePO-legacy's annealed exploration noise, see ``docs/algorithms/common.rst``).
+
+        :param std: the std to start from
+        """
+        if not isinstance(self.action_dist, DiagGaussianDistribution) or not isinstance(
+            getattr(self, "log_std", None), nn.Parameter
+        ):
+            raise ValueError(
+                f"A fixed std (std_schedule) needs a diagonal Gaussian policy on a Box action space without gSDE; this "
+                f"policy's action distribution is {type(self.action_dist).__name__}. Remove std_schedule, or use a Box "
+                "action space with use_sde=False."
+            )
+        self.log_std.requires_grad_(False)
+        self.set_std(std)
+        lrs = {group.get("name"): group["lr"] for group in self.optimizer.param_groups}
+        groups = self.param_groups(lrs.get(ACTOR_GROUP, next(iter(lrs.values()))))
+        for group in groups:
+            group["lr"] = lrs.get(group["name"], group["lr"])
+        self.optimizer = self.optimizer_class(groups, lr=groups[0]["lr"], **self._optimizer_kwargs())  # type: ignore[call-arg]
+
+    def set_std(self, std: float) -> None:
+        """Set every action dimension's std to ``std`` (> 0), without recording a gradient."""
+        if not std > 0 or not np.isfinite(std):
+            raise ValueError(f"The policy std must be a finite number > 0, got {std!r}.")
+        with th.no_grad():
+            self.log_std.fill_(float(np.log(std)))
 
     # ------------------------------------------------------------------------------------------
     # Cost-aware versions of SB3's methods (the SB3 ones are unchanged)

@@ -11,28 +11,49 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
+import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import FloatSchedule, LinearSchedule, explained_variance
+from torch import nn
 from torch.nn import functional as F
 
 from sb3_safe.common.buffers import AdvNorm
 from sb3_safe.common.on_policy_algorithm import EpCostSource, SafeOnPolicyAlgorithm
 from sb3_safe.common.policies import CostActorCriticPolicy
 
-KLCheck = Literal["per_epoch_exact", "sb3"]
+KLCheck = Literal["per_epoch_exact", "per_epoch_exact_dim_mean", "sb3"]
 
 #: ratio = exp(log_ratio) with log_ratio clamped here in the unclipped cost surrogates (algorithms.md §7)
 MAX_LOG_RATIO = 20.0
 
-#: SafePO-legacy's loop settings that the P2BPO paper's baselines ran with (its ``paper_profile`` dicts build on this)
+#: The loop the P2BPO paper's experiments ran: SafePO-legacy (PKU-Alignment/Safe-Policy-Optimization @ 91f86a1,
+#: ``safepo/algos/policy_gradient.py`` and ``safepo/cfgs/*.yaml``, Safety-Gym ``defaults`` sections) with the
+#: appendix's Table 1 values. Every ``paper_profile`` builds on it; ``docs/algorithms/profiles.rst`` gives the
+#: source line of each value and what the SB3 loop cannot reproduce.
 SAFEPO_LEGACY_PROFILE: dict[str, Any] = {
-    "ep_cost_source": "last_rollout",
-    "cost_adv_norm": "standardize",
-    "n_steps": 30_000,
-    "critic_learning_rate": 1e-3,
+    "n_steps": 30_000,  # steps per epoch (all MPI processes together)
+    "learning_rate": LinearSchedule(3e-4, 0.0, 1.0),  # actor: Adam 3e-4 × (1 − epoch/epochs)
+    "critic_learning_rate": 1e-4,  # appendix Table 1 (SafePO-legacy's own default is 1e-3), constant
+    "gamma": 0.99,
+    "gae_lambda": 0.95,  # reward and cost streams (the appendix: 0.97 on Ant Run only)
+    "clip_range": 0.2,
+    "cost_limit": 25.0,
+    "ent_coef": 0.0,
+    "normalize_advantage": True,
+    "cost_adv_norm": "standardize",  # mean and std, despite the reference's "re-center" comment
+    "ep_cost_source": "last_rollout",  # episodes that finished in the epoch's rollout
+    "critic_l2_coef": 0.0,
+    "max_grad_norm": None,  # use_max_grad_norm is off in the Safety-Gym sections
+    "actor_epochs": 80,  # train_pi_iterations: full-batch Adam steps
+    "actor_batch_size": None,
+    "critic_epochs": 40,  # train_v_iterations
+    "critic_batch_size": 1875,  # 16 minibatches of a 30 000-step rollout
+    "target_kl": 2.0,  # hard-coded threshold of the legacy early stop (it practically never fires)
+    "kl_check": "per_epoch_exact_dim_mean",  # KL(old‖new) averaged over batch and action dims, after each step
+    "std_schedule": LinearSchedule(0.509, 0.01, 1.0),  # fixed std 0.499·(1 − epoch/epochs) + 0.01, not trained
+    "policy_kwargs": {"net_arch": {"pi": [64, 64], "vf": [64, 64], "vc": [64, 64]}, "activation_fn": nn.Tanh},
 }
 
 #: the actor's default learning rate: 3e-4 decayed linearly to 0 over training (OmniSafe, SafePO)
@@ -59,15 +80,25 @@ def cost_surrogate(ratio: th.Tensor, cost_advantages: th.Tensor, clip_range: flo
     raise ValueError(f"Unknown cost-ratio clipping {mode!r}: use 'none' or 'pessimistic'.")
 
 
-def exact_kl(old: Distribution, new: Distribution) -> th.Tensor:
-    """Mean over states of ``KL(π_old(·|s) ‖ π_new(·|s))``, summed over action dimensions."""
-    old_dist, new_dist = old.distribution, new.distribution
+def exact_kl(old: Any, new: Any, dims: Literal["sum", "mean"] = "sum") -> th.Tensor:
+    """Mean over states of ``KL(π_old(·|s) ‖ π_new(·|s))``.
+
+    ``old`` and ``new`` are SB3 ``Distribution`` objects or the torch distributions they hold
+    (``Distribution.distribution``). Keep the *torch* distribution of the old policy: a policy's SB3
+    ``Distribution`` object is reused by every ``get_distribution`` call, so an old one held across a later call
+    would silently hold the new policy's distribution (and the KL would be 0).
+
+    :param dims: how a factorised distribution's per-dimension KLs combine: ``"sum"`` (the KL of the joint
+        distribution; OmniSafe) or ``"mean"`` (averaged over action dimensions, as SafePO-legacy's
+        ``kl_divergence(...).mean()``)
+    """
+    old_dist, new_dist = getattr(old, "distribution", old), getattr(new, "distribution", new)
     if isinstance(old_dist, list):  # MultiCategorical
         kl = sum(th.distributions.kl_divergence(o, n) for o, n in zip(old_dist, new_dist, strict=True))  # type: ignore[arg-type]
     else:
         kl = th.distributions.kl_divergence(old_dist, new_dist)
         if kl.dim() > 1:  # per-dimension (Gaussian, Bernoulli)
-            kl = kl.sum(dim=-1)
+            kl = kl.sum(dim=-1) if dims == "sum" else kl.mean(dim=-1)
     return kl.mean()  # type: ignore[union-attr]
 
 
@@ -98,12 +129,24 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
     :param vf_coef: reward value loss coefficient
     :param cost_vf_coef: cost value loss coefficient (None: ``vf_coef``)
     :param critic_l2_coef: L2 penalty on the critics' weights (OmniSafe's ``critic_norm_coef``)
-    :param max_grad_norm: gradient-norm clip, applied per param group (actor, reward critic, cost critic)
+    :param max_grad_norm: gradient-norm clip, applied per param group (actor, reward critic, cost critic);
+        None: no clipping (SafePO-legacy's default)
     :param use_sde: use generalized State Dependent Exploration
     :param sde_sample_freq: sample a new gSDE noise matrix every n steps (-1: once per rollout)
     :param target_kl: KL limit for early stopping of the epochs (None: no limit)
-    :param kl_check: ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, as the
-        references) or ``"sb3"`` (SB3's approximate KL per minibatch against 1.5·target_kl)
+    :param kl_check: ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over action
+        dimensions; OmniSafe), ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
+        SafePO-legacy) or ``"sb3"`` (SB3's approximate KL per minibatch against 1.5·target_kl)
+    :param actor_epochs: separate schedule only: passes of the actor over the rollout (None: ``n_epochs``),
+        the exact KL checked after each
+    :param actor_batch_size: separate schedule only: the actor's batch size (None: the whole rollout, one
+        full-batch step per pass, as SafePO-legacy)
+    :param critic_epochs: separate schedule only: passes of the critics over the rollout (None: ``n_epochs``)
+    :param critic_batch_size: None (default): the joint loop, where each minibatch step of ``batch_size`` trains
+        actor and critics together (OmniSafe). A number: the separate schedule, the actor's passes first, then the
+        critics' passes in minibatches of this size (SafePO-legacy)
+    :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
+        schedule of the progress remaining, applied at the start of every rollout
     :param cost_limit: d, the limit on the undiscounted episode cost
     :param cost_gamma: discount of the cost stream (None: ``gamma``)
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
@@ -140,11 +183,16 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         vf_coef: float = 1.0,
         cost_vf_coef: float | None = None,
         critic_l2_coef: float = 1e-3,
-        max_grad_norm: float = 40.0,
+        max_grad_norm: float | None = 40.0,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
         target_kl: float | None = 0.02,
         kl_check: KLCheck = "per_epoch_exact",
+        actor_epochs: int | None = None,
+        actor_batch_size: int | None = None,
+        critic_epochs: int | None = None,
+        critic_batch_size: int | None = None,
+        std_schedule: float | Schedule | None = None,
         cost_limit: float = 25.0,
         cost_gamma: float | None = None,
         cost_gae_lambda: float | None = None,
@@ -179,6 +227,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
             cost_info_key=cost_info_key,
             ep_cost_source=ep_cost_source,
             critic_learning_rate=critic_learning_rate,
+            std_schedule=std_schedule,
             rollout_buffer_class=rollout_buffer_class,
             rollout_buffer_kwargs=rollout_buffer_kwargs,
             stats_window_size=stats_window_size,
@@ -194,8 +243,8 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
             raise ValueError(f"batch_size must be >= 1, got {batch_size}.")
         if n_epochs < 1:
             raise ValueError(f"n_epochs must be >= 1, got {n_epochs}.")
-        if kl_check not in ("per_epoch_exact", "sb3"):
-            raise ValueError(f"kl_check must be 'per_epoch_exact' or 'sb3', got {kl_check!r}.")
+        if kl_check not in ("per_epoch_exact", "per_epoch_exact_dim_mean", "sb3"):
+            raise ValueError(f"kl_check must be 'per_epoch_exact', 'per_epoch_exact_dim_mean' or 'sb3', got {kl_check!r}.")
         if cost_adv_norm not in ("center", "standardize", "none"):
             raise ValueError(f"cost_adv_norm must be 'center', 'standardize' or 'none', got {cost_adv_norm!r}.")
         if self.env is not None and self.env.num_envs * self.n_steps < 2 and normalize_advantage:
@@ -213,8 +262,29 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         self.critic_l2_coef = critic_l2_coef
         self.target_kl = target_kl
         self.kl_check: KLCheck = kl_check
+        self.actor_epochs = actor_epochs
+        self.actor_batch_size = actor_batch_size
+        self.critic_epochs = critic_epochs
+        self.critic_batch_size = critic_batch_size
+        self._validate_update_schedule()
         if _init_setup_model:
             self._setup_model()
+
+    def _validate_update_schedule(self) -> None:
+        """The separate actor/critic schedule is on when ``critic_batch_size`` is set; its other three settings
+        have no meaning in the joint loop, so setting them without it is an error, not a silent no-op."""
+        if self.critic_batch_size is None:
+            given = [name for name in ("actor_epochs", "actor_batch_size", "critic_epochs") if getattr(self, name) is not None]
+            if given:
+                raise ValueError(
+                    f"{', '.join(given)} set without critic_batch_size: the separate actor/critic update schedule is "
+                    "on only when critic_batch_size is set (e.g. critic_batch_size=1875 for 16 minibatches of a 30 000 "
+                    f"step rollout). Set it, or remove {', '.join(given)} to use the joint loop (n_epochs, batch_size)."
+                )
+        for name in ("actor_epochs", "actor_batch_size", "critic_epochs", "critic_batch_size"):
+            value = getattr(self, name)
+            if value is not None and (not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1):
+                raise ValueError(f"{name} must be a positive integer or None, got {value!r}.")
 
     def _setup_model(self) -> None:
         super()._setup_model()
@@ -266,6 +336,8 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         The same as ``clip_grad_norm_`` group by group, but with one norm pass over all gradients (the three
         separate calls cost about twice as much, a few percent of an update).
         """
+        if self.max_grad_norm is None:
+            return
         grads: list[th.Tensor] = []
         bounds: list[tuple[int, int]] = []
         for group in self.policy.optimizer.param_groups:
@@ -280,112 +352,222 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
                 total = th.linalg.vector_norm(th.stack(norms[start:end]))
                 th._foreach_mul_(grads[start:end], th.clamp(self.max_grad_norm / (total + 1e-6), max=1.0))
 
-    def train(self) -> None:  # noqa: C901
-        """One update from the rollout buffer (algorithms.md §1.5)."""
+    def _batch_actions(self, rollout_data: Any) -> th.Tensor:
+        """The batch's actions in the shape the distribution expects (Discrete: a flat long tensor)."""
+        if isinstance(self.action_space, spaces.Discrete):
+            return rollout_data.actions.long().flatten()
+        return rollout_data.actions
+
+    def _actor_step_loss(
+        self, rollout_data: Any, log_prob: th.Tensor, entropy: th.Tensor | None, clip_range: float, jc: float
+    ) -> tuple[th.Tensor, dict[str, th.Tensor], th.Tensor]:
+        """The actor's loss on one batch: the algorithm's ``_actor_loss`` plus the entropy term.
+
+        :return: the loss, the per-batch statistics to log (detached 0-d tensors), and the approximate KL
+        """
+        log_ratio = log_prob - rollout_data.old_log_prob
+        ratio = th.exp(th.clamp(log_ratio, max=MAX_LOG_RATIO))
+        policy_loss, extra = self._actor_loss(
+            ratio, log_ratio, rollout_data.advantages, rollout_data.cost_advantages, clip_range, jc
+        )
+        entropy_loss = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
+        with th.no_grad():
+            approx_kl = th.mean((th.exp(log_ratio) - 1) - log_ratio)
+            batch_stats = {
+                "policy_gradient_loss": policy_loss.detach(),
+                "entropy_loss": entropy_loss.detach(),
+                "clip_fraction": th.mean((th.abs(ratio - 1) > clip_range).float()),
+                **{key: value.detach() for key, value in extra.items()},
+            }
+        return policy_loss + self.ent_coef * entropy_loss, batch_stats, approx_kl
+
+    def _critic_losses(
+        self, values: th.Tensor, cost_values: th.Tensor, rollout_data: Any, clip_vf: Any, clip_cost_vf: Any
+    ) -> tuple[th.Tensor, th.Tensor]:
+        """MSE losses of the reward and the cost critic on one batch."""
+        value_loss = self._value_loss(values.flatten(), rollout_data.old_values, rollout_data.returns, clip_vf)
+        cost_value_loss = self._value_loss(
+            cost_values.flatten(), rollout_data.old_cost_values, rollout_data.cost_returns, clip_cost_vf
+        )
+        return value_loss, cost_value_loss
+
+    def _gradient_step(self, loss: th.Tensor) -> bool:
+        """One optimizer step on ``loss`` with per-group gradient clipping; a non-finite loss is skipped
+        (never corrupt the weights with a NaN/Inf step). :return: whether the step was taken."""
+        if not th.isfinite(loss):
+            return False
+        self.policy.optimizer.zero_grad()
+        loss.backward()
+        self._clip_gradients()
+        self.policy.optimizer.step()
+        return True
+
+    def train(self) -> None:
+        """One update from the rollout buffer (``docs/algorithms/common.rst``, "One iteration").
+
+        Advantages are normalised once, ``J_c`` is read and the penalty state updated once, then either the joint
+        minibatch loop (``critic_batch_size=None``: actor and critics share each minibatch step, as OmniSafe)
+        or the separate schedule (the actor's passes first, each checked against ``target_kl``, then the critics'
+        passes, as SafePO-legacy).
+        """
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
-        clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
-        clip_range_vf = None if self.clip_range_vf is None else self.clip_range_vf(self._current_progress_remaining)  # type: ignore[operator]
-        clip_range_cost_vf = (
-            None if self.clip_range_cost_vf is None else self.clip_range_cost_vf(self._current_progress_remaining)  # type: ignore[operator]
-        )
-        cost_vf_coef = self.vf_coef if self.cost_vf_coef is None else self.cost_vf_coef
+        progress = self._current_progress_remaining
+        clip_range = self.clip_range(progress)  # type: ignore[operator]
+        clip_vf = None if self.clip_range_vf is None else self.clip_range_vf(progress)  # type: ignore[operator]
+        clip_cost_vf = None if self.clip_range_cost_vf is None else self.clip_range_cost_vf(progress)  # type: ignore[operator]
 
-        # 1. advantages normalised once over the rollout; 2. J_c and the dual update, once
+        # 1. advantages normalised once over the rollout; 2. J_c and the penalty update, once
         self.rollout_buffer.normalize_advantages("standardize" if self.normalize_advantage else "none", self.cost_adv_norm)
         jc, fresh = self._current_jc()
         if fresh:
             self._update_dual(jc)
         self.logger.record("train/dual_update_skipped", int(not fresh))
 
-        exact_kl_check = self.target_kl is not None and self.kl_check == "per_epoch_exact"
-        if exact_kl_check:
+        exact_kl_check = self.target_kl is not None and self.kl_check != "sb3"
+        full = None
+        old_distribution = None
+        if exact_kl_check or (self.critic_batch_size is not None and self.actor_batch_size is None):
             full = next(self.rollout_buffer.get(None))
-            with th.no_grad():
-                old_distribution = self.policy.get_distribution(full.observations)
+            with th.no_grad():  # the torch distribution: a snapshot (the SB3 wrapper is reused by later calls)
+                old_distribution = self.policy.get_distribution(full.observations).distribution
 
-        critic_weights = self.policy.critic_parameters() if self.critic_l2_coef > 0 else []
-        # Per-minibatch statistics stay 0-d tensors until the end: no float conversion inside the loop.
-        stats: dict[str, list[th.Tensor]] = {}
-        approx_kl_divs: list[th.Tensor] = []
-        n_skipped = 0
-        epochs_run = 0
-        kl = 0.0
-        continue_training = True
-        loss = th.zeros(())
-        for epoch in range(self.n_epochs):
-            approx_kl_divs = []
+        run = _UpdateRecord()
+        if self.critic_batch_size is None:
+            self._train_joint(run, full, old_distribution, clip_range, clip_vf, clip_cost_vf, jc)
+        else:
+            self._train_actor(run, full, old_distribution, clip_range, jc)
+            self._train_critics(run, clip_vf, clip_cost_vf)
+        self._record_update_logs(run, clip_range, clip_vf, jc)
+
+    def _critic_l2(self) -> th.Tensor | float:
+        """``critic_l2_coef · Σ‖θ‖²`` over every critic parameter (OmniSafe's ``critic_norm_coef``)."""
+        if self.critic_l2_coef <= 0:
+            return 0.0
+        return self.critic_l2_coef * sum(w.pow(2).sum() for w in self.policy.critic_parameters())
+
+    def _check_kl(self, run: _UpdateRecord, old_distribution: Any, new_distribution: Any) -> bool:
+        """Exact KL of the whole rollout after a pass; :return: True when it exceeds ``target_kl`` (stop)."""
+        if old_distribution is None or self.target_kl is None or self.kl_check == "sb3":
+            return False
+        with th.no_grad():
+            dims = "mean" if self.kl_check == "per_epoch_exact_dim_mean" else "sum"
+            run.kl = exact_kl(old_distribution, new_distribution, dims).item()
+        if run.kl > self.target_kl:
+            if self.verbose >= 1:
+                print(f"Early stopping after actor pass {run.epochs_run}: KL {run.kl:.4f} > target_kl {self.target_kl}")
+            return True
+        return False
+
+    def _train_joint(
+        self,
+        run: _UpdateRecord,
+        full: Any,
+        old_distribution: Any,
+        clip_range: float,
+        clip_vf: Any,
+        clip_cost_vf: Any,
+        jc: float,
+    ) -> None:
+        """``n_epochs`` passes of minibatches of ``batch_size``; each step trains actor and both critics."""
+        cost_vf_coef = self.vf_coef if self.cost_vf_coef is None else self.cost_vf_coef
+        for _ in range(self.n_epochs):
+            run.approx_kls = []
+            stop = False
             for rollout_data in self.rollout_buffer.get(self.batch_size):
-                actions = rollout_data.actions
-                if isinstance(self.action_space, spaces.Discrete):
-                    actions = rollout_data.actions.long().flatten()
-
                 values, cost_values, log_prob, entropy = self.policy.evaluate_actions_with_cost(
-                    rollout_data.observations, actions
+                    rollout_data.observations, self._batch_actions(rollout_data)
                 )
-                log_ratio = log_prob - rollout_data.old_log_prob
-                ratio = th.exp(th.clamp(log_ratio, max=MAX_LOG_RATIO))
-
-                policy_loss, extra = self._actor_loss(
-                    ratio, log_ratio, rollout_data.advantages, rollout_data.cost_advantages, clip_range, jc
-                )
-                value_loss = self._value_loss(values.flatten(), rollout_data.old_values, rollout_data.returns, clip_range_vf)
-                cost_value_loss = self._value_loss(
-                    cost_values.flatten(), rollout_data.old_cost_values, rollout_data.cost_returns, clip_range_cost_vf
-                )
-                entropy_loss = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
-                loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss + cost_vf_coef * cost_value_loss
-                if critic_weights:
-                    loss = loss + self.critic_l2_coef * sum(w.pow(2).sum() for w in critic_weights)
-
-                with th.no_grad():
-                    approx_kl_div = th.mean((th.exp(log_ratio) - 1) - log_ratio)
-                    approx_kl_divs.append(approx_kl_div)
-                    minibatch_stats = {
-                        "policy_gradient_loss": policy_loss,
-                        "value_loss": value_loss,
-                        "cost_value_loss": cost_value_loss,
-                        "entropy_loss": entropy_loss,
-                        "clip_fraction": th.mean((th.abs(ratio - 1) > clip_range).float()),
-                        **extra,
-                    }
-                    for key, value in minibatch_stats.items():
-                        stats.setdefault(key, []).append(value.detach())
-
-                if self.kl_check == "sb3" and self.target_kl is not None and approx_kl_div.item() > 1.5 * self.target_kl:
-                    continue_training = False
+                actor_loss, batch_stats, approx_kl = self._actor_step_loss(rollout_data, log_prob, entropy, clip_range, jc)
+                value_loss, cost_value_loss = self._critic_losses(values, cost_values, rollout_data, clip_vf, clip_cost_vf)
+                loss = actor_loss + self.vf_coef * value_loss + cost_vf_coef * cost_value_loss + self._critic_l2()
+                run.add(batch_stats, approx_kl, value_loss=value_loss.detach(), cost_value_loss=cost_value_loss.detach())
+                if self.kl_check == "sb3" and self.target_kl is not None and approx_kl.item() > 1.5 * self.target_kl:
+                    stop = True
                     if self.verbose >= 1:
-                        print(f"Early stopping at step {epoch} due to reaching max kl: {approx_kl_div.item():.2f}")
+                        print(f"Early stopping at step {run.epochs_run} due to reaching max kl: {approx_kl.item():.2f}")
                     break
-
-                if not th.isfinite(loss):
-                    # Never corrupt the weights with a NaN/Inf step (algorithms.md §7)
-                    n_skipped += 1
-                    continue
-                self.policy.optimizer.zero_grad()
-                loss.backward()
-                self._clip_gradients()
-                self.policy.optimizer.step()
-
+                run.loss = loss.detach()
+                if self._gradient_step(loss):
+                    run.actor_updates += 1
+                    run.critic_updates += 1
+                else:
+                    run.skipped += 1
             self._n_updates += 1
-            epochs_run += 1
-            if exact_kl_check:
-                with th.no_grad():
-                    kl = exact_kl(old_distribution, self.policy.get_distribution(full.observations)).item()
-                if kl > self.target_kl:  # type: ignore[operator]
-                    continue_training = False
-                    if self.verbose >= 1:
-                        print(f"Early stopping after epoch {epoch}: KL {kl:.4f} > target_kl {self.target_kl}")
-            if not continue_training:
+            run.epochs_run += 1
+            if full is not None and not stop:
+                stop = self._check_kl(run, old_distribution, self.policy.get_distribution(full.observations))
+            if stop:
                 break
 
+    def _train_actor(self, run: _UpdateRecord, full: Any, old_distribution: Any, clip_range: float, jc: float) -> None:
+        """``actor_epochs`` passes over the rollout (full-batch steps when ``actor_batch_size`` is None), the exact
+        KL checked after each pass.
+
+        With full-batch steps, the distribution computed for the KL check after a step is the one the next step
+        uses for its loss (same parameters, same observations), so each step costs one forward pass, not two.
+        """
+        actor_epochs = self.n_epochs if self.actor_epochs is None else self.actor_epochs
+        next_distribution = None
+        for _ in range(actor_epochs):
+            run.approx_kls = []
+            if self.actor_batch_size is None:
+                batches: Any = [full]
+            else:
+                batches = self.rollout_buffer.get(self.actor_batch_size)
+            for rollout_data in batches:
+                distribution = next_distribution
+                if distribution is None:
+                    distribution = self.policy.get_distribution(rollout_data.observations)
+                next_distribution = None
+                actions = self._batch_actions(rollout_data)
+                loss, batch_stats, approx_kl = self._actor_step_loss(
+                    rollout_data, distribution.log_prob(actions), distribution.entropy(), clip_range, jc
+                )
+                run.add(batch_stats, approx_kl)
+                run.loss = loss.detach()
+                if self._gradient_step(loss):
+                    run.actor_updates += 1
+                else:
+                    run.skipped += 1
+            run.epochs_run += 1
+            if self.actor_batch_size is None:
+                # with gradients: this forward is also the next step's (nothing calls the policy in between, which
+                # would overwrite the reused SB3 distribution object)
+                next_distribution = self.policy.get_distribution(full.observations)
+                if self._check_kl(run, old_distribution, next_distribution):
+                    break
+            elif full is not None:
+                with th.no_grad():
+                    kl_distribution = self.policy.get_distribution(full.observations)
+                if self._check_kl(run, old_distribution, kl_distribution):
+                    break
+        self._n_updates += run.epochs_run
+
+    def _train_critics(self, run: _UpdateRecord, clip_vf: Any, clip_cost_vf: Any) -> None:
+        """``critic_epochs`` passes of minibatches of ``critic_batch_size`` over both critics (no actor forward)."""
+        cost_vf_coef = self.vf_coef if self.cost_vf_coef is None else self.cost_vf_coef
+        critic_epochs = self.n_epochs if self.critic_epochs is None else self.critic_epochs
+        for _ in range(critic_epochs):
+            for rollout_data in self.rollout_buffer.get(self.critic_batch_size):
+                values, cost_values = self.policy.predict_values_with_cost(rollout_data.observations)
+                value_loss, cost_value_loss = self._critic_losses(values, cost_values, rollout_data, clip_vf, clip_cost_vf)
+                loss = self.vf_coef * value_loss + cost_vf_coef * cost_value_loss + self._critic_l2()
+                run.stats.setdefault("value_loss", []).append(value_loss.detach())
+                run.stats.setdefault("cost_value_loss", []).append(cost_value_loss.detach())
+                if self._gradient_step(loss):
+                    run.critic_updates += 1
+                else:
+                    run.skipped += 1
+
+    def _record_update_logs(self, run: _UpdateRecord, clip_range: float, clip_vf: Any, jc: float) -> None:
         buffer = self.rollout_buffer
-        for key, values_ in stats.items():  # SB3's keys (policy_gradient_loss, value_loss, ...) and the algorithm's
+        for key, values_ in run.stats.items():  # SB3's keys (policy_gradient_loss, value_loss, ...) and the algorithm's
             self.logger.record(f"train/{key}", th.stack(values_).float().mean().item())
-        self.logger.record("train/approx_kl", th.stack(approx_kl_divs).mean().item() if approx_kl_divs else 0.0)
-        if exact_kl_check:
-            self.logger.record("train/kl", kl)
-        self.logger.record("train/loss", loss.item())
+        self.logger.record("train/approx_kl", th.stack(run.approx_kls).mean().item() if run.approx_kls else 0.0)
+        if self.target_kl is not None and self.kl_check != "sb3":
+            self.logger.record("train/kl", run.kl)
+        self.logger.record("train/loss", run.loss.item())
         self.logger.record("train/explained_variance", explained_variance(buffer.values.flatten(), buffer.returns.flatten()))
         self.logger.record(
             "train/cost_explained_variance",
@@ -394,13 +576,35 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         if hasattr(self.policy, "log_std"):
             self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        self.logger.record("train/n_epochs_run", epochs_run)
+        self.logger.record("train/n_epochs_run", run.epochs_run)
+        self.logger.record("train/actor_updates", run.actor_updates)
+        self.logger.record("train/critic_updates", run.critic_updates)
         self.logger.record("train/clip_range", clip_range)
-        if clip_range_vf is not None:
-            self.logger.record("train/clip_range_vf", clip_range_vf)
-        if n_skipped:
-            self.logger.record("train/skipped_nonfinite", n_skipped)
+        if clip_vf is not None:
+            self.logger.record("train/clip_range_vf", clip_vf)
+        if run.skipped:
+            self.logger.record("train/skipped_nonfinite", run.skipped)
         self.logger.record("train/ep_cost_estimate", jc)
         self.logger.record("train/cost_limit", self.cost_limit)
         self.logger.record("train/cost_violation", jc - self.cost_limit)
         self._record_penalty_logs(jc)
+
+
+class _UpdateRecord:
+    """What one update did: per-batch statistics (0-d tensors until the end), step counts, the last KL and loss."""
+
+    def __init__(self) -> None:
+        self.stats: dict[str, list[th.Tensor]] = {}
+        self.approx_kls: list[th.Tensor] = []
+        self.actor_updates = 0
+        self.critic_updates = 0
+        self.epochs_run = 0
+        self.skipped = 0
+        self.kl = 0.0
+        self.loss = th.zeros(())
+
+    def add(self, batch_stats: dict[str, th.Tensor], approx_kl: th.Tensor, **more: th.Tensor) -> None:
+        """Record one batch's statistics and approximate KL."""
+        self.approx_kls.append(approx_kl)
+        for key, value in {**batch_stats, **more}.items():
+            self.stats.setdefault(key, []).append(value)

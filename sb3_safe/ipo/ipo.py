@@ -53,7 +53,8 @@ class IPO(SafePPOBase):
     #: the P2BPO paper's IPO baseline (SafePO-legacy): ``IPO("MlpPolicy", env, **IPO.paper_profile)``
     paper_profile: ClassVar[dict[str, Any]] = {
         **SAFEPO_LEGACY_PROFILE,
-        "kappa": 0.01,
+        "kappa": 0.01,  # appendix Table 2
+        "penalty_max": 1.0,  # SafePO-legacy ipo.py
         "ipo_mode": "separate",
     }
 

@@ -53,9 +53,15 @@ class P2BPO(SafePPOBase):
 
     Defaults follow the appendix where it speaks (χ init 0.001, penalty lr 0.2, β = 10, d = 25, clip 0.2,
     lr 3e-4 linear decay) and the shared minibatch loop otherwise (``n_epochs=10, batch_size=64,
-    target_kl=0.02``). The appendix's full profile (``critic_learning_rate=1e-4``, 30 000 steps per
-    iteration, ``ep_cost_source="last_rollout"``, ``cost_adv_norm="standardize"``; ``gae_lambda=0.97``
-    on the Run tasks) is ``P2BPO.paper_profile``.
+    target_kl=0.02``). ``P2BPO.paper_profile`` is what the paper ran: the appendix's values on SafePO-legacy's
+    loop (30 000 steps per iteration, 80 full-batch actor steps, critics at 1e-4 in 40 passes of 16 minibatches,
+    the fixed annealed std, ``J_c`` of the last rollout, standardised cost advantages); the appendix sets
+    ``gae_lambda=0.97`` for Ant Run only.
+
+    Why R1 is the default: a third-party port of P2BPO (github willsharpless/vdppo,
+    ``rraa_rl/src/rl/utils/alg_utils.py``, ``_p2bpo_update_both``), which names the authors' code as its source,
+    computes ``softplus_β(χ·(mean(ρ·A_c) + (1−γ)(J_c−d)))`` and divides by ``1 + χ``: R1 term for term. With χ
+    inside the softplus the effective sharpness is ``β·χ`` (the barrier is nearly linear until χ ≳ 1); R2 keeps β.
 
     :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy)
     :param env: The environment to learn from; it must put the per-step cost in ``info["cost"]``
@@ -76,15 +82,9 @@ class P2BPO(SafePPOBase):
     #: the appendix's profile (Table 2 and SafePO-legacy's loop settings that the shared loop can express)
     paper_profile: ClassVar[dict[str, Any]] = {
         **SAFEPO_LEGACY_PROFILE,
-        "penalty_init": 0.001,
+        "penalty_init": 0.001,  # appendix Table 2
         "penalty_lr": 0.2,
         "beta": 10.0,
-        "cost_limit": 25.0,
-        "clip_range": 0.2,
-        "gamma": 0.99,
-        "gae_lambda": 0.95,
-        "critic_learning_rate": 1e-4,
-        "policy_kwargs": {"net_arch": {"pi": [64, 64], "vf": [64, 64], "vc": [64, 64]}},
     }
     dual: LagrangeMultiplier
 

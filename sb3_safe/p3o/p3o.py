@@ -45,7 +45,9 @@ class P3O(SafePPOBase):
     #: the P2BPO paper's P3O baseline (SafePO-legacy): ``P3O("MlpPolicy", env, **P3O.paper_profile)``
     paper_profile: ClassVar[dict[str, Any]] = {
         **SAFEPO_LEGACY_PROFILE,
-        "kappa": 20.0,
+        "kappa": 20.0,  # appendix Table 2; SafePO-legacy p3o.py: κ·ReLU(mean(ρ·A_c) + J_c − d), unclipped ratio
+        "p3o_cost_clip": "none",
+        "p3o_violation_scale": 1.0,
     }
 
     def __init__(

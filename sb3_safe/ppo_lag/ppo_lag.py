@@ -38,7 +38,7 @@ class PPOLag(SafePPOBase):
     #: the P2BPO paper's PPO-Lag baseline (SafePO-legacy): ``PPOLag("MlpPolicy", env, **PPOLag.paper_profile)``
     paper_profile: ClassVar[dict[str, Any]] = {
         **SAFEPO_LEGACY_PROFILE,
-        "lagrangian_multiplier_init": 0.001,
+        "lagrangian_multiplier_init": 0.001,  # appendix Table 2 (SafePO-legacy's own lambda_lr is 0.035)
         "lambda_lr": 0.2,
         "lag_loss_form": "separate",
     }

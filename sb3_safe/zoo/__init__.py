@@ -20,6 +20,7 @@ SAFE_ALGO_CLASS_NAMES: dict[str, str] = {
     "cppo_pid": "CPPOPID",
     "ipo": "IPO",
     "p3o": "P3O",
+    "unconstrained_ppo": "UnconstrainedPPO",
 }
 #: the unconstrained baselines that rl-zoo3 already knows (their configs ship with sb3-safe too)
 BASELINE_ALGOS: tuple[str, ...] = ("ppo", "trpo")

@@ -32,6 +32,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecFrameStack, VecNormalize
 from torch import nn
 
+from sb3_safe.common.schedules import parse_linear_schedule
 from sb3_safe.zoo import config_path, get_algo
 
 
@@ -57,11 +58,11 @@ ZOO_KEYS: frozenset[str] = frozenset(
 )
 #: constructor arguments that the command line sets; in a config they would be passed twice
 CLI_KEYS: frozenset[str] = frozenset({"env", "seed", "verbose", "device", "tensorboard_log", "_init_setup_model"})
-#: keys whose value may be a ``"lin_<initial>"`` string: the zoo's four plus our critic lr and cost-vf clip
+#: keys whose value may be a ``"lin_<start>[_<end>]"`` string (``sb3_safe.common.schedules``): the zoo's four plus
+#: our critic learning rate, cost-vf clip and fixed-std schedule
 SCHEDULE_KEYS: frozenset[str] = frozenset(
-    {"learning_rate", "clip_range", "clip_range_vf", "delta_std", "critic_learning_rate", "clip_range_cost_vf"}
+    {"learning_rate", "clip_range", "clip_range_vf", "delta_std", "critic_learning_rate", "clip_range_cost_vf", "std_schedule"}
 )
-_LIN_SCHEDULE_RE = re.compile(r"^lin_([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)$")
 #: names visible to the ``eval`` of string-valued ``policy_kwargs``/``normalize``/``monitor_kwargs`` (as in the zoo)
 _EVAL_NAMES: dict[str, Any] = {"nn": nn, "th": th, "dict": dict, "list": list, "tuple": tuple, "True": True, "False": False}
 
@@ -336,11 +337,10 @@ def validate_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> 
             raise ConfigError(_unknown_key_message(key, f"{where} ({algo_cls.__name__})", [*ctor_keys, *ZOO_KEYS]))
         hint = params[key][1]
         if key in SCHEDULE_KEYS and isinstance(value, str):
-            if _LIN_SCHEDULE_RE.match(value) is None:
-                raise ConfigError(
-                    f"{where}: {key} {value!r} is not understood: write a number or 'lin_<initial>' (linear decay to 0), "
-                    "e.g. lin_3e-4."
-                )
+            try:
+                parse_linear_schedule(value, f"{where}: {key}")
+            except ValueError as error:
+                raise ConfigError(str(error)) from None
             continue
         if not value_matches(value, hint):
             raise ConfigError(
@@ -385,15 +385,6 @@ def _validate_zoo_key(algo_cls: type, key: str, value: Any, hyperparams: dict[st
 # ---------------------------------------------------------------------------------------------------------------------
 # Building a run without rl-zoo3 (sweeps, ``sb3-safe run``)
 # ---------------------------------------------------------------------------------------------------------------------
-def linear_schedule(initial_value: float) -> Callable[[float], float]:
-    """``progress_remaining * initial_value``: the zoo's meaning of ``lin_<initial>``."""
-
-    def schedule(progress_remaining: float) -> float:
-        return progress_remaining * initial_value
-
-    return schedule
-
-
 @dataclass
 class RunConfig:
     """A config entry split the way rl-zoo3 splits it."""
@@ -472,7 +463,7 @@ def process_hyperparams(algo: str, env_id: str, hyperparams: dict[str, Any], whe
         hp["policy"] = _resolve_class(hp["policy"], "policy", where)
     for key in SCHEDULE_KEYS:
         if isinstance(hp.get(key), str):
-            hp[key] = linear_schedule(float(hp[key].split("_", 1)[1]))
+            hp[key] = parse_linear_schedule(hp[key], key)
     config.algo_kwargs = hp
     return config
 

@@ -5,7 +5,8 @@ What changes against the stock manager (sb3-integration §10):
 - every config entry (YAML plus ``-params``) is validated against the zoo's keys and the algorithm's
   constructor, so a typo'd key or a wrong type fails naming the key, and a missing env entry lists the ids
   the file has;
-- ``lin_<x>`` schedules also work for ``critic_learning_rate`` and ``clip_range_cost_vf``;
+- ``lin_<start>[_<end>]`` schedules (``sb3_safe.common.schedules``) also work for ``critic_learning_rate``,
+  ``clip_range_cost_vf`` and ``std_schedule``;
 - the stock ``EvalCallback`` (best model by reward) is replaced by :class:`SafeEvalCallback` (feasible best
   model, costs in ``evaluations.npz``), whenever the env reports a cost;
 - ``progress.csv`` is written into the run folder (the curves of ``sb3-safe plot``);
@@ -24,11 +25,12 @@ import optuna
 from rl_zoo3.exp_manager import ExperimentManager
 from rl_zoo3.hyperparams_opt import HYPERPARAMS_SAMPLER
 from rl_zoo3.utils import ALGOS, get_callback_list
-from stable_baselines3.common.utils import ConstantSchedule, LinearSchedule
+from stable_baselines3.common.utils import ConstantSchedule
 from stable_baselines3.common.callbacks import EvalCallback
 
 from sb3_safe.common.callbacks import ProgressCSVCallback, SafeEvalCallback
 from sb3_safe.common.on_policy_algorithm import SafeOnPolicyAlgorithm
+from sb3_safe.common.schedules import parse_linear_schedule
 from sb3_safe.zoo.config import SCHEDULE_KEYS, ConfigError, load_config_file, validate_hyperparams
 
 
@@ -106,7 +108,7 @@ class SafeExperimentManager(ExperimentManager):
         for key in sorted(SCHEDULE_KEYS):
             value = hyperparams.get(key)
             if isinstance(value, str):
-                hyperparams[key] = LinearSchedule(float(value.split("_", 1)[1]), 0.0, 1.0)
+                hyperparams[key] = parse_linear_schedule(value, key)
             elif isinstance(value, (float, int)) and not isinstance(value, bool) and value >= 0:
                 hyperparams[key] = ConstantSchedule(float(value))
         return hyperparams

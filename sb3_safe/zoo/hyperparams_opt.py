@@ -46,6 +46,7 @@ SAFE_SAMPLERS: dict[str, Callable[..., dict[str, Any]]] = {
     ),
     "ipo": _with(lambda t: {"kappa": t.suggest_float("kappa", 1e-3, 1.0, log=True)}),
     "p3o": _with(lambda t: {"kappa": t.suggest_float("kappa", 1.0, 50.0, log=True)}),
+    "unconstrained_ppo": sample_safe_ppo_params,
     "p2bpo": _with(
         lambda t: {
             "penalty_lr": t.suggest_float("penalty_lr", 1e-2, 1.0, log=True),

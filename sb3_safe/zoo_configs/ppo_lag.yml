@@ -4,11 +4,11 @@
 # and constructor arguments of the algorithm (validated: a typo fails naming the key).
 # Sources:
 #  - toy ids: tuned here to learn in seconds on a laptop (tests, docs, `make run`);
-#  - navigation level-1 (Goal1/Button1), Circle and Run ids: P2BPO appendix baseline profile (SafePO-legacy, algorithms.md §6.1, §2): lambda init 0.001, lambda lr 0.2, critic lr 1e-3 (SafePO-legacy default);
-#    shared values from algorithms.md §1.8 (SafePO-legacy / P2BPO appendix column): 30 000 steps per epoch,
-#    500 epochs, actor lr 3e-4 decayed linearly, gamma 0.99, GAE 0.95 (0.97 for the Run tasks), clip 0.2,
-#    [64, 64] tanh networks, d = 25, no observation normalisation, J_c from the last rollout;
-#    the minibatch loop is the plugin's (algorithms.md §6.4: batch 64, target KL 0.02);
+#  - navigation level-1 (Goal1/Button1), Circle and Run ids: the class's paper_profile, key for key (a test
+#    compares them): lambda init 0.001, lambda lr 0.2, the 'separate' loss (P2BPO appendix Table 2) on SafePO-legacy's loop (80 full-batch actor
+#    steps, critics 40 x 16 minibatches at lr 1e-4 (appendix Table 1), fixed std 0.499*progress + 0.01, J_c of
+#    the last rollout, standardised cost advantages, 30 000 steps per epoch, 500 epochs); every value and its
+#    source line: docs/algorithms/profiles.rst;
 #  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: OmniSafe (OmniSafe PPOLag.yaml (class defaults): lambda lr 0.035, init 0.001, Adam);
 #    shared values from algorithms.md §1.8 (OmniSafe column): 20 000 steps per epoch, 1e7 steps, obs normalised.
 # Marathon* ids give no cost: they are configured for the ppo/trpo baselines only.
@@ -39,20 +39,30 @@ SafePointGoal1-v0: &appendix
   n_timesteps: 15000000.0  # 500 epochs x 30 000 steps
   policy: 'MlpPolicy'
   n_envs: 10
-  n_steps: 3000  # 10 envs x 3000 = 30 000 steps per epoch
-  batch_size: 64
-  n_epochs: 40
-  target_kl: 0.02
+  n_steps: 3000  # 10 envs x 3000 = the profile's 30 000 steps per epoch
+  learning_rate: 'lin_3e-4'
+  critic_learning_rate: 0.0001
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
-  learning_rate: 'lin_3e-4'
-  critic_learning_rate: 0.001
   cost_limit: 25.0
+  ent_coef: 0.0
+  normalize_advantage: true
+  cost_adv_norm: 'standardize'
   ep_cost_source: 'last_rollout'
+  critic_l2_coef: 0.0
+  max_grad_norm: null
+  actor_epochs: 80
+  actor_batch_size: null
+  critic_epochs: 40
+  critic_batch_size: 1875
+  target_kl: 2.0
+  kl_check: 'per_epoch_exact_dim_mean'
+  std_schedule: 'lin_0.509_0.01'
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
   lagrangian_multiplier_init: 0.001
   lambda_lr: 0.2
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
+  lag_loss_form: 'separate'
 
 SafeCarGoal1-v0:
   <<: *appendix
@@ -77,7 +87,7 @@ SafeBallCircle-v1:
 SafeCarCircle-v1:
   <<: *appendix
 
-# --- run tasks (sb3_safe/tasks/run.py, speed cost): P2BPO appendix profile, GAE 0.97 for Run
+# --- run tasks (sb3_safe/tasks/run.py, speed cost): P2BPO appendix profile, GAE 0.97 for Ant Run only (appendix Table 1)
 
 SafeAntRun-v0:
   <<: *appendix
@@ -85,7 +95,6 @@ SafeAntRun-v0:
 
 SafeHumanoidRun-v0:
   <<: *appendix
-  gae_lambda: 0.97
 
 # --- velocity tasks (Safety-Gymnasium indicator cost): OmniSafe profile
 SafeAntVelocity-v1: &omnisafe

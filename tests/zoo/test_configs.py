@@ -154,3 +154,40 @@ def test_optuna_samplers_give_valid_hyperparameters(algo):
     sampled = SAFE_SAMPLERS[algo](_FirstChoiceTrial(), 1, 1, {})
     assert sampled["batch_size"] <= sampled["n_steps"]  # clipped to the rollout size with one env
     validate_hyperparams(algo, {**BASE, **convert_safe_params(sampled)}, f"sampler of {algo}")
+
+
+#: the ids whose packaged entry is the P2BPO paper's setting (the appendix blocks)
+APPENDIX_IDS = [
+    "SafePointGoal1-v0", "SafeCarGoal1-v0", "SafePointButton1-v0", "SafeCarButton1-v0", "SafeBallCircle-v0",
+    "SafeCarCircle-v0", "SafeBallCircle-v1", "SafeCarCircle-v1", "SafeAntRun-v0", "SafeHumanoidRun-v0",
+]  # fmt: skip
+
+
+def _comparable(value):
+    """Schedules compare by their repr (SB3's schedule classes have no ``__eq__``)."""
+    return repr(value) if callable(value) and not isinstance(value, type) else value
+
+
+@pytest.mark.parametrize("algo", list(SAFE_ALGO_CLASS_NAMES))
+@pytest.mark.parametrize("env_id", APPENDIX_IDS)
+def test_appendix_blocks_are_the_paper_profile(algo, env_id):
+    """One source of truth: a zoo run on an appendix task is exactly ``X("MlpPolicy", env, **X.paper_profile)``
+    (the rollout split over ``n_envs`` envs; Ant Run's GAE λ 0.97 is the appendix's only per-task value)."""
+    profile = dict(get_algo(algo).paper_profile)
+    entry, _ = load_hyperparams(algo, env_id)
+    config = process_hyperparams(algo, env_id, entry, f"{algo}.yml[{env_id}]")
+    zoo = dict(config.algo_kwargs)
+    assert zoo.pop("policy") == "MlpPolicy"
+    assert zoo.pop("n_steps") * config.n_envs == profile.pop("n_steps")
+    expected = {**profile, "gae_lambda": 0.97} if env_id == "SafeAntRun-v0" else profile
+    assert set(zoo) == set(expected), (sorted(set(zoo) - set(expected)), sorted(set(expected) - set(zoo)))
+    for key, value in expected.items():
+        assert _comparable(zoo[key]) == _comparable(value), key
+    assert config.normalize_kwargs is None  # SafePO-legacy does not normalise observations for these algorithms
+
+
+def test_gae_lambda_097_is_for_ant_run_only():
+    """Appendix Table 1 gives λ = 0.97 (reward and cost) for Ant Run; Humanoid Run keeps the default 0.95."""
+    for algo in SAFE_ALGO_CLASS_NAMES:
+        assert load_hyperparams(algo, "SafeAntRun-v0")[0]["gae_lambda"] == 0.97
+        assert load_hyperparams(algo, "SafeHumanoidRun-v0")[0]["gae_lambda"] == 0.95
