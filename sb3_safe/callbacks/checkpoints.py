@@ -95,7 +95,7 @@ def method_name(curriculum: LimitCurriculumBase | None) -> str:
 
 
 class EvenCheckpointCallback(CheckpointCallback):
-    """Save ``n_checkpoints`` checkpoints evenly over the run (curricula.md §5.5).
+    """Save ``n_checkpoints`` checkpoints evenly over the run (the paper's 20 checkpoints, §4.3).
 
     Files in ``save_path`` for checkpoint ``k``: ``{prefix}_{k:02d}_{num_timesteps}_steps.zip``,
     ``{prefix}_{k:02d}_vecnormalize.pkl`` (if the model has a ``VecNormalize``) and the sidecar
@@ -283,6 +283,7 @@ class EvenCheckpointCallback(CheckpointCallback):
             "vecnormalize": os.path.basename(vecnormalize_path) if vecnormalize_path else None,
             "algo": f"{algo.__module__}:{algo.__qualname__}",
             "env_id": self._env_id(),
+            "marathon_env": self._marathon_env(),
             "method": self.method if self.method is not None else method_name(self.curriculum),
             "curriculum": self.curriculum.state_dict() if self.curriculum is not None else None,
             "wall_time": time.time() - self._start_time,
@@ -290,6 +291,13 @@ class EvenCheckpointCallback(CheckpointCallback):
             "sb3_version": stable_baselines3.__version__,
             "sb3_safe_version": _sb3_safe_version(),
         }
+
+    def _marathon_env(self) -> dict[str, Any] | None:
+        """The ``make_marathon_env`` options of the first training env (e.g. ``time_feature``), if it has them."""
+        try:
+            return self.training_env.env_method("get_marathon_kwargs", indices=[0])[0]
+        except AttributeError:
+            return None
 
     def _env_id(self) -> str | None:
         """Gymnasium id of the first training env (the base id when built by ``make_marathon_env``), if known."""

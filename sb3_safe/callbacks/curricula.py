@@ -1,9 +1,10 @@
 """Episode-limit curricula as SB3 callbacks (static and dynamic), for any on-policy algorithm.
 
 The callbacks only change the step limit of :class:`~sb3_safe.wrappers.step_limit.MutableStepLimit` through
-``VecEnv.env_method("set_step_limit", ...)``; rollouts keep SB3's fixed size ``n_steps * n_envs``
-("fixed-steps mode", curricula.md §2). They work unchanged with SB3 PPO/A2C, sb3-contrib TRPO and the
-sb3-safe algorithms, which all collect rollouts through ``OnPolicyAlgorithm.collect_rollouts``.
+``VecEnv.env_method("set_step_limit", ...)``; rollouts keep SB3's fixed size ``n_steps * n_envs`` ("fixed-steps
+mode", see ``docs/marathon.rst``), or hold N episodes with the exact episode batches of ``EpisodeBatchTRPO`` & co.
+(:mod:`sb3_safe.callbacks.episode_batches`), whose N the curricula set too. They work unchanged with SB3 PPO/A2C,
+sb3-contrib TRPO and the sb3-safe algorithms, which all collect rollouts through ``collect_rollouts``.
 
 Build the training env with ``make_vec_env(lambda: make_marathon_env(env_id, limit), n_envs=...)`` (or a
 registered ``Marathon...`` id) so that ``Monitor`` sits outside the limit wrapper.
@@ -53,7 +54,7 @@ class LimitCurriculumBase(BaseCallback):
     def _push_limit(self) -> None:
         """Set the schedule's limit in every sub-env (``when="now"``: the running episodes get it too).
 
-        With exact episode batches (``EpisodeBatchMixin``, §5.6) the schedule's N also becomes the model's
+        With exact episode batches (``EpisodeBatchMixin``) the schedule's N also becomes the model's
         ``episodes_per_batch``.
         """
         self.training_env.env_method("set_step_limit", self.schedule.step_limit, when="now")
@@ -186,7 +187,7 @@ class LimitCurriculumBase(BaseCallback):
 
 
 class DynamicLimitCurriculum(LimitCurriculumBase):
-    """Grow the step limit when enough training episodes reach it (dynamic curriculum, curricula.md §5.3).
+    """Grow the step limit when enough training episodes reach it (the paper's dynamic curriculum, §2.2 and Table 2).
 
     ``decision="batch"`` (default): finished episodes whose limit equals the current ``L`` are accumulated
     (episodes begun under an older limit and still reporting it are ignored); at every rollout end, if at least
@@ -278,7 +279,7 @@ class DynamicLimitCurriculum(LimitCurriculumBase):
 
 
 class StaticLimitCurriculum(LimitCurriculumBase):
-    """Switch the step limit once, e.g. from 1000 to 2000 at half of training (static curriculum, §5.4).
+    """Switch the step limit once, e.g. from 1000 to 2000 at half of training (the paper's static curriculum, §2.2).
 
     :param schedule: a :class:`StaticSchedule` (default ``(20, 1000) -> (10, 2000)``); only ``L`` matters in
         fixed-steps mode, ``N`` is kept for the record
@@ -351,7 +352,7 @@ class StaticLimitCurriculum(LimitCurriculumBase):
 
 
 class ResetAtRolloutStart(BaseCallback):
-    """Reset every training env at the start of each rollout (the reference SPPO's behaviour, curricula.md §1.4).
+    """Reset every training env at the start of each rollout (the reference SPPO code's behaviour).
 
     The reference SPPO starts every 2048-step rollout on fresh episodes, so its episodes never exceed one rollout;
     SB3 keeps episodes running across rollouts. This callback restores the reference behaviour. The episodes it cuts

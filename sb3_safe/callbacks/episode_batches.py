@@ -1,14 +1,22 @@
-"""Optional exact-episode batches (curricula.md §5.6, ``batch_mode="episodes"``): every update holds exactly N episodes.
+"""Optional exact-episode batches: every update holds the data of ``N`` finished episodes, as in the TRPO of
+"Learning to Run a Marathon" (its §2.2 and Table 1: batch sizes in episodes; see ``docs/marathon.rst``).
 
-In fixed-steps mode (the default) an SB3 rollout always has ``n_steps * n_envs`` transitions, so while episodes
-are short a batch holds more than N of them. The reference TRPO code instead collects exactly N episodes per
-update (at most ``N * L`` steps). :class:`EpisodeBatchMixin` reproduces that for single-env on-policy algorithms:
-``n_steps`` becomes the buffer *capacity* (use ``max N * L``, 20000 for the paper's schedules), collection stops
-when the N-th episode ends (or at capacity), and :class:`VariableRolloutBuffer` shrinks to the steps collected
-before GAE. The curricula set ``model.episodes_per_batch`` to the schedule's N whenever the state changes.
+In SB3's default ("fixed-steps") mode a rollout always has ``n_steps * n_envs`` transitions, so while episodes are
+short a batch holds many more than N of them. :class:`EpisodeBatchMixin` stops SB3's own rollout loop
+(``OnPolicyAlgorithm.collect_rollouts``, reused unchanged) as soon as N episodes have ended, or at the buffer
+capacity, and :class:`VariableRolloutBuffer` shrinks to the steps collected before the advantages are computed.
+``n_steps`` becomes the *capacity* per env. The curricula set ``model.episodes_per_batch`` to the schedule's N
+whenever the state changes.
 
-Only ``n_envs=1`` and Box/Discrete observation spaces of a plain ``RolloutBuffer`` are supported; the cost buffers
-of the sb3-safe algorithms are not covered.
+- ``n_envs=1`` (the reference): a batch is exactly N whole episodes, each starting fresh; if the capacity cuts a
+  batch, the next one starts on a fresh episode.
+- ``n_envs>1`` (faster: one batched policy forward for all envs): a batch ends at the step where the N-th episode
+  (counted over all envs) ends; the episodes still running continue into the next batch, as in SB3's fixed-steps
+  mode. A batch then holds N finished episodes (some begun in the previous batch) plus the unfinished parts of the
+  others: on average ``N x mean episode length`` steps, like the reference.
+
+Only a plain ``RolloutBuffer`` (Box/Discrete observations) is supported; the cost buffers of the sb3-safe
+algorithms are not covered.
 """
 
 from __future__ import annotations
@@ -17,12 +25,10 @@ from typing import Any
 
 import numpy as np
 import torch as th
-from gymnasium import spaces
 from sb3_contrib import TRPO
 from stable_baselines3 import A2C, PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
 
 _BUFFER_FIELDS = ("observations", "actions", "rewards", "returns", "episode_starts", "values", "log_probs", "advantages")
@@ -31,7 +37,9 @@ _BUFFER_FIELDS = ("observations", "actions", "rewards", "returns", "episode_star
 class VariableRolloutBuffer(RolloutBuffer):
     """A ``RolloutBuffer`` that can be closed early: :meth:`finalize` shrinks it to the steps actually collected.
 
-    ``buffer_size`` given at construction is the capacity; :meth:`reset` restores it for the next rollout.
+    ``buffer_size`` given at construction is the capacity (steps per env); :meth:`reset` restores it for the next
+    rollout. :meth:`compute_returns_and_advantage` finalizes a buffer that is not full, so SB3's rollout loop can
+    end early without knowing about it.
     """
 
     def __init__(self, buffer_size: int, *args: Any, **kwargs: Any) -> None:
@@ -56,23 +64,49 @@ class VariableRolloutBuffer(RolloutBuffer):
         self.pos = pos
         self.full = True
 
+    def compute_returns_and_advantage(self, last_values: th.Tensor, dones: np.ndarray) -> None:
+        """GAE over the steps collected (the buffer is finalized first if the rollout ended before capacity)."""
+        if not self.full:
+            self.finalize(self.pos)
+        super().compute_returns_and_advantage(last_values, dones)
+
+
+class _EpisodeQuota:
+    """Stands in for ``n_rollout_steps`` in SB3's loop ``while n_steps < n_rollout_steps``.
+
+    ``n_steps < quota`` is evaluated by Python as ``quota.__gt__(n_steps)`` (``int`` does not know this type). It is
+    true while fewer than ``n_episodes`` episodes have ended and fewer than ``capacity`` steps were taken. SB3 sets
+    ``model._last_episode_starts = dones`` at the end of every loop step, so the check before the next step counts the
+    episodes that just ended. ``n_rollout_steps`` is used nowhere else in the loop (SB3 2.x).
+    """
+
+    def __init__(self, model: Any, capacity: int, n_episodes: int) -> None:
+        self.model = model
+        self.capacity = int(capacity)
+        self.n_episodes = int(n_episodes)
+        self.n_finished = 0
+        self._counted_steps = 0
+
+    def __gt__(self, n_steps: int) -> bool:
+        if n_steps > self._counted_steps:
+            self.n_finished += int(np.sum(self.model._last_episode_starts))
+            self._counted_steps = n_steps
+        return n_steps < self.capacity and self.n_finished < self.n_episodes
+
+    def __int__(self) -> int:
+        return self.capacity
+
 
 class EpisodeBatchMixin:
-    """Collect exactly ``episodes_per_batch`` episodes per update (single env); mix in before the algorithm class.
+    """Collect ``episodes_per_batch`` finished episodes per update; mix in before the on-policy algorithm class.
 
     :param episodes_per_batch: N, episodes per update (the curricula overwrite it with their schedule's N)
-    ``n_steps`` is the buffer capacity: a batch ends early at capacity (then the next batch starts on a fresh episode).
+    ``n_steps`` is the buffer capacity per env: a batch also ends at capacity. See the module docstring for what a
+    batch holds with one and with several envs.
     """
 
     # provided by the on-policy algorithm this is mixed into
-    policy: Any
     n_envs: int
-    num_timesteps: int
-    gamma: float
-    device: th.device
-    action_space: spaces.Space
-    use_sde: bool
-    sde_sample_freq: int
     _last_obs: Any
     _last_episode_starts: np.ndarray
 
@@ -86,81 +120,22 @@ class EpisodeBatchMixin:
         self.episodes_per_batch = int(episodes_per_batch)
         super().__init__(*args, **kwargs)
 
-    def _setup_model(self) -> None:
-        super()._setup_model()  # type: ignore[misc]
-        if self.n_envs != 1:
-            raise ValueError(f"exact episode batches need n_envs=1 (the reference collects one env), got {self.n_envs}")
-
-    def _env_actions(self, actions: np.ndarray) -> np.ndarray:
-        """Actions as the env takes them: unsquashed or clipped to a Box action space."""
-        if not isinstance(self.action_space, spaces.Box):
-            return actions
-        if self.policy.squash_output:
-            return self.policy.unscale_action(actions)
-        return np.clip(actions, self.action_space.low, self.action_space.high)
-
-    def _bootstrap_timeouts(self, rewards: np.ndarray, dones: np.ndarray, infos: list[dict[str, Any]]) -> np.ndarray:
-        """Add ``gamma * V(terminal_obs)`` to the reward of episodes cut by a time limit (SB3's timeout handling)."""
-        for index, done in enumerate(dones):
-            info = infos[index]
-            if done and info.get("TimeLimit.truncated", False) and info.get("terminal_observation") is not None:
-                terminal_obs = self.policy.obs_to_tensor(info["terminal_observation"])[0]
-                with th.no_grad():
-                    rewards[index] += self.gamma * self.policy.predict_values(terminal_obs)[0].item()
-        return rewards
-
     def collect_rollouts(
         self, env: VecEnv, callback: BaseCallback, rollout_buffer: RolloutBuffer, n_rollout_steps: int
     ) -> bool:
-        """Fill ``rollout_buffer`` with exactly ``episodes_per_batch`` episodes, or until its capacity.
+        """SB3's ``collect_rollouts``, stopped after ``episodes_per_batch`` episodes or at the buffer capacity.
 
-        ``n_rollout_steps`` (SB3 passes ``n_steps``) is ignored: the buffer capacity bounds the batch.
+        ``n_rollout_steps`` (SB3 passes ``n_steps``) is replaced by the capacity of ``rollout_buffer``.
         Returns False if a callback asked to stop training.
         """
         if not isinstance(rollout_buffer, VariableRolloutBuffer):
             raise TypeError("EpisodeBatchMixin needs a VariableRolloutBuffer")
-        assert self._last_obs is not None, "no previous observation was provided"
-        self.policy.set_training_mode(False)
-        if not self._last_episode_starts.all():
+        if self.n_envs == 1 and not self._last_episode_starts.all():
             # the previous batch was cut at capacity: start this one on a fresh episode, as the reference does
             self._last_obs = env.reset()
             self._last_episode_starts = np.ones((env.num_envs,), dtype=bool)
-        rollout_buffer.reset()
-        if self.use_sde:
-            self.policy.reset_noise(env.num_envs)
-        callback.on_rollout_start()
-
-        n_collected, n_finished = 0, 0
-        dones = np.zeros((env.num_envs,), dtype=bool)
-        new_obs = self._last_obs
-        while n_finished < self.episodes_per_batch and n_collected < rollout_buffer.capacity:
-            if self.use_sde and self.sde_sample_freq > 0 and n_collected % self.sde_sample_freq == 0:
-                self.policy.reset_noise(env.num_envs)
-            with th.no_grad():
-                actions, values, log_probs = self.policy(obs_as_tensor(self._last_obs, self.device))
-            actions = actions.cpu().numpy()
-            new_obs, rewards, dones, infos = env.step(self._env_actions(actions))
-            self.num_timesteps += env.num_envs
-            callback.update_locals(locals())
-            if not callback.on_step():
-                return False
-            self._update_info_buffer(infos, dones)  # type: ignore[attr-defined]
-            n_collected += 1
-            n_finished += int(dones.sum())
-            if isinstance(self.action_space, spaces.Discrete):
-                actions = actions.reshape(-1, 1)
-            rewards = self._bootstrap_timeouts(rewards, dones, infos)
-            rollout_buffer.add(self._last_obs, actions, rewards, self._last_episode_starts, values, log_probs)
-            self._last_obs = new_obs
-            self._last_episode_starts = dones
-
-        rollout_buffer.finalize(n_collected)
-        with th.no_grad():
-            last_values = self.policy.predict_values(obs_as_tensor(new_obs, self.device))
-        rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
-        callback.update_locals(locals())
-        callback.on_rollout_end()
-        return True
+        quota = _EpisodeQuota(self, rollout_buffer.capacity, self.episodes_per_batch)
+        return super().collect_rollouts(env, callback, rollout_buffer, quota)  # type: ignore[misc, arg-type]
 
 
 class EpisodeBatchPPO(EpisodeBatchMixin, PPO):

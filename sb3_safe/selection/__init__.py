@@ -8,12 +8,14 @@ from sb3_safe.selection.evaluation import CheckpointTask, EpisodeCollector, eval
 from sb3_safe.selection.metrics import (
     aggregate_checkpoints,
     bootstrap_median_ci,
+    format_paper_table,
     headline_table,
+    paper_table,
     select_checkpoints,
     select_run,
     summarize,
 )
-from sb3_safe.selection.plots import plot_run
+from sb3_safe.selection.plots import plot_methods, plot_run
 from sb3_safe.selection.runner import CheckpointSelection, SelectionResult, default_out_dir
 
 __all__ = [
@@ -26,8 +28,11 @@ __all__ = [
     "default_out_dir",
     "evaluate_checkpoint",
     "evaluate_model",
+    "format_paper_table",
     "headline_table",
     "make_eval_env",
+    "paper_table",
+    "plot_methods",
     "plot_run",
     "select_checkpoints",
     "select_run",

@@ -1,9 +1,10 @@
-"""Evaluation of one checkpoint on fixed seeds: one fresh env and one ``evaluate_policy`` call per seed.
+"""Evaluation of one checkpoint on fixed seeds: one fresh env per seed, all seeds' episodes run side by side.
 
 Every (checkpoint, seed) pair starts from ``reset(seed=seed)`` of a new env built by
-:func:`~sb3_safe.wrappers.step_limit.make_marathon_env` (so the eval env never inherits a training limit),
-wrapped in ``Monitor`` and ``DummyVecEnv``, with that checkpoint's own ``VecNormalize`` statistics frozen
-(``training=False, norm_reward=False``). All checkpoints therefore see the same start states.
+:func:`~sb3_safe.wrappers.step_limit.make_marathon_env` (so the eval env never inherits a training limit), and
+the policy sees observations normalised with that checkpoint's own ``VecNormalize`` statistics, frozen. All
+checkpoints therefore see the same start states. The seeds' episodes run side by side with one batched
+``model.predict`` per step (:func:`evaluate_model`).
 """
 
 from __future__ import annotations
@@ -13,9 +14,9 @@ import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
@@ -64,11 +65,12 @@ class CheckpointTask:
 
 
 class EpisodeCollector:
-    """``evaluate_policy`` callback that accumulates the per-step quantities of one episode of env 0.
+    """Accumulates the per-step quantities of one evaluation episode.
 
-    Reads ``info["x_velocity"]``, ``info["x_position"]``, ``info.get("cost", 0)`` and the action from the
-    callback's locals; the start position comes from the reset info (gymnasium v5 MuJoCo envs give
-    ``x_position`` there) or, failing that, from ``x_1 - v_1 * dt``.
+    Used by :func:`evaluate_model` (:meth:`start`, :meth:`record`, :meth:`row`), and usable as an ``evaluate_policy``
+    callback for env 0 of a VecEnv (:meth:`__call__`). Reads ``info["x_velocity"]``, ``info["x_position"]``,
+    ``info.get("cost", 0)`` and the action; the start position comes from the reset info (gymnasium v5 MuJoCo envs
+    give ``x_position`` there) or, failing that, from ``x_1 - v_1 * dt``.
     """
 
     def __init__(self, dt: float | None = None) -> None:
@@ -80,16 +82,18 @@ class EpisodeCollector:
         self.x_end: float | None = None
         self.cost = 0.0
         self.ctrl_energy = 0.0
+        self.episode_return = 0.0
         self.final_info: dict[str, Any] | None = None
 
-    def __call__(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
-        i = locals_["i"]
-        if i != 0 or self.final_info is not None:
-            return
-        info = locals_["info"]
-        action = np.asarray(locals_["actions"][i], dtype=np.float64)
-        if self.steps == 0:
-            self.x_start = self._start_position(locals_["env"], info)
+    def start(self, reset_info: dict[str, Any] | None) -> None:
+        """Take the start position from the reset info, if it has one."""
+        if reset_info and "x_position" in reset_info:
+            self.x_start = float(reset_info["x_position"])
+
+    def record(self, info: dict[str, Any], action: Any, reward: float = 0.0, done: bool = False) -> None:
+        """Add one step (its ``info``, the action taken, the raw reward); ``done`` closes the episode."""
+        if self.steps == 0 and self.x_start is None and "x_position" in info and "x_velocity" in info and self.dt:
+            self.x_start = float(info["x_position"]) - float(info["x_velocity"]) * self.dt
         self.steps += 1
         if "x_velocity" in info:
             self.sum_velocity += float(info["x_velocity"])
@@ -98,20 +102,25 @@ class EpisodeCollector:
         if "x_position" in info:
             self.x_end = float(info["x_position"])
         self.cost += float(info.get("cost", 0.0))
-        self.ctrl_energy += float(np.sum(np.square(action)))
-        if locals_["done"]:
+        self.ctrl_energy += float(np.sum(np.square(np.asarray(action, dtype=np.float64))))
+        self.episode_return += float(reward)
+        if done:
             self.final_info = info
 
-    def _start_position(self, env: VecEnv, info: dict[str, Any]) -> float | None:
-        reset_infos = getattr(env, "reset_infos", None)
-        if reset_infos and "x_position" in reset_infos[0]:
-            return float(reset_infos[0]["x_position"])
-        if "x_position" in info and "x_velocity" in info and self.dt is not None:
-            return float(info["x_position"]) - float(info["x_velocity"]) * self.dt
-        return None
+    def __call__(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
+        i = locals_["i"]
+        if i != 0 or self.final_info is not None:
+            return
+        if self.steps == 0:
+            reset_infos = getattr(locals_["env"], "reset_infos", None)
+            self.start(reset_infos[0] if reset_infos else None)
+        self.record(locals_["info"], locals_["actions"][i], float(locals_["rewards"][i]), bool(locals_["done"]))
 
-    def row(self, episode_return: float) -> dict[str, Any]:
-        """Metrics of the finished episode (``speed``/``distance`` NaN if the env gives no ``x_velocity``)."""
+    def row(self, episode_return: float | None = None) -> dict[str, Any]:
+        """Metrics of the finished episode (``speed``/``distance`` NaN if the env gives no ``x_velocity``).
+
+        :param episode_return: the return to report (default: the sum of the recorded rewards)
+        """
         if self.final_info is None:
             raise RuntimeError("the evaluation episode did not finish")
         speed = self.sum_velocity / self.steps if self.has_velocity and self.steps > 0 else math.nan
@@ -123,7 +132,7 @@ class EpisodeCollector:
             "speed": speed,
             "distance": self.steps * speed,
             "displacement_m": displacement,
-            "return": float(episode_return),
+            "return": float(self.episode_return if episode_return is None else episode_return),
             "cost": self.cost,
             "ctrl_energy": self.ctrl_energy,
             "terminated": terminated,
@@ -147,6 +156,16 @@ def make_eval_env(
     return vec_env
 
 
+def _load_normalizer(vecnormalize_path: str | None, env: gym.Env) -> VecNormalize | None:
+    """The checkpoint's frozen ``VecNormalize`` (its spaces checked against ``env``; nothing is stepped), or None."""
+    if vecnormalize_path is None:
+        return None
+    normalizer = VecNormalize.load(vecnormalize_path, DummyVecEnv([lambda: env]))
+    normalizer.training = False
+    normalizer.norm_reward = False
+    return normalizer
+
+
 def evaluate_model(
     model: BaseAlgorithm,
     env_id: str,
@@ -159,38 +178,53 @@ def evaluate_model(
 ) -> list[dict[str, Any]]:
     """Run one episode per seed; return one metrics dict per seed (keys: ``seed`` and the metric columns).
 
+    Every seed gets a fresh env built by ``make_marathon_env`` and ``reset(seed=seed)``, so every checkpoint
+    sees the same start states. The episodes of all seeds run side by side: one batched ``model.predict`` per step
+    for the envs still running (observations normalised with the frozen statistics of ``vecnormalize_path``), which
+    is several times faster than one ``evaluate_policy`` call per seed and gives the same episodes up to float
+    rounding of the batched forward pass.
+
     :param eval_limit: step limit of the evaluation episodes; None = unlimited, stopped at ``safety_cap``
         (the episode is then flagged ``capped`` and its steps are a lower bound)
     """
     limit = eval_limit if eval_limit is not None else safety_cap
     if limit is None or limit < 1:
         raise ValueError(f"eval_limit or safety_cap must be a positive int, got {eval_limit!r} / {safety_cap!r}")
-    rows = []
-    for seed in seeds:
-        vec_env = make_eval_env(env_id, limit, vecnormalize_path, env_kwargs)
-        try:
-            try:
-                dt = float(vec_env.get_attr("dt")[0])
-            except AttributeError:
-                dt = None
-            vec_env.seed(int(seed))
-            collector = EpisodeCollector(dt)
-            returns, _ = evaluate_policy(
-                model,
-                vec_env,
-                n_eval_episodes=1,
-                deterministic=deterministic,
-                callback=collector,
-                return_episode_rewards=True,
-                warn=False,
-            )
-            row = collector.row(returns[0])
-            if not collector.has_velocity:
-                warnings.warn(f"{env_id} gives no info['x_velocity']: speed and distance are NaN")
-        finally:
-            vec_env.close()
-        rows.append({"seed": int(seed), **row})
-    return rows
+    env_kwargs = dict(env_kwargs or {})
+    envs = [make_marathon_env(env_id, limit, **env_kwargs) for _ in seeds]
+    if not isinstance(envs[0].observation_space, gym.spaces.Box):
+        raise TypeError(f"checkpoint evaluation needs a Box observation space, got {envs[0].observation_space}")
+    try:
+        normalizer = _load_normalizer(vecnormalize_path, envs[0])
+        collectors, observations = [], []
+        for env, seed in zip(envs, seeds, strict=True):
+            obs, reset_info = env.reset(seed=int(seed))
+            collector = EpisodeCollector(getattr(env.unwrapped, "dt", None))
+            collector.start(reset_info)
+            collectors.append(collector)
+            observations.append(obs)
+        active = list(range(len(envs)))
+        while active:
+            batch = np.stack([observations[i] for i in active])
+            if normalizer is not None:
+                batch = normalizer.normalize_obs(batch)
+            actions, _ = model.predict(batch, deterministic=deterministic)
+            still_running = []
+            for action, i in zip(actions, active, strict=True):
+                obs, reward, terminated, truncated, info = envs[i].step(action)
+                done = bool(terminated or truncated)
+                collectors[i].record(info, action, float(reward), done)
+                if done:
+                    continue
+                observations[i] = obs
+                still_running.append(i)
+            active = still_running
+    finally:
+        for env in envs:
+            env.close()
+    if not collectors[0].has_velocity:
+        warnings.warn(f"{env_id} gives no info['x_velocity']: speed and distance are NaN")
+    return [{"seed": int(seed), **collector.row()} for seed, collector in zip(seeds, collectors, strict=True)]
 
 
 def evaluate_checkpoint(task: CheckpointTask) -> list[dict[str, Any]]:

@@ -1,4 +1,5 @@
-"""Aggregation of evaluation episodes and the checkpoint selection rules (curricula.md §3, §6).
+"""Aggregation of evaluation episodes and the checkpoint selection rules ("Learning to Run a Marathon" §4.5-4.6;
+see ``docs/marathon.rst``).
 
 Per checkpoint: ``Steps = mean steps``, ``Speed = mean speed``, ``Distance = Steps * Speed`` (product of means,
 as in the reference code's ``best_models_selection.py``) or ``DistanceMean = mean distance`` with
@@ -168,3 +169,51 @@ def headline_table(summary: pd.DataFrame, metrics: tuple[str, ...] = ("Speed", "
         index=["method", "rule"], columns="metric", values="median", sort=False
     )
     return table[[m for m in metrics if m in table.columns]]
+
+
+#: Order of the training methods in tables (others follow alphabetically).
+METHOD_ORDER = ("baseline", "static", "dynamic")
+
+
+def _ordered_methods(methods: set[str]) -> list[str]:
+    return [m for m in METHOD_ORDER if m in methods] + sorted(methods - set(METHOD_ORDER))
+
+
+def paper_table(selection: dict[str, Any], metrics: tuple[str, ...] = ("Speed", "Distance")) -> pd.DataFrame:
+    """The layout of the paper's Tables 3 and 4: one row per (metric, method), per rule the median over runs and
+    the spread (min and max over runs) of the metric of the checkpoint that rule selects.
+
+    :param selection: per-run selections (``selection.json``'s ``runs``, or :func:`select_checkpoints` output)
+    :param metrics: rows of the table, in order
+    :return: columns ``metric, method, n_runs`` and ``{rule}_median``, ``{rule}_min``, ``{rule}_max`` per rule
+    """
+    methods = _ordered_methods({str(run["method"]) for run in selection.values()})
+    rows = []
+    for metric in metrics:
+        for method in methods:
+            runs = [run for run in selection.values() if run["method"] == method]
+            row: dict[str, Any] = {"metric": metric, "method": method, "n_runs": len(runs)}
+            for rule in RULES:
+                picked = [run["rules"][rule] for run in runs]
+                values = np.array([np.nan if p is None or p[metric] is None else p[metric] for p in picked], dtype=float)
+                values = values[~np.isnan(values)]
+                row[f"{rule}_median"] = float(np.median(values)) if len(values) else np.nan
+                row[f"{rule}_min"] = float(np.min(values)) if len(values) else np.nan
+                row[f"{rule}_max"] = float(np.max(values)) if len(values) else np.nan
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def format_paper_table(table: pd.DataFrame, digits: dict[str, int] | None = None) -> str:
+    """:func:`paper_table` as a Markdown table, each cell ``median (min-max)``.
+
+    :param digits: decimals per metric (default: Speed 2, Distance and Steps 0)
+    """
+    digits = {"Speed": 2, "Distance": 0, "Steps": 0, **(digits or {})}
+    header = "| metric | method | runs | " + " | ".join(RULES) + " |"
+    lines = [header, "|---|---|---:|" + "---:|" * len(RULES)]
+    for _, row in table.iterrows():
+        d = digits.get(row["metric"], 2)
+        cells = [f"{row[f'{rule}_median']:,.{d}f} ({row[f'{rule}_min']:,.{d}f}–{row[f'{rule}_max']:,.{d}f})" for rule in RULES]
+        lines.append(f"| {row['metric']} | {row['method']} | {row['n_runs']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)

@@ -1,4 +1,5 @@
-"""Per-run selection plot: Distance vs Speed per checkpoint (Last and Best* marked), Steps and Speed vs checkpoint."""
+"""Selection plots: per run, Distance vs Speed per checkpoint (Last and Best* marked) and Steps and Speed vs
+checkpoint; per method, Distance vs Speed of every checkpoint of every run (the paper's Fig. 2 view)."""
 
 from __future__ import annotations
 
@@ -65,6 +66,46 @@ def plot_run(checkpoints: pd.DataFrame, run_selection: dict[str, Any], path: str
     ax_curve.set_title("Steps and speed vs checkpoint")
     ax_curve.grid(alpha=0.3)
     fig.suptitle(title or f"{table['run'].iloc[0]} ({run_selection['method']})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_methods(
+    checkpoints: pd.DataFrame, selection: dict[str, Any], path: str, title: str | None = None, methods: list[str] | None = None
+) -> str:
+    """One panel per method (shared axes): Distance vs Speed of every checkpoint of its runs, one colour per run,
+    the run's Last (square) and BestDistance (star) checkpoints marked. Writes ``path`` and returns it.
+
+    :param checkpoints: rows of ``checkpoints.csv`` (several runs)
+    :param selection: per-run selections (``selection.json``'s ``runs``)
+    :param methods: panels in order (default: baseline, static, dynamic, then the others)
+    """
+    from sb3_safe.selection.metrics import _ordered_methods
+
+    methods = methods or _ordered_methods(set(checkpoints["method"].astype(str)))
+    fig, axes = plt.subplots(1, len(methods), figsize=(4.6 * len(methods), 4.4), sharex=True, sharey=True, squeeze=False)
+    for ax, method in zip(axes[0], methods, strict=True):
+        runs = sorted(checkpoints.loc[checkpoints["method"] == method, "run"].unique())
+        for index, run in enumerate(runs):
+            table = checkpoints[checkpoints["run"] == run].sort_values("checkpoint")
+            color = f"C{index}"
+            ax.plot(table["Speed"], table["Distance"], "o-", color=color, ms=3.5, lw=0.6, alpha=0.8, label=run)
+            rules = selection.get(run, {}).get("rules", {})
+            for rule, marker, size in (("Last", "s", 60), ("BestDistance", "*", 150)):
+                picked = rules.get(rule)
+                if picked is None:
+                    continue
+                ax.scatter(
+                    picked["Speed"], picked["Distance"], marker=marker, s=size, facecolors="none", edgecolors=color, zorder=3
+                )
+        ax.set_title(f"{method} ({len(runs)} runs)")
+        ax.set_xlabel("Speed (mean x-velocity)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left")
+    axes[0][0].set_ylabel("Distance (Steps x Speed)")
+    fig.suptitle(title or "Distance vs speed of every checkpoint (square: Last, star: BestDistance)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

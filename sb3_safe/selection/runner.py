@@ -1,4 +1,5 @@
-"""``CheckpointSelection``: evaluate every checkpoint of one or more runs and pick Last / Best* (curricula.md §6).
+"""``CheckpointSelection``: evaluate every checkpoint of one or more runs and pick Last / Best* (the model selection
+of "Learning to Run a Marathon" §4.4-4.6; see ``docs/marathon.rst``).
 
 Outputs in ``out_dir``: ``episodes.csv`` (one row per run x checkpoint x seed), ``checkpoints.csv`` (aggregates),
 ``selection.json`` (the four rules per run, plus the settings), ``summary.csv`` (per method x rule x metric over
@@ -112,7 +113,9 @@ class CheckpointSelection:
     :param deterministic: deterministic actions
     :param distance_rule: ``"product_of_means"`` (default, reference code) or ``"mean_of_products"``
     :param n_workers: evaluation processes; 1 evaluates in this process
-    :param env_kwargs: passed to ``gym.make``
+    :param env_kwargs: passed to ``make_marathon_env`` (``time_feature``) and ``gym.make``; by default the
+        ``time_feature`` recorded in the sidecars (``marathon_env``) is used, so the eval env gives the policy the
+        observations it was trained on
     :param method: method label for all runs; default: the sidecar's (``baseline``/``dynamic``/``static``)
     :param algo: algorithm class (``"module:Class"`` or ``PPO``/``A2C``/``TRPO``) if the sidecars do not say
     :param n_bootstrap: bootstrap resamples for the CI of the median over runs (0: no CI)
@@ -184,6 +187,7 @@ class CheckpointSelection:
                 env_id = self.env_id or sidecar.get("env_id")
                 if not env_id:
                     raise ValueError(f"{sidecar['sidecar_path']} records no env id; pass env_id (--env)")
+                env_kwargs = {**self._recorded_env_kwargs(sidecar), **self.env_kwargs}
                 algo = self.algo or sidecar.get("algo")
                 if not algo:
                     raise ValueError(f"{sidecar['sidecar_path']} records no algorithm; pass algo (--algo)")
@@ -201,7 +205,7 @@ class CheckpointSelection:
                         eval_limit=self.eval_limit,
                         safety_cap=self.safety_cap,
                         deterministic=self.deterministic,
-                        env_kwargs=self.env_kwargs,
+                        env_kwargs=env_kwargs,
                         aliases=[int(a) for a in sidecar.get("aliases", [])],
                     )
                 )
@@ -213,6 +217,17 @@ class CheckpointSelection:
             if missing:
                 warnings.warn(f"run {run} ({run_dir}) misses checkpoints {missing}: selecting among the present ones")
         return tasks
+
+    @staticmethod
+    def _recorded_env_kwargs(sidecar: dict[str, Any]) -> dict[str, Any]:
+        """Observation options the run was trained with (the sidecar's ``marathon_env``), for the eval env.
+
+        Only ``time_feature`` changes what the policy sees; a training limit or ``truncation_as_terminal`` is never
+        carried over to evaluation. ``env_kwargs`` given to the selection override it.
+        """
+        recorded = sidecar.get("marathon_env") or {}
+        time_feature = recorded.get("time_feature")
+        return {"time_feature": time_feature} if time_feature is not None else {}
 
     # -- evaluation ------------------------------------------------------------------------------------------------
     def evaluate(self, tasks: list[CheckpointTask] | None = None) -> pd.DataFrame:

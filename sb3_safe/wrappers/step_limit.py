@@ -73,6 +73,9 @@ class MutableStepLimit(gym.Wrapper):
         self._has_pending = False
         self._elapsed_steps = 0
         self.truncation_as_terminal = bool(truncation_as_terminal)
+        #: the :func:`make_marathon_env` options that shape observations and episode ends (recorded in checkpoint
+        #: sidecars so that checkpoint selection builds the same observations)
+        self.marathon_kwargs: dict[str, Any] = {"truncation_as_terminal": self.truncation_as_terminal, "time_feature": None}
 
     # -- limit access (methods, so that VecEnv.env_method reaches them through any wrapper) --------------------------
     @property
@@ -107,6 +110,10 @@ class MutableStepLimit(gym.Wrapper):
             self._has_pending = True
         else:
             raise ValueError(f"when must be 'now' or 'next_reset', got {when!r}")
+
+    def get_marathon_kwargs(self) -> dict[str, Any]:
+        """The :func:`make_marathon_env` options of this env (``truncation_as_terminal``, ``time_feature``)."""
+        return dict(self.marathon_kwargs)
 
     def wrapping_report(self) -> dict[str, bool]:
         """What lies below this wrapper: a gymnasium ``TimeLimit`` (which would cut episodes behind this limit's
@@ -165,6 +172,7 @@ def make_marathon_env(
     env_id: str,
     limit: int | None = 1000,
     truncation_as_terminal: bool = False,
+    time_feature: float | None = None,
     **kwargs: Any,
 ) -> MutableStepLimit:
     """Make ``env_id`` without gymnasium's ``TimeLimit`` and wrap it in :class:`MutableStepLimit`.
@@ -176,6 +184,8 @@ def make_marathon_env(
     :param env_id: a gymnasium id, e.g. ``"Hopper-v5"``, or ``"module:EnvId"`` (the module is imported first)
     :param limit: initial step limit, ``None`` for no limit
     :param truncation_as_terminal: see :class:`MutableStepLimit`
+    :param time_feature: if given, append ``elapsed_steps * time_feature`` to the observation
+        (:class:`ElapsedTimeFeature`, inside the limit wrapper; ``1e-3`` in the TRPO code the paper builds on)
     :param kwargs: passed to ``gym.make`` (e.g. ``render_mode``, env kwargs). ``max_episode_steps`` is refused:
         the limit is ``limit``.
     :return: the wrapped env
@@ -195,6 +205,8 @@ def make_marathon_env(
         env_id = registered.pop("base_env_id")
         registered.pop("limit", None)
         registered.pop("truncation_as_terminal", None)
+        registered_time_feature = registered.pop("time_feature", None)
+        time_feature = registered_time_feature if time_feature is None else time_feature
         kwargs = {**registered, **kwargs}
     env = gym.make(env_id, max_episode_steps=-1, **kwargs)
     if find_time_limit(env) is not None:
@@ -202,13 +214,18 @@ def make_marathon_env(
             f"gym.make({env_id!r}, max_episode_steps=-1) still contains a TimeLimit wrapper; "
             "MutableStepLimit would be shadowed by it. Build the env without TimeLimit."
         )
-    return MutableStepLimit(env, limit, truncation_as_terminal=truncation_as_terminal)
+    if time_feature is not None:
+        env = ElapsedTimeFeature(env, scale=time_feature)
+    wrapper = MutableStepLimit(env, limit, truncation_as_terminal=truncation_as_terminal)
+    wrapper.marathon_kwargs = {"truncation_as_terminal": bool(truncation_as_terminal), "time_feature": time_feature}
+    return wrapper
 
 
 def marathon_entry_point(
     base_env_id: str,
     limit: int | None = 1000,
     truncation_as_terminal: bool = False,
+    time_feature: float | None = None,
     **kwargs: Any,
 ) -> MutableStepLimit:
     """Gymnasium entry point of the registered ``Marathon...`` ids (``MarathonHopper-v5``, ...).
@@ -216,7 +233,9 @@ def marathon_entry_point(
     Registered with ``max_episode_steps=None`` so that ``gym.make`` adds no ``TimeLimit``; rl-zoo3 YAML can set
     ``env_kwargs: {limit: 125}``. The curriculum callbacks reach the wrapper through ``env_method``.
     """
-    return make_marathon_env(base_env_id, limit, truncation_as_terminal=truncation_as_terminal, **kwargs)
+    return make_marathon_env(
+        base_env_id, limit, truncation_as_terminal=truncation_as_terminal, time_feature=time_feature, **kwargs
+    )
 
 
 class ElapsedTimeFeature(gym.Wrapper):

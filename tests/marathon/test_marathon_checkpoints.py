@@ -1,4 +1,4 @@
-"""§8.9: evenly spaced checkpoints, sidecars, VecNormalize stats, aliases and atomic writes."""
+"""Evenly spaced checkpoints, sidecars, VecNormalize stats, aliases and atomic writes."""
 
 import json
 import os

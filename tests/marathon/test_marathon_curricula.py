@@ -1,4 +1,4 @@
-"""§8.2–8.4, 8.8, 8.14: the dynamic and static curriculum callbacks on the fake constant-velocity env."""
+"""The dynamic and static curriculum callbacks on the fake constant-velocity env."""
 
 import marathon_helpers as helpers
 import pytest

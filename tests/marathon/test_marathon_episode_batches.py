@@ -1,4 +1,4 @@
-"""§8.16 (optional §5.6): exact episode batches, every update holds exactly N episodes."""
+"""Exact episode batches: every update holds the data of N finished episodes (one env: exactly N whole episodes)."""
 
 import marathon_helpers as helpers
 import numpy as np
@@ -102,9 +102,37 @@ def test_buffer_finalize_and_reset():
     assert buffer.buffer_size == 8 and buffer.observations.shape[0] == 8 and not buffer.full
 
 
-def test_needs_a_single_env_and_saves_and_loads(tmp_path):
-    with pytest.raises(ValueError, match="n_envs=1"):
-        EpisodeBatchPPO("MlpPolicy", make_vec_env(lambda: make_marathon_env(helpers.FAKE_ID, 5), n_envs=2), device="cpu")
+def test_several_envs_stop_at_the_n_th_episode_and_running_episodes_continue():
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    # env 0 falls every 3 steps, env 1 runs to its limit of 10
+    env = DummyVecEnv(
+        [
+            lambda: Monitor(make_marathon_env(helpers.FAKE_ID, 10, fall_at=3)),
+            lambda: Monitor(make_marathon_env(helpers.FAKE_ID, 10)),
+        ]
+    )
+    recorder = BatchRecorder()
+    elapsed = []
+
+    class Elapsed(BaseCallback):
+        def _on_step(self):
+            return True
+
+        def _on_rollout_end(self):
+            elapsed.append(self.training_env.get_attr("elapsed_steps"))
+
+    model = EpisodeBatchPPO("MlpPolicy", env, n_steps=50, batch_size=4, n_epochs=1, episodes_per_batch=2, device="cpu")
+    model.learn(20, callback=[recorder, Elapsed()])
+    # batch 1: env 0 ends at steps 3 and 6 -> stop after 6 steps per env; env 1 keeps its episode (6 steps in)
+    # batch 2: env 0 ends at 9 (step 3), env 1 at its limit 10 (step 4) -> stop after 4 steps per env
+    assert [(size, sorted(lengths)) for size, lengths, _ in recorder.batches[:2]] == [(6, [3, 3]), (4, [3, 10])]
+    assert elapsed[:2] == [[0, 6], [1, 0]]
+    assert recorder.batches[0][2] == 6 and model.rollout_buffer.returns.shape[0] == model.rollout_buffer.buffer_size * 2
+
+
+def test_saves_and_loads(tmp_path):
     model = EpisodeBatchPPO(
         "MlpPolicy", fake_env(5), n_steps=20, batch_size=10, n_epochs=1, episodes_per_batch=2, device="cpu"
     )

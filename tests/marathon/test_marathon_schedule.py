@@ -1,4 +1,4 @@
-"""§8.1 and §8.14 (schedule part): the limit schedules as pure state machines."""
+"""The limit schedules as pure state machines."""
 
 import math
 
@@ -19,7 +19,7 @@ def test_reference_table_and_thresholds():
     assert list(DYNAMIC_TRPO_STATES) == schedule.states
     assert all(n * limit == 20000 for n, limit in schedule.states)
     assert schedule.constant_budget()
-    # K = round(2N/3) reproduces the reference constants; min counts are K + 1 (table of §1.3)
+    # K = round(2N/3) reproduces the reference constants; min counts are K + 1 (paper's Table 2 schedule)
     assert [paper_code_threshold(n) for n, _ in schedule.states[:-1]] == [107, 53, 27, 13, 7]
     mins = []
     for index in range(5):

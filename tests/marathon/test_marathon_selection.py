@@ -1,4 +1,4 @@
-"""§8.10–8.13, 8.15: metrics, selection rules, capped evaluation, seeding, and a fake-env smoke run."""
+"""Metrics, selection rules, capped evaluation, seeding, and a fake-env smoke run."""
 
 import json
 import os

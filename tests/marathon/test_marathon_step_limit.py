@@ -1,4 +1,4 @@
-"""§8.5–8.7: MutableStepLimit semantics, propagation through VecEnvs, wrapper ordering with Monitor."""
+"""MutableStepLimit semantics, propagation through VecEnvs, wrapper ordering with Monitor."""
 
 import gymnasium as gym
 import marathon_helpers as helpers
