@@ -259,3 +259,17 @@ def test_bad_input_gives_clear_errors(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["select", str(tmp_path), "--workers", "0"])
     assert main([]) == 2
+
+
+def test_seeds_evaluated_side_by_side_equal_one_seed_at_a_time():
+    # episodes of different lengths per seed (the fake env draws its start from the seed; fall_at cycles per env)
+    model = untrained_model()
+    kwargs = {"env_kwargs": {"fall_at": 12, "v": 0.5}, "safety_cap": 50}
+    together = evaluate_model(model, helpers.FAKE_ID, seeds=[3, 1, 2], **kwargs)
+    alone = [evaluate_model(model, helpers.FAKE_ID, seeds=[seed], **kwargs)[0] for seed in (3, 1, 2)]
+    # equal up to float rounding of the batched forward pass (here: the actions' energy in the last bits)
+    for row_together, row_alone in zip(together, alone, strict=True):
+        assert row_together.keys() == row_alone.keys()
+        assert all(row_together[k] == pytest.approx(row_alone[k], rel=1e-5, abs=1e-12) for k in row_alone)
+    capped = evaluate_model(model, helpers.FAKE_ID, seeds=[0, 1], env_kwargs={"fall_at": [5]}, eval_limit=3)
+    assert [(r["steps"], r["capped"]) for r in capped] == [(3, True), (3, True)]
