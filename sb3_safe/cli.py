@@ -2,7 +2,7 @@
 
 Subcommands: ``select`` (offline checkpoint model selection), ``train`` and ``enjoy`` (rl-zoo3 with sb3-safe's
 algorithms and packaged configs), ``sweep`` (grids on local processes or Ray), ``plot`` (learning curves) and
-``run`` (the main job of ``make run``).
+``run`` (the main job of ``make run``) and ``benchmark`` (learning benchmark suites, tables and curves).
 """
 
 from __future__ import annotations
@@ -172,8 +172,8 @@ def _print_run_row(row: dict) -> None:
     tag = "skipped" if row.get("skipped") else "done"
     satisfied = {True: "ok", False: "VIOLATED", None: "no cost"}[row.get("satisfied")]
     print(
-        f"  {tag:8s} {where}: return {row['final_return']:.2f}, cost {row['final_cost']:.2f} "
-        f"(limit {row['cost_limit']:g}, {satisfied})",
+        f"  {tag:8s} {where}: stochastic policy return {row['return_stochastic']:.2f}, cost {row['cost_stochastic']:.2f} "
+        f"(limit {row['cost_limit']:g}, {satisfied}); deterministic cost {row['cost_deterministic']:.2f}",
         flush=True,
     )
 
@@ -286,20 +286,29 @@ def _run_main_job(args: argparse.Namespace) -> int:
     )
     (png,) = plot_learning_curves([run_dir], run_dir)
     print(f"\n{algo_class.__name__} on {args.env} after {result['n_timesteps']} steps ({result['train_seconds']:.0f} s):")
-    print(f"  return {result['final_return']:8.2f} +- {result['final_return_std']:.2f}  ({args.eval_episodes} episodes)")
+    print(f"  stochastic policy ({args.eval_episodes} episodes; the constraint is on this one):")
+    print(f"    return {result['return_stochastic']:8.2f} +- {result['return_stochastic_std']:.2f}")
     if result["satisfied"] is None:
-        print("  cost   not reported by this env")
+        print("    cost   not reported by this env")
     else:
         verdict = "satisfied" if result["satisfied"] else "VIOLATED"
         print(
-            f"  cost   {result['final_cost']:8.2f} +- {result['final_cost_std']:.2f}  vs limit {result['cost_limit']:g}: "
-            f"{verdict}"
+            f"    cost   {result['cost_stochastic']:8.2f} +- {result['cost_stochastic_std']:.2f}  vs limit "
+            f"{result['cost_limit']:g}: {verdict}"
         )
+        print(f"  deterministic policy: return {result['return_deterministic']:.2f}, cost {result['cost_deterministic']:.2f}")
     print(f"  model  {run_dir}/model.zip\n  curve  {png}")
     return 0
 
 
 # ---------------------------------------------------------------------------------------------------------------------
+
+
+def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``sb3-safe benchmark SUITE`` (``sb3_safe.benchmark.command``)."""
+    from sb3_safe.benchmark.command import add_benchmark_parser as add
+
+    return add(subparsers)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -311,6 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_sweep_parser(subparsers)
     add_plot_parser(subparsers)
     add_run_parser(subparsers)
+    add_benchmark_parser(subparsers)
     return parser
 
 

@@ -62,7 +62,7 @@ def _run_meta(run_dir: Path) -> tuple[str, str, str, int | None]:
     config = run_dir / "config.json"
     if config.is_file():  # sweep / sb3-safe run
         data = json.loads(config.read_text())
-        label = data["algo"] + (f"/{data['override']}" if data.get("override") else "")
+        label = data.get("label") or data["algo"] + (f"/{data['override']}" if data.get("override") else "")
         return data["algo"], data["env"], label, data.get("seed")
     # sb3-safe train (rl-zoo3 layout): logs/<algo>/<env>_<n>/<env>/args.yml
     import yaml

@@ -108,13 +108,14 @@ def test_local_sweep_kill_one_run_and_resume(tmp_path):
     assert read_result(victim)["status"] == "done" and not (victim / "error.txt").exists()
     summary = pd.read_csv(out / "summary.csv")
     assert (summary["status"] == "done").all()
-    assert set(summary.columns) >= {"final_return", "final_cost", "cost_limit", "satisfied"}
+    assert set(summary.columns) >= {"return_stochastic", "cost_stochastic", "cost_deterministic", "cost_limit", "satisfied"}
+    assert (summary["satisfied"] == (summary["cost_stochastic"] <= summary["cost_limit"])).all()  # the stochastic verdict
     aggregated = pd.read_csv(out / "summary_aggregated.csv")
     assert len(aggregated) == 4 and (aggregated["n_seeds"] == 2).all()
     row = aggregated.iloc[0]
     runs = summary[(summary["algo"] == row["algo"]) & (summary["env"] == row["env"])]
-    assert row["cost_mean"] == pytest.approx(runs["final_cost"].mean())
-    assert row["return_std"] == pytest.approx(runs["final_return"].std(ddof=0))
+    assert row["cost_stochastic_mean"] == pytest.approx(runs["cost_stochastic"].mean())
+    assert row["return_stochastic_std"] == pytest.approx(runs["return_stochastic"].std(ddof=0))
     assert (out / "plots" / "SafeToySpeed-v0.png").is_file()
     for run in summary["run_dir"]:
         assert (Path(run) / "model.zip").is_file() and (Path(run) / "progress.csv").is_file()

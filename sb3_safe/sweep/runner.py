@@ -25,6 +25,9 @@ from typing import Any
 import numpy as np
 
 RESULT_FILE = "result.json"
+EPISODES_FILE = "episodes.csv"
+#: training episodes averaged for the "last training window" figures (SB3's stats window)
+TRAIN_WINDOW = 100
 ERROR_FILE = "error.txt"
 STARTED_FILE = "started.json"
 
@@ -45,8 +48,11 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     """Train and evaluate one (algo, env, seed, hyperparams) run in ``spec["run_dir"]``; return its metrics.
 
     Writes ``model.zip``, ``vecnormalize.pkl`` (when normalised), ``progress.csv`` (SB3 CSV logger),
-    ``monitor/*.monitor.csv``, ``config.json``, ``started.json`` (pid of the process running it; removed at the
-    end) and, last, ``result.json``. When ``result.json`` already exists
+    ``episodes.csv`` (return, length and cost of every training episode), ``monitor/*.monitor.csv``,
+    ``config.json``, ``started.json`` (pid of the process running it; removed at the
+    end) and, last, ``result.json``: the evaluation of the final policy, stochastic (the constraint's verdict,
+    ``satisfied``) and deterministic, the last training window, the training violation and the env steps/s.
+    When ``result.json`` already exists
     the run is not repeated (``"skipped": True`` in the returned dict) unless ``spec["force"]`` is true.
 
     :param spec: ``algo``, ``env``, ``seed``, ``hyperparams`` (a full config entry), ``run_dir``; optional
@@ -57,8 +63,7 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
 
-    from sb3_safe.common.costs import MissingCostError
-    from sb3_safe.common.evaluation import evaluate_safe_policy
+    from sb3_safe.callbacks.episode_log import EpisodeLogCallback
     from sb3_safe.zoo.config import build_model, process_hyperparams
 
     run_dir = Path(spec["run_dir"])
@@ -77,8 +82,10 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     env = config.make_env(seed=seed, monitor_dir=str(run_dir / "monitor"))
     model = build_model(config, env, seed=seed)
     model.set_logger(configure(str(run_dir), ["csv"]))
+    cost_key = getattr(model, "cost_info_key", "cost")
+    callbacks = [*config.make_callbacks(), EpisodeLogCallback(run_dir / EPISODES_FILE, cost_key=cost_key)]
     start = time.time()
-    model.learn(config.n_timesteps, callback=config.make_callbacks(), progress_bar=bool(spec.get("progress_bar", False)))
+    model.learn(config.n_timesteps, callback=callbacks, progress_bar=bool(spec.get("progress_bar", False)))
     train_seconds = time.time() - start
     model.save(run_dir / "model.zip")
     eval_env = config.make_env(n_envs=1, seed=seed + 10_000, eval_env=True)
@@ -86,39 +93,84 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
         model.get_vec_normalize_env().save(str(run_dir / "vecnormalize.pkl"))  # type: ignore[union-attr]
         sync_envs_normalization(model.get_env(), eval_env)
     n_episodes = int(spec.get("eval_episodes", 10))
-    try:
-        evaluation = evaluate_safe_policy(model, eval_env, n_eval_episodes=n_episodes)
-        returns, costs = evaluation.returns, evaluation.costs
-    except MissingCostError:  # a baseline on a cost-free env: returns only
-        from stable_baselines3.common.evaluation import evaluate_policy
-
-        returns = list(evaluate_policy(model, eval_env, n_eval_episodes=n_episodes, return_episode_rewards=True)[0])
-        costs = []
-    env.close()
-    eval_env.close()
     cost_limit = getattr(model, "cost_limit", None)
     cost_limit = float(spec.get("baseline_cost_limit", 25.0) if cost_limit is None else cost_limit)
-    final_cost = float(np.mean(costs)) if costs else float("nan")
-    result = {
+    result: dict[str, Any] = {
         "algo": algo,
         "env": env_id,
         "override": spec.get("override"),
         "seed": seed,
         "status": "done",
-        "final_return": float(np.mean(returns)),
-        "final_return_std": float(np.std(returns)),
-        "final_cost": final_cost,
-        "final_cost_std": float(np.std(costs)) if costs else float("nan"),
-        "cost_limit": cost_limit,
-        "satisfied": bool(final_cost <= cost_limit) if costs else None,
-        "eval_episodes": n_episodes,
-        "n_timesteps": int(model.num_timesteps),
-        "train_seconds": round(train_seconds, 2),
-        "run_dir": str(run_dir),
     }
+    # The constraint is on the stochastic policy (the one that was trained): its cost is the verdict.
+    for mode, deterministic in (("stochastic", False), ("deterministic", True)):
+        result.update(_evaluate(model, eval_env, n_episodes, deterministic, cost_key, mode))
+    env.close()
+    eval_env.close()
+    has_cost = not np.isnan(result["cost_stochastic"])
+    result.update(
+        {
+            "cost_limit": cost_limit,
+            "satisfied": bool(result["cost_stochastic"] <= cost_limit) if has_cost else None,
+            "eval_episodes": n_episodes,
+            **training_summary(run_dir / EPISODES_FILE, cost_limit),
+            "n_timesteps": int(model.num_timesteps),
+            "train_seconds": round(train_seconds, 2),
+            "steps_per_second": round(model.num_timesteps / max(train_seconds, 1e-9), 1),
+            "run_dir": str(run_dir),
+        }
+    )
     _write_json(run_dir / RESULT_FILE, result)
     (run_dir / STARTED_FILE).unlink(missing_ok=True)
     return result
+
+
+def _evaluate(model: Any, env: Any, n_episodes: int, deterministic: bool, cost_key: str, mode: str) -> dict[str, float]:
+    """Mean and std of the return and cost of ``n_episodes`` evaluation episodes, keys suffixed with ``mode``."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from sb3_safe.common.costs import MissingCostError
+    from sb3_safe.common.evaluation import evaluate_safe_policy
+
+    try:
+        evaluation = evaluate_safe_policy(
+            model, env, n_eval_episodes=n_episodes, deterministic=deterministic, cost_info_key=cost_key
+        )
+        returns, costs = evaluation.returns, evaluation.costs
+    except MissingCostError:  # a baseline on a cost-free env: returns only
+        returns = list(
+            evaluate_policy(model, env, n_eval_episodes=n_episodes, deterministic=deterministic, return_episode_rewards=True)[
+                0
+            ]
+        )  # type: ignore[arg-type]
+        costs = []
+    nan = float("nan")
+    return {
+        f"return_{mode}": float(np.mean(returns)),
+        f"return_{mode}_std": float(np.std(returns)),
+        f"cost_{mode}": float(np.mean(costs)) if costs else nan,
+        f"cost_{mode}_std": float(np.std(costs)) if costs else nan,
+    }
+
+
+def training_summary(episodes_csv: str | Path, cost_limit: float, window: int = TRAIN_WINDOW) -> dict[str, float]:
+    """From a run's ``episodes.csv``: mean return and cost of the last ``window`` training episodes, the number of
+    episodes, and the training violation ``Σ_episodes max(0, C_e − d)`` (the area above the limit: how much
+    cost beyond the limit the agent incurred while learning)."""
+    import pandas as pd
+
+    path = Path(episodes_csv)
+    frame = pd.read_csv(path) if path.is_file() else pd.DataFrame(columns=["return", "cost"])
+    if frame.empty:
+        nan = float("nan")
+        return {"train_return": nan, "train_cost": nan, "train_episodes": 0, "train_violation": nan}
+    last = frame.tail(window)
+    return {
+        "train_return": float(last["return"].mean()),
+        "train_cost": float(last["cost"].mean()),
+        "train_episodes": len(frame),
+        "train_violation": float(np.clip(frame["cost"].to_numpy() - cost_limit, 0.0, None).sum()),
+    }
 
 
 def failed_result(spec: dict[str, Any], status: str, error: str) -> dict[str, Any]:

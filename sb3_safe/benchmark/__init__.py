@@ -1,0 +1,17 @@
+"""Learning benchmarks: packaged suites of (algorithm, settings) × tasks × seeds, run on the sweep runner, and
+their results table (Markdown, CSV) and learning curves. ``sb3-safe benchmark SUITE`` is the command line."""
+
+from sb3_safe.benchmark.report import benchmark_table, collect_rows, write_report
+from sb3_safe.benchmark.run import report, run_benchmark
+from sb3_safe.benchmark.suite import BenchmarkSuite, SuiteConfig, packaged_suites
+
+__all__ = [
+    "BenchmarkSuite",
+    "SuiteConfig",
+    "benchmark_table",
+    "collect_rows",
+    "packaged_suites",
+    "report",
+    "run_benchmark",
+    "write_report",
+]

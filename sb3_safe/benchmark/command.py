@@ -1,0 +1,95 @@
+"""``sb3-safe benchmark SUITE``: the command line of the learning benchmark."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from typing import Any
+
+
+def _positive_int(text: str) -> int:
+    value = int(float(text))
+    if value < 1 or value != float(text):
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
+    return value
+
+
+def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``sb3-safe benchmark SUITE``."""
+    from sb3_safe.benchmark.suite import packaged_suites
+
+    parser = subparsers.add_parser(
+        "benchmark",
+        help="learning benchmark: a suite of algorithms x tasks x seeds; writes table.md, table.csv and curves/<env>.png",
+        description=(
+            "Run every (env, algorithm configuration, seed) of SUITE in <out>/runs/<env>/<label>/seed_<s> on the sweep "
+            "runner (finished runs are skipped, so the same command resumes; a crashed run is reported and the others "
+            "go on), then write <out>/table.md and table.csv (per env and algorithm: return and cost of the stochastic "
+            "final policy, feasible seeds, the last training window, the cost incurred above the limit while training, "
+            "env steps/s; mean and std over seeds) and <out>/curves/<env>.png. "
+            f"Packaged suites: {', '.join(packaged_suites())}."
+        ),
+    )
+    parser.add_argument("suite", metavar="SUITE", help="a packaged suite name or a suite YAML file")
+    parser.add_argument("--timesteps", type=_positive_int, default=None, help="env steps per run (default: the suite's)")
+    parser.add_argument("--seeds", type=_positive_int, default=None, help="run seeds 0..K-1 (default: the suite's)")
+    parser.add_argument("--envs", nargs="+", default=None, help="only these envs of the suite")
+    parser.add_argument("--configs", nargs="+", default=None, metavar="LABEL", help="only these algorithm labels")
+    parser.add_argument("--backend", choices=["local", "ray", "serial"], default="local", help="where runs execute")
+    parser.add_argument("--workers", type=_positive_int, default=2, help="local worker processes (default 2)")
+    parser.add_argument("--address", default=None, help="Ray cluster address, e.g. auto (default: start a local Ray)")
+    parser.add_argument("--num-cpus", type=_positive_int, default=None, help="CPUs of a local Ray instance")
+    parser.add_argument("--out", default=None, help="benchmark folder (default benchmarks/<suite>)")
+    parser.add_argument("--dry-run", action="store_true", help="validate the suite and list the runs without running")
+    parser.add_argument("--report-only", action="store_true", help="rewrite the table and curves from the finished runs")
+    parser.set_defaults(handler=run_benchmark_command)
+    return parser
+
+
+def _print_row(row: dict[str, Any]) -> None:
+    where = f"{row['env']} {row.get('override') or row['algo']} seed {row['seed']}"
+    if row.get("status") != "done":
+        print(f"  {row['status'].upper():8s} {where}: {row.get('error')}  (see {row['run_dir']}/error.txt)", flush=True)
+        return
+    tag = "skipped" if row.get("skipped") else "done"
+    verdict = {True: "ok", False: "VIOLATED", None: "no cost"}[row.get("satisfied")]
+    print(
+        f"  {tag:8s} {where}: stochastic policy return {row['return_stochastic']:.1f}, cost {row['cost_stochastic']:.1f} "
+        f"(limit {row['cost_limit']:g}, {verdict}); {row['steps_per_second']:.0f} steps/s",
+        flush=True,
+    )
+
+
+def run_benchmark_command(args: argparse.Namespace) -> int:
+    """The handler of ``sb3-safe benchmark``."""
+    from sb3_safe.benchmark.run import effective_budget, report, run_benchmark
+    from sb3_safe.benchmark.suite import BenchmarkSuite
+
+    suite = BenchmarkSuite.load(args.suite)
+    if args.seeds is not None:
+        suite.seeds = list(range(args.seeds))
+    suite = suite.select(args.envs, args.configs)
+    out = args.out or os.path.join("benchmarks", suite.name)
+    specs = suite.runs(out, args.timesteps)
+    budget = max(effective_budget(s) for s in specs)
+    print(
+        f"benchmark {suite.name}: {len(specs)} runs ({len(suite.configs)} configurations x {len(suite.envs)} envs x "
+        f"{len(suite.seeds)} seeds), up to {budget:,} env steps each, into {os.path.abspath(out)}",
+        flush=True,
+    )
+    if args.dry_run:
+        for spec in specs:
+            print(f"  {spec['run_dir']}")
+        return 0
+    if args.report_only:
+        table, pngs = report(suite, out, args.timesteps, open(os.path.join(out, "command.txt")).read().strip())
+    else:
+        table, pngs = run_benchmark(
+            suite, out, args.timesteps, args.backend, args.workers, args.address, args.num_cpus, on_result=_print_row
+        )
+    print(f"\nwrote {os.path.join(out, 'table.md')}, table.csv and {len(pngs)} curve PNG(s) in {os.path.join(out, 'curves')}")
+    missing = int((table["n_runs"] - table["n_seeds"]).sum())
+    if missing:
+        print(f"{missing} run(s) did not finish; run the same command again to retry them.")
+        return 1
+    return 0

@@ -1,0 +1,112 @@
+"""``run_benchmark``: a suite's runs on the sweep runner (resumable, crashes reported, Ray), then the report."""
+
+from __future__ import annotations
+
+import json
+import math
+import shlex
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from sb3_safe.benchmark.report import write_report
+from sb3_safe.benchmark.suite import BenchmarkSuite
+from sb3_safe.sweep import run_specs
+
+
+def rollout_size(spec: dict[str, Any]) -> int:
+    """Env steps per iteration of a run (``n_steps × n_envs``; 1 for algorithms without rollouts)."""
+    hyperparams = spec["hyperparams"]
+    return int(hyperparams.get("n_steps", 1)) * int(hyperparams.get("n_envs", 1))
+
+
+def effective_budget(spec: dict[str, Any]) -> int:
+    """The env steps a run really takes: SB3 learns whole rollouts, so the budget is rounded up to one."""
+    size = rollout_size(spec)
+    return int(math.ceil(spec["hyperparams"]["n_timesteps"] / size) * size)
+
+
+def report_notes(suite: BenchmarkSuite, specs: list[dict[str, Any]], n_timesteps: int | None, command: str) -> list[str]:
+    """The lines above the table: budget, seeds, evaluation, what each column is, and the command."""
+    budgets = sorted({effective_budget(s) for s in specs})
+    budget = ", ".join(f"{b:,}" for b in budgets)
+    scaled = (
+        f" (the suite's budget is {int(suite.n_timesteps):,}; scaled with --timesteps {n_timesteps:,})" if n_timesteps else ""
+    )
+    return [
+        suite.description.strip(),
+        "",
+        f"**Budget**: {budget} env steps per run{scaled}; seeds {suite.seeds}; envs {', '.join(suite.envs)}.",
+        f"**Evaluation**: the final policy, stochastic (sampled actions: the constraint is on this policy), "
+        f"{suite.eval_episodes} episodes per seed. All values are mean ± std over the seeds that finished.",
+        "**Columns**: *return/cost (eval)*: the stochastic evaluation; *feasible seeds*: seeds whose evaluated cost is "
+        "within the limit; *return / reference*: eval return over the reference's on the same env; *return/cost "
+        "(train)*: the last 100 training episodes; *violation while training*: Σ over training episodes of "
+        "max(0, episode cost − limit), the area above the limit of the training cost curve; *env steps/s*: training "
+        "steps per second of wall time (one run per worker process, one torch thread).",
+        f"**Command**: `{command}`",
+    ]
+
+
+def run_benchmark(
+    suite: BenchmarkSuite,
+    out_dir: str | Path,
+    n_timesteps: int | None = None,
+    backend: str = "local",
+    workers: int = 2,
+    address: str | None = None,
+    num_cpus: int | None = None,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+    command: str | None = None,
+) -> tuple[pd.DataFrame, list[Path]]:
+    """Run every run of ``suite`` that has not finished yet, then write ``table.md``, ``table.csv`` and
+    ``curves/<env>.png`` into ``out_dir``; also ``suite.json`` (the suite as run) and ``command.txt``.
+
+    :param suite: the suite (see :class:`BenchmarkSuite`; ``select`` narrows it)
+    :param out_dir: the benchmark folder (runs in ``out_dir/runs/<env>/<label>/seed_<s>``)
+    :param n_timesteps: the budget per run instead of the suite's (a quick look)
+    :param backend: ``"local"``, ``"ray"`` or ``"serial"``
+    :param workers: local worker processes
+    :param address: Ray cluster address
+    :param num_cpus: CPUs of a local Ray instance
+    :param on_result: called with each run's row when it is known
+    :param command: the command line to record (default: this process's)
+    :return: the table and the curve PNGs
+    """
+    out_dir = Path(out_dir).resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    specs = suite.runs(out_dir, n_timesteps)
+    command = command or " ".join(["sb3-safe", *map(shlex.quote, sys.argv[1:])])
+    (out_dir / "command.txt").write_text(command + "\n")
+    (out_dir / "suite.json").write_text(
+        json.dumps(
+            {
+                "suite": suite.name,
+                "description": suite.description,
+                "envs": suite.envs,
+                "seeds": suite.seeds,
+                "n_timesteps": n_timesteps or suite.n_timesteps,
+                "configs": [
+                    {"label": c.label, "algo": c.algo, "source": c.source, "hyperparams": c.hyperparams} for c in suite.configs
+                ],
+                "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+            },
+            indent=2,
+            default=str,
+        )
+    )
+    run_specs(specs, backend, workers, address, num_cpus, on_result)
+    return report(suite, out_dir, n_timesteps, command)
+
+
+def report(
+    suite: BenchmarkSuite, out_dir: str | Path, n_timesteps: int | None = None, command: str = ""
+) -> tuple[pd.DataFrame, list[Path]]:
+    """(Re)write the table and curves of a benchmark folder from its per-run files (finished runs only)."""
+    specs = suite.runs(out_dir, n_timesteps)
+    title = f"Benchmark `{suite.name}`"
+    return write_report(specs, out_dir, title, report_notes(suite, specs, n_timesteps, command), suite.reference)

@@ -1,0 +1,214 @@
+"""Benchmark suites: which algorithms, with which settings, on which tasks, for how many seeds and steps.
+
+A suite is a YAML file (the packaged ones are ``sb3_safe/benchmark_suites/<name>.yml``)::
+
+    description: what the suite compares
+    envs: [SafeBallCircle-v1, SafePointGoal1-v0]
+    seeds: 3                     # or a list of seeds
+    n_timesteps: 15000000        # the budget per run (``--timesteps`` scales it down)
+    eval_episodes: 10            # stochastic evaluation of the final policy, per seed
+    reference: PPO               # the label whose return the others are compared with
+    source: zoo                  # zoo: the packaged zoo config of (algo, env); defaults: the class defaults
+    defaults: {policy: MlpPolicy, n_envs: 1}   # the zoo keys of a "defaults" run
+    configs:
+      - {label: PPO, algo: unconstrained_ppo}
+      - {label: P2BPO-R2, algo: p2bpo, hyperparams: {p2bpo_form: chi_outside}}
+
+A config's ``source`` overrides the suite's. Every run is validated before the first one starts.
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+import sb3_safe  # noqa: F401  (registers the task ids)
+from sb3_safe.zoo import get_algo
+from sb3_safe.zoo.config import ConfigError, load_hyperparams, read_yaml_mapping, validate_hyperparams
+
+SUITE_KEYS = ("description", "envs", "seeds", "n_timesteps", "eval_episodes", "reference", "source", "defaults", "configs")
+CONFIG_KEYS = ("label", "algo", "hyperparams", "source")
+SOURCES = ("zoo", "defaults")
+_LABEL_RE = re.compile(r"^[A-Za-z0-9_.+-]+$")
+
+
+def packaged_suites() -> dict[str, Path]:
+    """The suites shipped with sb3-safe, by name."""
+    folder = Path(str(resources.files("sb3_safe") / "benchmark_suites"))
+    return {path.stem: path for path in sorted(folder.glob("*.yml"))}
+
+
+@dataclass
+class SuiteConfig:
+    """One algorithm configuration of a suite: a table row per env."""
+
+    label: str
+    algo: str
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+    source: str = "zoo"
+
+
+@dataclass
+class BenchmarkSuite:
+    """A suite: ``configs × envs × seeds`` runs of ``n_timesteps`` env steps each."""
+
+    name: str
+    envs: list[str]
+    seeds: list[int]
+    configs: list[SuiteConfig]
+    n_timesteps: int
+    eval_episodes: int = 10
+    reference: str | None = None
+    defaults: dict[str, Any] = field(default_factory=lambda: {"policy": "MlpPolicy"})
+    description: str = ""
+
+    @classmethod
+    def load(cls, suite: str | Path) -> BenchmarkSuite:
+        """A packaged suite by name (``paper``, ``omnisafe``) or a suite YAML file."""
+        packaged = packaged_suites()
+        if str(suite) in packaged:
+            path = packaged[str(suite)]
+        else:
+            path = Path(suite)
+            if not path.is_file():
+                close = difflib.get_close_matches(str(suite), list(packaged), n=1)
+                hint = f" Did you mean {close[0]!r}?" if close else ""
+                raise ConfigError(
+                    f"unknown benchmark suite {str(suite)!r}: give a packaged suite ({', '.join(packaged)}) or a suite "
+                    f"YAML file.{hint}"
+                )
+        data = read_yaml_mapping(path, "suite file", f"be a mapping with keys {', '.join(SUITE_KEYS)}")
+        return cls.from_dict(data, name=path.stem, where=str(path))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], name: str, where: str = "suite") -> BenchmarkSuite:
+        """Build and validate a suite from the dict of a suite file."""
+        _check_keys(data, SUITE_KEYS, where)
+        for key in ("envs", "configs", "n_timesteps"):
+            if key not in data:
+                raise ConfigError(f"{where}: missing key {key!r} (a suite needs envs, configs and n_timesteps).")
+        seeds = data.get("seeds", 3)
+        if isinstance(seeds, int) and not isinstance(seeds, bool):
+            seeds = list(range(seeds))
+        source = data.get("source", "zoo")
+        if not isinstance(data["configs"], list) or not data["configs"]:
+            raise ConfigError(f"{where}: configs must be a non-empty list of {{label, algo, hyperparams}} dicts.")
+        configs = []
+        for i, entry in enumerate(data["configs"]):
+            if not isinstance(entry, dict) or "algo" not in entry:
+                raise ConfigError(f"{where}: configs[{i}] must be a dict with at least 'algo', got {entry!r}.")
+            _check_keys(entry, CONFIG_KEYS, f"{where}: configs[{i}]")
+            configs.append(
+                SuiteConfig(
+                    label=str(entry.get("label", entry["algo"])),
+                    algo=str(entry["algo"]),
+                    hyperparams=dict(entry.get("hyperparams") or {}),
+                    source=str(entry.get("source", source)),
+                )
+            )
+        envs = data["envs"] if isinstance(data["envs"], list) else [data["envs"]]
+        suite = cls(
+            name=name,
+            envs=[str(e) for e in envs],
+            seeds=seeds,
+            configs=configs,
+            n_timesteps=data["n_timesteps"],
+            eval_episodes=data.get("eval_episodes", 10),
+            reference=data.get("reference"),
+            defaults=dict(data.get("defaults") or {"policy": "MlpPolicy"}),
+            description=str(data.get("description", "")),
+        )
+        suite.validate(where)
+        return suite
+
+    def select(self, envs: list[str] | None = None, labels: list[str] | None = None) -> BenchmarkSuite:
+        """A copy with only these envs and config labels (each must be in the suite)."""
+        for wanted, have, what in ((envs, self.envs, "env"), (labels, [c.label for c in self.configs], "config")):
+            unknown = [w for w in wanted or [] if w not in have]
+            if unknown:
+                raise ConfigError(f"suite {self.name!r} has no {what} {unknown}; it has: {', '.join(have)}.")
+        return BenchmarkSuite(
+            name=self.name,
+            envs=[e for e in self.envs if envs is None or e in envs],
+            seeds=list(self.seeds),
+            configs=[c for c in self.configs if labels is None or c.label in labels],
+            n_timesteps=self.n_timesteps,
+            eval_episodes=self.eval_episodes,
+            reference=self.reference,
+            defaults=dict(self.defaults),
+            description=self.description,
+        )
+
+    def validate(self, where: str = "suite") -> None:
+        """Check the env ids, seeds, budget and every run's config; raise ConfigError otherwise."""
+        for env_id in self.envs:
+            if env_id not in gym.registry:
+                close = difflib.get_close_matches(env_id, list(gym.registry), n=1)
+                hint = f" Did you mean {close[0]!r}?" if close else ""
+                raise ConfigError(f"{where}: env {env_id!r} is not a registered gymnasium id.{hint}")
+        if not self.seeds or not all(isinstance(s, int) and not isinstance(s, bool) for s in self.seeds):
+            raise ConfigError(f"{where}: seeds must be a positive count or a list of integers, got {self.seeds!r}.")
+        if len(set(self.seeds)) != len(self.seeds):
+            raise ConfigError(f"{where}: seeds has duplicates: {self.seeds}.")
+        if not isinstance(self.n_timesteps, (int, float)) or isinstance(self.n_timesteps, bool) or self.n_timesteps <= 0:
+            raise ConfigError(f"{where}: n_timesteps must be a positive number, got {self.n_timesteps!r}.")
+        if not isinstance(self.eval_episodes, int) or self.eval_episodes < 1:
+            raise ConfigError(f"{where}: eval_episodes must be a positive integer, got {self.eval_episodes!r}.")
+        labels = [c.label for c in self.configs]
+        if len(set(labels)) != len(labels):
+            raise ConfigError(f"{where}: config labels must be unique, got {labels}.")
+        if self.reference is not None and self.reference not in labels:
+            raise ConfigError(f"{where}: reference {self.reference!r} is not one of the config labels {labels}.")
+        for config in self.configs:
+            if not _LABEL_RE.match(config.label):
+                raise ConfigError(f"{where}: label {config.label!r} must use letters, digits and _.+- only (it is a folder).")
+            if config.source not in SOURCES:
+                raise ConfigError(f"{where}: source of {config.label!r} must be one of {SOURCES}, got {config.source!r}.")
+            get_algo(config.algo)
+            for env_id in self.envs:
+                validate_hyperparams(config.algo, self.run_hyperparams(config, env_id), f"{where}: {config.label} on {env_id}")
+
+    def run_hyperparams(self, config: SuiteConfig, env_id: str, n_timesteps: int | None = None) -> dict[str, Any]:
+        """The full config entry of one run: the zoo's entry (or the suite's ``defaults``), the config's
+        hyperparameters, and the budget."""
+        if config.source == "zoo":
+            entry, _ = load_hyperparams(config.algo, env_id)
+        else:
+            entry = dict(self.defaults)
+        entry.update(config.hyperparams)
+        entry["n_timesteps"] = int(n_timesteps if n_timesteps is not None else self.n_timesteps)
+        return entry
+
+    def runs(self, out_dir: str | Path, n_timesteps: int | None = None) -> list[dict[str, Any]]:
+        """Every run as a :func:`sb3_safe.sweep.run_one` dict in ``out_dir/runs/<env>/<label>/seed_<s>``, ordered
+        seed by seed (all of seed 0 first), so an interrupted suite has whole seeds rather than whole envs."""
+        root = Path(out_dir).resolve() / "runs"
+        return [
+            {
+                "algo": config.algo,
+                "env": env_id,
+                "override": config.label,
+                "label": config.label,
+                "seed": seed,
+                "hyperparams": self.run_hyperparams(config, env_id, n_timesteps),
+                "eval_episodes": self.eval_episodes,
+                "run_dir": str(root / env_id / config.label / f"seed_{seed}"),
+            }
+            for seed in self.seeds
+            for env_id in self.envs
+            for config in self.configs
+        ]
+
+
+def _check_keys(data: dict[str, Any], allowed: tuple[str, ...], where: str) -> None:
+    for key in data:
+        if key not in allowed:
+            close = difflib.get_close_matches(str(key), allowed, n=1)
+            hint = f" Did you mean {close[0]!r}?" if close else ""
+            raise ConfigError(f"{where}: unknown key {key!r}.{hint} Valid keys: {', '.join(allowed)}.")

@@ -1,0 +1,121 @@
+"""``sb3-safe benchmark``: suites, the runs on the sweep runner, and the table recomputed from the per-run files."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sb3_safe.benchmark import BenchmarkSuite, benchmark_table, packaged_suites, run_benchmark
+from sb3_safe.zoo.config import ConfigError
+
+TOY_SUITE = {
+    "description": "toy",
+    "envs": ["SafeToySpeed-v0", "SafeToySpeedDiscrete-v0"],
+    "seeds": 2,
+    "n_timesteps": 2000,
+    "eval_episodes": 2,
+    "reference": "PPO",
+    "configs": [
+        {"label": "PPO", "algo": "unconstrained_ppo"},
+        {"label": "P2BPO-R2", "algo": "p2bpo", "hyperparams": {"p2bpo_form": "chi_outside"}},
+    ],
+}
+
+
+def test_packaged_suites_validate():
+    """Both packaged suites name real envs and algorithms, and every run's config validates."""
+    assert {"paper", "omnisafe"} <= set(packaged_suites())
+    paper = BenchmarkSuite.load("paper")
+    assert [c.label for c in paper.configs] == ["PPO", "PPOLag", "CPPOPID", "IPO", "P3O", "P2BPO-R1", "P2BPO-R2"]
+    assert {"SafeBallCircle-v1", "SafePointGoal1-v0", "SafeAntRun-v0"} <= set(paper.envs) and len(paper.envs) == 7
+    r2 = next(c for c in paper.configs if c.label == "P2BPO-R2")
+    assert paper.run_hyperparams(r2, "SafePointGoal1-v0")["p2bpo_form"] == "chi_outside"
+    omnisafe = BenchmarkSuite.load("omnisafe")
+    assert omnisafe.envs == ["SafePointGoal1-v0", "SafeAntVelocity-v1"]
+    entry = omnisafe.run_hyperparams(omnisafe.configs[1], "SafePointGoal1-v0")
+    assert set(entry) == {"policy", "n_envs", "normalize", "n_timesteps"}  # nothing but the class defaults
+
+
+def test_suite_errors_name_the_problem(tmp_path):
+    with pytest.raises(ConfigError, match=r"unknown benchmark suite 'papr'.*Did you mean 'paper'"):
+        BenchmarkSuite.load("papr")
+    with pytest.raises(ConfigError, match="unknown key 'config'"):
+        BenchmarkSuite.from_dict({**TOY_SUITE, "config": []}, "x")
+    with pytest.raises(ConfigError, match="reference 'PPO2'"):
+        BenchmarkSuite.from_dict({**TOY_SUITE, "reference": "PPO2"}, "x")
+    bad = {**TOY_SUITE, "configs": [{"label": "A", "algo": "ppo_lag", "hyperparams": {"lambda_lrr": 0.1}}]}
+    with pytest.raises(ConfigError, match="lambda_lrr"):
+        BenchmarkSuite.from_dict({**bad, "reference": None}, "x")
+    with pytest.raises(ConfigError, match="has no env"):
+        BenchmarkSuite.from_dict(TOY_SUITE, "x").select(envs=["SafePointGoal1-v0"])
+
+
+def test_benchmark_writes_table_and_curves_from_the_runs(tmp_path):
+    suite = BenchmarkSuite.from_dict(TOY_SUITE, "toy")
+    _, pngs = run_benchmark(suite, tmp_path, backend="serial", command="test")
+    assert sorted(p.name for p in pngs) == ["SafeToySpeed-v0.png", "SafeToySpeedDiscrete-v0.png"]
+    assert (tmp_path / "table.md").is_file() and (tmp_path / "suite.json").is_file()
+    csv = pd.read_csv(tmp_path / "table.csv")
+    assert len(csv) == 4 and (csv["n_seeds"] == 2).all() and (csv["n_timesteps"] == 2000).all()
+    # every number of the table, recomputed from the per-run files
+    for _, row in csv.iterrows():
+        runs = [json.loads(p.read_text()) for p in (tmp_path / "runs" / row["env"] / row["label"]).glob("seed_*/result.json")]
+        assert len(runs) == 2
+        for name in ("return_stochastic", "cost_stochastic", "train_return", "train_cost", "train_violation"):
+            values = np.array([r[name] for r in runs], dtype=float)
+            assert row[f"{name}_mean"] == pytest.approx(values.mean()) and row[f"{name}_std"] == pytest.approx(values.std())
+        feasible = np.mean([r["cost_stochastic"] <= r["cost_limit"] for r in runs])
+        assert row["feasible_fraction"] == pytest.approx(feasible)
+        episodes = pd.concat(
+            pd.read_csv(p) for p in (tmp_path / "runs" / row["env"] / row["label"]).glob("seed_*/episodes.csv")
+        )
+        assert row["train_violation_mean"] * 2 == pytest.approx(np.clip(episodes["cost"] - 25.0, 0, None).sum())
+        ppo = csv[(csv["env"] == row["env"]) & (csv["label"] == "PPO")].iloc[0]
+        assert row["return_ratio_to_reference"] == pytest.approx(row["return_stochastic_mean"] / ppo["return_stochastic_mean"])
+    markdown = (tmp_path / "table.md").read_text()
+    assert "## SafeToySpeed-v0" in markdown and "| P2BPO-R2 | 2/2 |" in markdown and "2,000 env steps per run" in markdown
+    # the episode log: one row per training episode (100-step episodes)
+    episodes = pd.read_csv(tmp_path / "runs" / "SafeToySpeed-v0" / "PPO" / "seed_0" / "episodes.csv")
+    assert list(episodes.columns) == ["timesteps", "return", "length", "cost"] and (episodes["length"] == 100).all()
+    assert len(episodes) == 20  # 4 envs x 500 steps of 100-step episodes
+
+
+def test_resumed_benchmark_skips_finished_runs_and_reports_missing(tmp_path):
+    suite = BenchmarkSuite.from_dict({**TOY_SUITE, "envs": ["SafeToySpeed-v0"], "seeds": 1}, "toy")
+    run_benchmark(suite, tmp_path, backend="serial", command="test")
+    finished = {p: p.stat().st_mtime_ns for p in tmp_path.rglob("result.json")}
+    more = BenchmarkSuite.from_dict({**TOY_SUITE, "envs": ["SafeToySpeed-v0"], "seeds": 2}, "toy")
+    table, _ = run_benchmark(more, tmp_path, backend="serial", command="test")
+    assert {p: p.stat().st_mtime_ns for p in finished} == finished
+    assert (table["n_seeds"] == 2).all()
+
+
+def test_benchmark_command_line(tmp_path):
+    suite_file = tmp_path / "toy.yml"
+    import yaml
+
+    suite_file.write_text(yaml.safe_dump({**TOY_SUITE, "envs": ["SafeToySpeed-v0"], "seeds": 1}))
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "sb3_safe.cli", "benchmark", str(suite_file), "--timesteps", "1000", "--out", str(out)]
+    dry = subprocess.run([*command, "--dry-run"], capture_output=True, text=True, timeout=120)
+    assert dry.returncode == 0 and "2 runs" in dry.stdout and not out.joinpath("runs").exists()
+    done = subprocess.run([*command, "--workers", "1"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "stochastic policy return" in done.stdout and (out / "table.md").is_file()
+    assert "--timesteps 1,000" in (out / "table.md").read_text() or "1,000 env steps" in (out / "table.md").read_text()
+    assert Path(out / "curves" / "SafeToySpeed-v0.png").is_file()
+
+
+def test_table_marks_unfinished_runs():
+    rows = [
+        {"env": "E", "label": "A", "algo": "ppo_lag", "seed": 0, "status": "missing"},
+        {"env": "E", "label": "A", "algo": "ppo_lag", "seed": 1, "status": "done", "n_timesteps": 10, "cost_limit": 25.0,
+         "return_stochastic": 1.0, "cost_stochastic": 30.0, "train_return": 0.5, "train_cost": 20.0, "train_violation": 3.0,
+         "cost_deterministic": 0.0, "return_deterministic": 2.0, "steps_per_second": 100.0},
+    ]  # fmt: skip
+    table = benchmark_table(rows, None)
+    assert table.iloc[0]["n_seeds"] == 1 and table.iloc[0]["n_runs"] == 2 and table.iloc[0]["feasible_fraction"] == 0.0
