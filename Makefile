@@ -8,7 +8,7 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 PYTEST_ARGS ?= -n 2 --durations=15
 
-.PHONY: install test run lint format check-codestyle bench clean
+.PHONY: install test run lint format check-codestyle docs bench clean
 
 $(VENV)/.installed: pyproject.toml Makefile
 	$(PYTHON) -m venv $(VENV)
@@ -33,8 +33,12 @@ format: install
 	$(VENV)/bin/ruff format sb3_safe tests benchmarks
 	$(VENV)/bin/ruff check --fix sb3_safe tests benchmarks
 
+# the user's manual (Sphinx); warnings are errors
+docs: install
+	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs docs/_build/html
+
 check-codestyle: install
 	$(VENV)/bin/ruff format --check sb3_safe tests benchmarks
 
 clean:
-	rm -rf $(VENV) build dist *.egg-info
+	rm -rf $(VENV) build dist *.egg-info docs/_build
