@@ -21,7 +21,7 @@ TOY_SUITE = {
     "reference": "PPO",
     "configs": [
         {"label": "PPO", "algo": "unconstrained_ppo"},
-        {"label": "P2BPO-R2", "algo": "p2bpo", "hyperparams": {"p2bpo_form": "chi_outside"}},
+        {"label": "P2BPO-R2", "algo": "p2bpo", "hyperparams": {"barrier_form": "chi_outside"}},
     ],
 }
 
@@ -33,7 +33,7 @@ def test_packaged_suites_validate():
     assert [c.label for c in paper.configs] == ["PPO", "PPOLag", "CPPOPID", "IPO", "P3O", "P2BPO-R1", "P2BPO-R2"]
     assert {"SafeBallCircle-v1", "SafePointGoal1-v0", "SafeAntRun-v0"} <= set(paper.envs) and len(paper.envs) == 7
     r2 = next(c for c in paper.configs if c.label == "P2BPO-R2")
-    assert paper.run_hyperparams(r2, "SafePointGoal1-v0")["p2bpo_form"] == "chi_outside"
+    assert paper.run_hyperparams(r2, "SafePointGoal1-v0")["barrier_form"] == "chi_outside"
     omnisafe = BenchmarkSuite.load("omnisafe")
     assert omnisafe.envs == ["SafePointGoal1-v0", "SafeAntVelocity-v1"]
     entry = omnisafe.run_hyperparams(omnisafe.configs[1], "SafePointGoal1-v0")
@@ -47,8 +47,8 @@ def test_suite_errors_name_the_problem(tmp_path):
         BenchmarkSuite.from_dict({**TOY_SUITE, "config": []}, "x")
     with pytest.raises(ConfigError, match="reference 'PPO2'"):
         BenchmarkSuite.from_dict({**TOY_SUITE, "reference": "PPO2"}, "x")
-    bad = {**TOY_SUITE, "configs": [{"label": "A", "algo": "ppo_lag", "hyperparams": {"lambda_lrr": 0.1}}]}
-    with pytest.raises(ConfigError, match="lambda_lrr"):
+    bad = {**TOY_SUITE, "configs": [{"label": "A", "algo": "ppo_lag", "hyperparams": {"multiplier_lrr": 0.1}}]}
+    with pytest.raises(ConfigError, match="multiplier_lrr"):
         BenchmarkSuite.from_dict({**bad, "reference": None}, "x")
     with pytest.raises(ConfigError, match="has no env"):
         BenchmarkSuite.from_dict(TOY_SUITE, "x").select(envs=["SafePointGoal1-v0"])

@@ -74,7 +74,7 @@ def test_bad_hyperparameters():
     with pytest.raises(ValueError, match="cost_limit"):
         PPOLag("MlpPolicy", "SafeToySpeed-v0", cost_limit=float("nan"))
     with pytest.raises(ValueError, match="multiplier optimizer"):
-        PPOLag("MlpPolicy", "SafeToySpeed-v0", lambda_optimizer="RMSprop")
+        PPOLag("MlpPolicy", "SafeToySpeed-v0", multiplier_optimizer="RMSprop")
     with pytest.raises(TypeError, match="does not store costs"):
         from stable_baselines3.common.buffers import RolloutBuffer
 

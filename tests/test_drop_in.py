@@ -42,7 +42,7 @@ def test_optimizer_groups_and_critic_learning_rate():
     assert {id(p) for p in model.policy.cost_value_net.parameters()} <= cost_ids
     model.learn(64)
     assert groups["actor"]["lr"] == pytest.approx(1e-3) and groups["cost_critic"]["lr"] == pytest.approx(5e-4)
-    assert model.dual.optimizer.param_groups[0]["lr"] == pytest.approx(0.035)  # the multiplier keeps its own rate
+    assert model.penalty_state.optimizer.param_groups[0]["lr"] == pytest.approx(0.035)  # the multiplier keeps its own rate
 
 
 def test_cost_head_is_trained():

@@ -7,8 +7,8 @@ import pytest
 import torch as th
 
 from sb3_safe import CPPOPID, IPO, P2BPO, P3O, PPOLag
-from sb3_safe.common.constraints import LagrangeMultiplier, PIDLagrangeMultiplier
-from sb3_safe.ipo.ipo import ipo_penalty
+from sb3_safe.common.penalty_state import LagrangeMultiplier, PIDLagrangeMultiplier
+from sb3_safe.ipo.ipo import ipo_cost_weight
 from sb3_safe.p2bpo.p2bpo import p2bpo_barrier
 
 CLIP = 0.2
@@ -69,7 +69,7 @@ def test_pid_clamps():
     for _ in range(5):
         pid.update(jc=100.0, cost_limit=25.0)
     assert float(pid.integral) == 1.0 and pid.value == 1.0
-    pid = PIDLagrangeMultiplier(sum_norm=False, kp=100.0, ki=100.0, penalty_max=100.0)
+    pid = PIDLagrangeMultiplier(sum_norm=False, kp=100.0, ki=100.0, multiplier_max=100.0)
     pid.update(jc=1e6, cost_limit=25.0)
     assert pid.value == 100.0
     pid = PIDLagrangeMultiplier()
@@ -77,42 +77,42 @@ def test_pid_clamps():
     assert pid.value == 0.0 and float(pid.integral) == 0.0
 
 
-def test_ipo_penalty_table():
-    assert ipo_penalty(20.0, 25.0, 0.01, 1.0) == pytest.approx(0.002)
-    assert ipo_penalty(24.995, 25.0, 0.01, 1.0) == 1.0  # 2 > cap
-    assert ipo_penalty(30.0, 25.0, 0.01, 1.0) == 1.0  # infeasible
-    assert ipo_penalty(25.0, 25.0, 0.01, 1.0) == 1.0  # boundary: 1e-8 guard then cap
+def test_ipo_cost_weight_table():
+    assert ipo_cost_weight(20.0, 25.0, 0.01, 1.0) == pytest.approx(0.002)
+    assert ipo_cost_weight(24.995, 25.0, 0.01, 1.0) == 1.0  # 2 > cap
+    assert ipo_cost_weight(30.0, 25.0, 0.01, 1.0) == 1.0  # infeasible
+    assert ipo_cost_weight(25.0, 25.0, 0.01, 1.0) == 1.0  # boundary: 1e-8 guard then cap
 
 
 # --- actor losses and their gradient w.r.t. the cost surrogate -------------------------------------
 def test_ppo_lag_mixed_advantage_gradient():
     model = _model(PPOLag)
-    model.dual.raw.data.fill_(0.5)
+    model.penalty_state.raw.data.fill_(0.5)
     _, grad = _cost_surrogate_gradient(model, jc=30.0)
     assert grad == pytest.approx(0.5 / 1.5)  # λ/(1+λ)
 
 
 def test_cppo_pid_forms():
     model = _model(CPPOPID)
-    model.dual.multiplier.fill_(0.25)
+    model.penalty_state.multiplier.fill_(0.25)
     assert _cost_surrogate_gradient(model, jc=30.0)[1] == pytest.approx(0.25 / 1.25)
     model = _model(CPPOPID, sum_norm=False, diff_norm=True)
-    model.dual.multiplier.fill_(0.25)
+    model.penalty_state.multiplier.fill_(0.25)
     assert _cost_surrogate_gradient(model, jc=30.0)[1] == pytest.approx(0.25)  # (1 − λ)A_r − λA_c
 
 
 def test_ipo_gradient_and_infeasible_finite():
     model = _model(IPO)
     assert _cost_surrogate_gradient(model, jc=20.0)[1] == pytest.approx(0.002 / 1.002)
-    for mode in ("penalty", "separate", "log_barrier"):
-        model = _model(IPO, ipo_mode=mode)
+    for mode in ("mixed", "separate", "log_barrier"):
+        model = _model(IPO, loss_form=mode)
         loss, grad = _cost_surrogate_gradient(model, jc=1e6)
         assert math.isfinite(loss) and math.isfinite(grad) and grad > 0
 
 
 def test_ipo_log_barrier_gradient():
     # L = −S_R − κ·log(d − J_c − S_C/(1−γ)): ∂L/∂S_C = κ/((1−γ)(d − J_c)) at S_C = 0
-    model = _model(IPO, ipo_mode="log_barrier")
+    model = _model(IPO, loss_form="log_barrier")
     loss, grad = _cost_surrogate_gradient(model, jc=20.0)
     assert loss == pytest.approx(-0.01 * math.log(5.0), rel=1e-5)
     assert grad == pytest.approx(0.01 / (0.01 * 5.0), rel=1e-5)
@@ -124,7 +124,7 @@ def test_p3o_worked_numbers_and_gradient():
     ratio = th.ones(2, requires_grad=True)
     zeros = th.zeros(2)
     loss, extra = model._actor_loss(ratio, zeros, zeros, cost_adv, CLIP, jc=22.0)  # S_C = 0.05, J_c − d = −3
-    assert loss.item() == 0.0 and extra["p3o_active_frac"].item() == 0.0
+    assert loss.item() == 0.0 and extra["penalty_active_frac"].item() == 0.0
     loss, _ = model._actor_loss(ratio, zeros, zeros, cost_adv, CLIP, jc=27.0)  # J_c − d = +2
     assert loss.item() == pytest.approx(41.0)
     loss.backward()
@@ -132,7 +132,7 @@ def test_p3o_worked_numbers_and_gradient():
     loss, grad = _cost_surrogate_gradient(_model(P3O), jc=1e12)
     assert math.isfinite(loss) and grad == pytest.approx(20.0)
     # the paper's (1 − γ) factor: J_c − d = +2 contributes only 0.02
-    loss, _ = _model(P3O, p3o_violation_scale="1-gamma")._actor_loss(ratio, zeros, zeros, cost_adv, CLIP, jc=27.0)
+    loss, _ = _model(P3O, violation_scale="1-gamma")._actor_loss(ratio, zeros, zeros, cost_adv, CLIP, jc=27.0)
     assert loss.item() == pytest.approx(20 * (0.05 + 0.02))
 
 
@@ -141,8 +141,8 @@ def test_p3o_worked_numbers_and_gradient():
 )
 def test_p2bpo_worked_numbers(form, barrier, factor):
     # β = 10, γ = 0.99, χ = 0.5, S_C = 0, J_c − d = 10 → x = 0.1
-    model = _model(P2BPO, p2bpo_form=form)
-    model.dual.raw.data.fill_(0.5)
+    model = _model(P2BPO, barrier_form=form)
+    model.penalty_state.raw.data.fill_(0.5)
     b, _ = p2bpo_barrier(th.tensor(0.1), 0.5, 10.0, form)
     assert b.item() == pytest.approx(barrier, abs=1e-6)
     loss, grad = _cost_surrogate_gradient(model, jc=35.0)
@@ -153,7 +153,7 @@ def test_p2bpo_worked_numbers(form, barrier, factor):
 def test_p2bpo_gate():
     model = _model(P2BPO)
     chi = 0.5
-    model.dual.raw.data.fill_(chi)
+    model.penalty_state.raw.data.fill_(chi)
     full = chi / (1 + chi)
     # boundary: x = 0 ⇔ J_c = d → gate ½
     assert _cost_surrogate_gradient(model, jc=25.0)[1] == pytest.approx(0.5 * full, rel=1e-5)
@@ -165,7 +165,7 @@ def test_p2bpo_gate():
     assert grad == pytest.approx(full, rel=1e-3) and math.isfinite(loss)
     assert math.isfinite(_cost_surrogate_gradient(model, jc=1e12)[1])
     # χ = 0: B = ln2/β, no gradient
-    model.dual.raw.data.fill_(0.0)
+    model.penalty_state.raw.data.fill_(0.0)
     loss, grad = _cost_surrogate_gradient(model, jc=35.0)
     assert loss == pytest.approx(math.log(2) / 10) and grad == 0.0
 
@@ -174,11 +174,11 @@ def test_p2bpo_chi_dynamics():
     model = _model(P2BPO)
     values = []
     for _ in range(5):
-        model.dual.update(35.0, model.cost_limit)
+        model.penalty_state.update(35.0, model.cost_limit)
         values.append(model.chi)
     assert all(b > a for a, b in zip([0.001, *values], values, strict=False))
     for _ in range(200):
-        model.dual.update(10.0, model.cost_limit)
+        model.penalty_state.update(10.0, model.cost_limit)
         assert model.chi >= 0.0
     assert model.chi == 0.0
 
@@ -190,8 +190,8 @@ def test_loss_gradient_against_autograd_random():
     for cls, weight in [(PPOLag, 0.3), (CPPOPID, 0.3)]:
         model = _model(cls)
         if cls is PPOLag:
-            model.dual.raw.data.fill_(weight)
+            model.penalty_state.raw.data.fill_(weight)
         else:
-            model.dual.multiplier.fill_(weight)
+            model.penalty_state.multiplier.fill_(weight)
         _, grad = _cost_surrogate_gradient(model, 30.0, cost_adv)
         assert grad == pytest.approx(weight / (1 + weight), rel=1e-5)

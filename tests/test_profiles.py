@@ -9,7 +9,8 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_safe import P2BPO, PPOLag, UnconstrainedPPO
-from sb3_safe.common.ppo_base import SAFEPO_LEGACY_PROFILE, exact_kl
+from sb3_safe.common.profiles import SAFEPO_LEGACY_PROFILE
+from sb3_safe.common.surrogates import exact_kl
 from tests.algos import ALGO_IDS, ALGOS
 
 #: the paper profile on the toy task: a 600-step rollout (one critic minibatch of 1875 covers it)

@@ -24,7 +24,7 @@ def test_learn_spaces(algo, env_id, policy, n_envs):
     model.learn(256)
     assert model.num_timesteps >= 256
     assert len(model.ep_cost_buffer) > 0  # 100-step episodes finished
-    assert np.isfinite(model.dual.value)
+    assert np.isfinite(model.penalty_state.value)
     assert "train/ep_cost_estimate" in model.logger.name_to_value
 
 
@@ -81,12 +81,13 @@ def test_paper_profile_is_valid(algo):
     model = algo("MlpPolicy", "SafeToySpeed-v0", **{**algo.paper_profile, "n_steps": 100, "batch_size": 50, "n_epochs": 1})
     assert model.ep_cost_source == "last_rollout" and model.cost_adv_norm == "standardize"
     model.learn(200)
-    assert np.isfinite(model.dual.value)
+    assert np.isfinite(model.penalty_state.value)
 
 
 @pytest.mark.parametrize("algo", ALGOS, ids=ALGO_IDS)
 def test_logging_keys(algo, tmp_path):
-    """README decision 4: SB3's keys unchanged, plus the cost keys and each algorithm's own."""
+    """SB3's keys unchanged, plus the cost keys, ``train/cost_weight`` from the base class for every algorithm, and
+    each algorithm's own state under its own name (docs/algorithms/common.rst, "Logged values")."""
     from stable_baselines3.common.logger import configure
 
     model = algo("MlpPolicy", "SafeToySpeed-v0", seed=0, n_steps=100, batch_size=50, n_epochs=1)
@@ -95,12 +96,16 @@ def test_logging_keys(algo, tmp_path):
     header = set((tmp_path / "progress.csv").read_text().splitlines()[0].split(","))
     shared = {"rollout/ep_rew_mean", "rollout/ep_cost_mean", "rollout/cost_rate", "train/approx_kl", "train/value_loss",
               "train/policy_gradient_loss", "train/cost_value_loss", "train/ep_cost_estimate", "train/cost_limit",
-              "train/cost_violation", "train/dual_update_skipped"}  # fmt: skip
+              "train/cost_violation", "train/penalty_update_skipped", "train/cost_weight", "train/actor_updates",
+              "train/critic_updates", "train/critic_learning_rate"}  # fmt: skip
     own = {
         "PPOLag": {"train/lagrange_multiplier"},
         "CPPOPID": {"train/lagrange_multiplier", "train/pid_p", "train/pid_i", "train/pid_d"},
-        "IPO": {"train/penalty", "train/ipo_infeasible"},
-        "P3O": {"train/penalty", "train/p3o_cost_loss", "train/p3o_active_frac"},
-        "P2BPO": {"train/penalty", "train/p2bpo_chi", "train/p2bpo_violation", "train/p2bpo_barrier", "train/p2bpo_gate"},
+        "IPO": {"train/infeasible"},
+        "P3O": {"train/violation", "train/cost_penalty_loss", "train/penalty_active_frac"},
+        "P2BPO": {"train/chi", "train/violation", "train/barrier", "train/barrier_gate", "train/multiplier_loss"},
     }[algo.__name__]
     assert shared | own <= header, sorted((shared | own) - header)
+    # no algorithm-name prefixes and no superseded keys
+    assert not {k for k in header if k.startswith(("train/p2bpo_", "train/p3o_", "train/ipo_", "train/dual"))}
+    assert "train/penalty" not in header

@@ -19,9 +19,9 @@ def _env(seed=0):
 
 
 def _state(model):
-    dual = {k: v.clone() for k, v in model.dual.state_dict().items()}
+    state = {k: v.clone() for k, v in model.penalty_state.state_dict().items()}
     params = [p.detach().clone() for p in model.policy.parameters()]
-    return dual, params
+    return state, params
 
 
 def _assert_same_state(a, b):
@@ -49,17 +49,17 @@ def test_save_load_continue(algo, tmp_path):
     model.save(path)
     with zipfile.ZipFile(path) as archive:
         names = set(archive.namelist())
-    assert {"policy.pth", "policy.optimizer.pth", "dual.pth"} <= names
-    if model.dual.optimizer is not None:
-        assert "dual.optimizer.pth" in names
+    assert {"policy.pth", "policy.optimizer.pth", "penalty_state.pth"} <= names
+    if model.penalty_state.optimizer is not None:
+        assert "penalty_state.optimizer.pth" in names
 
     loaded = algo.load(path, env=_env())
     _assert_same_state(_state(model), _state(loaded))
     assert loaded.cost_limit == 12.5
     assert list(loaded.ep_cost_buffer) == list(model.ep_cost_buffer) and len(model.ep_cost_buffer) > 0
-    assert float(loaded.dual.last_jc) == float(model.dual.last_jc)
-    if model.dual.optimizer is not None:
-        a, b = model.dual.optimizer.state_dict(), loaded.dual.optimizer.state_dict()
+    assert float(loaded.penalty_state.last_jc) == float(model.penalty_state.last_jc)
+    if model.penalty_state.optimizer is not None:
+        a, b = model.penalty_state.optimizer.state_dict(), loaded.penalty_state.optimizer.state_dict()
         assert all(th.equal(a["state"][0][k], b["state"][0][k]) for k in a["state"][0])
     # the first updates after loading equal the ones without the round trip
     timesteps = model.num_timesteps
@@ -89,7 +89,7 @@ class _Trace(BaseCallback):
     def _on_rollout_start(self):
         values = self.logger.name_to_value
         self.trace.append(
-            (self.model.dual.value, values.get("train/policy_gradient_loss"), values.get("train/cost_value_loss"))
+            (self.model.penalty_state.value, values.get("train/policy_gradient_loss"), values.get("train/cost_value_loss"))
         )
 
     def _on_step(self):
@@ -118,7 +118,7 @@ def test_load_corrupt_checkpoint(tmp_path):
     path.write_bytes(buffer.getvalue())
     with pytest.raises(ValueError, match="corrupt, incomplete, or not an sb3-safe PPOLag checkpoint"):
         ALGOS[0].load(path)
-    # a P2BPO checkpoint loaded as PPOLag: the dual state does not match
+    # a P2BPO checkpoint loaded as PPOLag: the penalty state does not match
     ALGOS[4]("MlpPolicy", _env(), n_steps=8, batch_size=8).save(tmp_path / "p2bpo.zip")
     with pytest.raises(ValueError, match="Load it with the class that saved it"):
         ALGOS[1].load(tmp_path / "p2bpo.zip")

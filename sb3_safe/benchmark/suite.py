@@ -12,7 +12,7 @@ A suite is a YAML file (the packaged ones are ``sb3_safe/benchmark_suites/<name>
     defaults: {policy: MlpPolicy, n_envs: 1}   # the zoo keys of a "defaults" run
     configs:
       - {label: PPO, algo: unconstrained_ppo}
-      - {label: P2BPO-R2, algo: p2bpo, hyperparams: {p2bpo_form: chi_outside}}
+      - {label: P2BPO-R2, algo: p2bpo, hyperparams: {barrier_form: chi_outside}}
 
 A config's ``source`` overrides the suite's. Every run is validated before the first one starts.
 """

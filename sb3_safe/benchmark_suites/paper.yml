@@ -17,4 +17,4 @@ configs:
   - {label: IPO, algo: ipo}
   - {label: P3O, algo: p3o}
   - {label: P2BPO-R1, algo: p2bpo}
-  - {label: P2BPO-R2, algo: p2bpo, hyperparams: {p2bpo_form: chi_outside}}
+  - {label: P2BPO-R2, algo: p2bpo, hyperparams: {barrier_form: chi_outside}}

@@ -2,8 +2,9 @@
 
 It adds to ``OnPolicyAlgorithm``: the cost read from ``info[cost_info_key]`` at every step, the cost
 critic's values and timeout bootstrap, cost GAE, episode-cost tracking (``rollout/ep_cost_mean``), the
-episode-cost estimate ``J_c`` used by multipliers and penalties, the dual/penalty state module
-``self.dual`` (saved with the model), and per-group learning rates (actor vs critics).
+episode-cost estimate ``J_c`` used by multipliers and penalties, the penalty state module
+``self.penalty_state`` (saved with the model), per-group learning rates (actor vs critics) and the optional
+fixed std schedule. ``docs/algorithms/common.rst`` describes the pipeline.
 The PPO-style update that the five algorithms share is in ``sb3_safe.common.ppo_base``.
 """
 
@@ -25,7 +26,7 @@ from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor, safe_me
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_safe.common.buffers import CostDictRolloutBuffer, CostRolloutBuffer
-from sb3_safe.common.constraints import PenaltyState
+from sb3_safe.common.penalty_state import PenaltyState
 from sb3_safe.common.costs import MissingCostError, NonFiniteCostError, extract_costs
 from sb3_safe.common.policies import (
     ACTOR_GROUP,
@@ -42,7 +43,7 @@ EpCostSource = Literal["window", "last_rollout"]
 class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
     """On-policy algorithm for a constrained MDP: maximise return subject to ``J_c <= cost_limit``.
 
-    Subclasses provide ``_setup_dual()`` (the penalty state) and ``train()``.
+    Subclasses provide ``_setup_penalty_state()`` and ``train()``.
 
     :param cost_limit: d, the limit on the undiscounted episode cost
     :param cost_gamma: discount of the cost critic (None: ``gamma``)
@@ -67,7 +68,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
     }
     policy: CostActorCriticPolicy
     rollout_buffer: CostRolloutBuffer | CostDictRolloutBuffer
-    dual: PenaltyState
+    penalty_state: PenaltyState
 
     def __init__(
         self,
@@ -172,23 +173,23 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         self.std_schedule_fn = None if self.std_schedule is None else FloatSchedule(self.std_schedule)
         if self.std_schedule_fn is not None:
             self.policy.freeze_log_std(self.std_schedule_fn(1.0))
-        self.dual = self._setup_dual().to(self.device)
+        self.penalty_state = self._setup_penalty_state().to(self.device)
 
-    def _setup_dual(self) -> PenaltyState:
-        """Create the dual/penalty state module; algorithms override this."""
+    def _setup_penalty_state(self) -> PenaltyState:
+        """Create the penalty state module (a multiplier, PID terms, ...); algorithms override this."""
         return PenaltyState()
 
     def _maybe_recommend_cpu(self, mlp_class_name: str = "CostActorCriticPolicy") -> None:
         super()._maybe_recommend_cpu(mlp_class_name)
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        names = ["policy", "policy.optimizer", "dual"]
-        if self.dual.optimizer is not None:
-            names.append("dual.optimizer")
+        names = ["policy", "policy.optimizer", "penalty_state"]
+        if self.penalty_state.optimizer is not None:
+            names.append("penalty_state.optimizer")
         return names, []
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "dual", "_ep_cost_running", "_rollout_ep_costs"]
+        return [*super()._excluded_save_params(), "penalty_state", "_ep_cost_running", "_rollout_ep_costs"]
 
     @classmethod
     def load(cls, path: Any, env: Any = None, device: th.device | str = "auto", *args: Any, **kwargs: Any):  # type: ignore[override]
@@ -372,7 +373,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
     def _fill_cost_values(self, rollout_buffer: CostRolloutBuffer | CostDictRolloutBuffer, chunk: int = 4096) -> None:
         """``V_c`` of every observation of the rollout, batched (the policy does not change during a rollout).
 
-        Identical to evaluating the cost head at each step (sb3-integration §6 step 2 does that) but one
+        Identical to evaluating the cost head at each step but one
         forward pass per ``chunk`` observations instead of one per step; the chunks bound the memory of
         image observations.
         """
@@ -396,7 +397,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         rollout_buffer.cost_values = out.reshape(rollout_buffer.buffer_size, rollout_buffer.n_envs)
 
     # ------------------------------------------------------------------------------------------
-    # The episode-cost estimate J_c (algorithms.md §1.4)
+    # The episode-cost estimate J_c (docs/algorithms/common.rst, "The episode-cost estimate J_c")
     # ------------------------------------------------------------------------------------------
     def episode_cost_estimate(self) -> float | None:
         """``J_c`` from ``ep_cost_source``, or None when no episode has finished in that source."""
@@ -409,13 +410,13 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         """The ``J_c`` of this iteration and whether it is fresh.
 
         When the source is empty the last valid value is used (0.0 before any, with a warning once);
-        multiplier updates are skipped in that case (pitfall P7: treating it as 0 would shrink λ).
+        multiplier updates are skipped in that case (treating it as 0 would shrink λ while the agent violates).
         """
         jc = self.episode_cost_estimate()
         if jc is not None:
-            self.dual.record_jc(jc)
+            self.penalty_state.record_jc(jc)
             return jc, True
-        if not bool(self.dual.has_jc) and not self._warned_no_jc:
+        if not bool(self.penalty_state.has_jc) and not self._warned_no_jc:
             warnings.warn(
                 f"{type(self).__name__}: no episode has finished yet, so there is no episode-cost estimate J_c; "
                 "the multiplier/penalty update is skipped and J_c = 0 is assumed until one finishes. "
@@ -423,7 +424,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
                 stacklevel=2,
             )
             self._warned_no_jc = True
-        return float(self.dual.last_jc), False
+        return float(self.penalty_state.last_jc), False
 
     def dump_logs(self, iteration: int = 0) -> None:
         """SB3's logs plus ``rollout/ep_cost_mean`` (recorded before SB3 dumps)."""

@@ -1,111 +1,37 @@
-"""``SafePPOBase``: the PPO-style update shared by PPO-Lag, CPPO-PID, IPO, P3O and P2BPO.
+"""``SafePPOBase``: the PPO-style update shared by PPO-Lag, CPPO-PID, IPO, P3O, P2BPO and UnconstrainedPPO.
 
-One iteration (algorithms.md §1.5): normalise both advantage streams over the whole rollout, take
-this iteration's ``J_c``, update the penalty state once (``_update_dual``), then run PPO epochs whose
-actor loss is the algorithm's own (``_actor_loss``) and whose critic losses are shared: MSE of the
-reward critic, MSE of the cost critic, and an optional L2 penalty on the critics' weights.
-The algorithms differ only in ``_setup_dual``, ``_update_dual`` (optional) and ``_actor_loss``.
+One iteration (``docs/algorithms/common.rst``, "One iteration"): normalise both advantage streams over the
+whole rollout, take this iteration's ``J_c``, update the penalty state once (``_update_penalty_state``), then
+run the actor and critic updates, jointly per minibatch (OmniSafe's loop) or separately (SafePO-legacy's).
+The actor loss is the algorithm's own (``_actor_loss``); the critic losses are shared: MSE of the reward
+critic, MSE of the cost critic, and an optional L2 penalty on the critics' parameters. The algorithms differ
+only in ``_setup_penalty_state``, ``_update_penalty_state`` (optional), ``_cost_weight`` and ``_actor_loss``.
 """
 
 from __future__ import annotations
 
 from typing import Any, Literal
 
-import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
-from stable_baselines3.common.utils import FloatSchedule, LinearSchedule, explained_variance
-from torch import nn
+from stable_baselines3.common.utils import FloatSchedule, explained_variance
 from torch.nn import functional as F
 
 from sb3_safe.common.buffers import AdvNorm
 from sb3_safe.common.on_policy_algorithm import EpCostSource, SafeOnPolicyAlgorithm
 from sb3_safe.common.policies import CostActorCriticPolicy
+from sb3_safe.common.profiles import DEFAULT_LEARNING_RATE
+from sb3_safe.common.surrogates import MAX_LOG_RATIO, clipped_surrogate, exact_kl
+from sb3_safe.common.update import UpdateRecord, clip_grad_norm_per_group, validate_update_schedule
 
 KLCheck = Literal["per_epoch_exact", "per_epoch_exact_dim_mean", "sb3"]
 
-#: ratio = exp(log_ratio) with log_ratio clamped here in the unclipped cost surrogates (algorithms.md §7)
-MAX_LOG_RATIO = 20.0
-
-#: The loop the P2BPO paper's experiments ran: SafePO-legacy (PKU-Alignment/Safe-Policy-Optimization @ 91f86a1,
-#: ``safepo/algos/policy_gradient.py`` and ``safepo/cfgs/*.yaml``, Safety-Gym ``defaults`` sections) with the
-#: appendix's Table 1 values. Every ``paper_profile`` builds on it; ``docs/algorithms/profiles.rst`` gives the
-#: source line of each value and what the SB3 loop cannot reproduce.
-SAFEPO_LEGACY_PROFILE: dict[str, Any] = {
-    "n_steps": 30_000,  # steps per epoch (all MPI processes together)
-    "learning_rate": LinearSchedule(3e-4, 0.0, 1.0),  # actor: Adam 3e-4 × (1 − epoch/epochs)
-    "critic_learning_rate": 1e-4,  # appendix Table 1 (SafePO-legacy's own default is 1e-3), constant
-    "gamma": 0.99,
-    "gae_lambda": 0.95,  # reward and cost streams (the appendix: 0.97 on Ant Run only)
-    "clip_range": 0.2,
-    "cost_limit": 25.0,
-    "ent_coef": 0.0,
-    "normalize_advantage": True,
-    "cost_adv_norm": "standardize",  # mean and std, despite the reference's "re-center" comment
-    "ep_cost_source": "last_rollout",  # episodes that finished in the epoch's rollout
-    "critic_l2_coef": 0.0,
-    "max_grad_norm": None,  # use_max_grad_norm is off in the Safety-Gym sections
-    "actor_epochs": 80,  # train_pi_iterations: full-batch Adam steps
-    "actor_batch_size": None,
-    "critic_epochs": 40,  # train_v_iterations
-    "critic_batch_size": 1875,  # 16 minibatches of a 30 000-step rollout
-    "target_kl": 2.0,  # hard-coded threshold of the legacy early stop (it practically never fires)
-    "kl_check": "per_epoch_exact_dim_mean",  # KL(old‖new) averaged over batch and action dims, after each step
-    "std_schedule": LinearSchedule(0.509, 0.01, 1.0),  # fixed std 0.499·(1 − epoch/epochs) + 0.01, not trained
-    "policy_kwargs": {"net_arch": {"pi": [64, 64], "vf": [64, 64], "vc": [64, 64]}, "activation_fn": nn.Tanh},
-}
-
-#: the actor's default learning rate: 3e-4 decayed linearly to 0 over training (OmniSafe, SafePO)
-DEFAULT_LEARNING_RATE = LinearSchedule(3e-4, 0.0, 1.0)
-
-
-def clipped_surrogate(ratio: th.Tensor, advantages: th.Tensor, clip_range: float) -> th.Tensor:
-    """PPO's clipped surrogate ``mean(min(ρ·A, clip(ρ, 1±ε)·A))`` (to maximise)."""
-    return th.min(advantages * ratio, advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range)).mean()
-
-
-def pessimistic_cost_surrogate(ratio: th.Tensor, cost_advantages: th.Tensor, clip_range: float) -> th.Tensor:
-    """``mean(max(ρ·A_c, clip(ρ)·A_c))``: the cost surrogate of SafePO-legacy and the P3O paper."""
-    return th.max(cost_advantages * ratio, cost_advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range)).mean()
-
-
-def cost_surrogate(ratio: th.Tensor, cost_advantages: th.Tensor, clip_range: float, mode: str = "none") -> th.Tensor:
-    """The cost surrogate ``S_C``: ``mean(ρ·A_c)`` (``mode="none"``, OmniSafe's P3O) or the pessimistic
-    ``mean(max(ρ·A_c, clip(ρ)·A_c))`` (``mode="pessimistic"``, the P3O paper, SafePO-legacy)."""
-    if mode == "none":
-        return (ratio * cost_advantages).mean()
-    if mode == "pessimistic":
-        return pessimistic_cost_surrogate(ratio, cost_advantages, clip_range)
-    raise ValueError(f"Unknown cost-ratio clipping {mode!r}: use 'none' or 'pessimistic'.")
-
-
-def exact_kl(old: Any, new: Any, dims: Literal["sum", "mean"] = "sum") -> th.Tensor:
-    """Mean over states of ``KL(π_old(·|s) ‖ π_new(·|s))``.
-
-    ``old`` and ``new`` are SB3 ``Distribution`` objects or the torch distributions they hold
-    (``Distribution.distribution``). Keep the *torch* distribution of the old policy: a policy's SB3
-    ``Distribution`` object is reused by every ``get_distribution`` call, so an old one held across a later call
-    would silently hold the new policy's distribution (and the KL would be 0).
-
-    :param dims: how a factorised distribution's per-dimension KLs combine: ``"sum"`` (the KL of the joint
-        distribution; OmniSafe) or ``"mean"`` (averaged over action dimensions, as SafePO-legacy's
-        ``kl_divergence(...).mean()``)
-    """
-    old_dist, new_dist = getattr(old, "distribution", old), getattr(new, "distribution", new)
-    if isinstance(old_dist, list):  # MultiCategorical
-        kl = sum(th.distributions.kl_divergence(o, n) for o, n in zip(old_dist, new_dist, strict=True))  # type: ignore[arg-type]
-    else:
-        kl = th.distributions.kl_divergence(old_dist, new_dist)
-        if kl.dim() > 1:  # per-dimension (Gaussian, Bernoulli)
-            kl = kl.sum(dim=-1) if dims == "sum" else kl.mean(dim=-1)
-    return kl.mean()  # type: ignore[union-attr]
-
 
 class SafePPOBase(SafeOnPolicyAlgorithm):
-    """PPO for constrained MDPs; the shared base of the five safe algorithms.
+    """PPO for constrained MDPs; the shared base of the safe algorithms.
 
-    Defaults are OmniSafe's (algorithms.md §1.8): 20 000 steps per rollout, minibatches of 64,
+    Defaults are OmniSafe's (``docs/algorithms/profiles.rst``): 20 000 steps per rollout, minibatches of 64,
     linear actor learning-rate decay from 3e-4, exact-KL early stop at 0.02 after each pass,
     gradient clipping at 40 per param group, critic L2 1e-3, no entropy bonus.
 
@@ -128,7 +54,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
     :param ent_coef: entropy coefficient
     :param vf_coef: reward value loss coefficient
     :param cost_vf_coef: cost value loss coefficient (None: ``vf_coef``)
-    :param critic_l2_coef: L2 penalty on the critics' weights (OmniSafe's ``critic_norm_coef``)
+    :param critic_l2_coef: L2 penalty on every critic parameter, weights and biases (OmniSafe's ``critic_norm_coef``)
     :param max_grad_norm: gradient-norm clip, applied per param group (actor, reward critic, cost critic);
         None: no clipping (SafePO-legacy's default)
     :param use_sde: use generalized State Dependent Exploration
@@ -152,7 +78,8 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
     :param ep_cost_source: ``"window"`` (last ``stats_window_size`` episodes) or ``"last_rollout"``
-    :param critic_learning_rate: learning rate of the critics (None: the actor's schedule)
+    :param critic_learning_rate: learning rate of both critics, a float or a schedule (None: constant at the actor's
+        initial learning rate; OmniSafe decays only the actor's rate)
     :param rollout_buffer_class: a cost rollout buffer class (None: chosen from the observation space)
     :param rollout_buffer_kwargs: keyword arguments for the rollout buffer
     :param stats_window_size: window of episodes for the rollout logs and for ``J_c`` ("window")
@@ -266,25 +193,9 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         self.actor_batch_size = actor_batch_size
         self.critic_epochs = critic_epochs
         self.critic_batch_size = critic_batch_size
-        self._validate_update_schedule()
+        validate_update_schedule(actor_epochs, actor_batch_size, critic_epochs, critic_batch_size)
         if _init_setup_model:
             self._setup_model()
-
-    def _validate_update_schedule(self) -> None:
-        """The separate actor/critic schedule is on when ``critic_batch_size`` is set; its other three settings
-        have no meaning in the joint loop, so setting them without it is an error, not a silent no-op."""
-        if self.critic_batch_size is None:
-            given = [name for name in ("actor_epochs", "actor_batch_size", "critic_epochs") if getattr(self, name) is not None]
-            if given:
-                raise ValueError(
-                    f"{', '.join(given)} set without critic_batch_size: the separate actor/critic update schedule is "
-                    "on only when critic_batch_size is set (e.g. critic_batch_size=1875 for 16 minibatches of a 30 000 "
-                    f"step rollout). Set it, or remove {', '.join(given)} to use the joint loop (n_epochs, batch_size)."
-                )
-        for name in ("actor_epochs", "actor_batch_size", "critic_epochs", "critic_batch_size"):
-            value = getattr(self, name)
-            if value is not None and (not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1):
-                raise ValueError(f"{name} must be a positive integer or None, got {value!r}.")
 
     def _setup_model(self) -> None:
         super()._setup_model()
@@ -299,14 +210,19 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
     # ------------------------------------------------------------------------------------------
     # Hooks: what the five algorithms change
     # ------------------------------------------------------------------------------------------
-    def _update_dual(self, jc: float) -> None:
+    def _update_penalty_state(self, jc: float) -> None:
         """Advance the penalty state once per iteration with a fresh ``J_c`` and log what it returns."""
-        for key, value in self.dual.update(jc, self.cost_limit).items():
+        for key, value in self.penalty_state.update(jc, self.cost_limit).items():
             self.logger.record(f"train/{key}", value)
 
     def _cost_weight(self, jc: float) -> float:
-        """The weight of the cost advantage in the mixed advantage ``(A_r − w·A_c)/(1 + w)``."""
-        return self.dual.value
+        """The weight ``w`` of the cost advantage relative to the reward advantage, as in the mixed advantage
+        ``(A_r − w·A_c)/(1 + w)``: λ for the Lagrangian methods, φ for IPO, 0 without a penalty state.
+
+        It is logged as ``train/cost_weight`` for every algorithm; an algorithm whose weight depends on the
+        minibatch (P3O's active penalty, P2BPO's gate) reports it from ``_actor_loss`` as ``extra["cost_weight"]``.
+        """
+        return self.penalty_state.value
 
     def _actor_loss(
         self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: float
@@ -331,26 +247,9 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         return F.mse_loss(returns, values)
 
     def _clip_gradients(self) -> None:
-        """Clip the gradient norm of each param group (actor, reward critic, cost critic) to ``max_grad_norm``.
-
-        The same as ``clip_grad_norm_`` group by group, but with one norm pass over all gradients (the three
-        separate calls cost about twice as much, a few percent of an update).
-        """
-        if self.max_grad_norm is None:
-            return
-        grads: list[th.Tensor] = []
-        bounds: list[tuple[int, int]] = []
-        for group in self.policy.optimizer.param_groups:
-            start = len(grads)
-            grads.extend(p.grad for p in group["params"] if p.grad is not None)
-            bounds.append((start, len(grads)))
-        if not grads:
-            return
-        norms = th._foreach_norm(grads)
-        for start, end in bounds:
-            if end > start:
-                total = th.linalg.vector_norm(th.stack(norms[start:end]))
-                th._foreach_mul_(grads[start:end], th.clamp(self.max_grad_norm / (total + 1e-6), max=1.0))
+        """Clip the gradient norm of each param group (actor, reward critic, cost critic) to ``max_grad_norm``."""
+        if self.max_grad_norm is not None:
+            clip_grad_norm_per_group(self.policy.optimizer.param_groups, self.max_grad_norm)
 
     def _batch_actions(self, rollout_data: Any) -> th.Tensor:
         """The batch's actions in the shape the distribution expects (Discrete: a flat long tensor)."""
@@ -421,8 +320,8 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         self.rollout_buffer.normalize_advantages("standardize" if self.normalize_advantage else "none", self.cost_adv_norm)
         jc, fresh = self._current_jc()
         if fresh:
-            self._update_dual(jc)
-        self.logger.record("train/dual_update_skipped", int(not fresh))
+            self._update_penalty_state(jc)
+        self.logger.record("train/penalty_update_skipped", int(not fresh))
 
         exact_kl_check = self.target_kl is not None and self.kl_check != "sb3"
         full = None
@@ -432,7 +331,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
             with th.no_grad():  # the torch distribution: a snapshot (the SB3 wrapper is reused by later calls)
                 old_distribution = self.policy.get_distribution(full.observations).distribution
 
-        run = _UpdateRecord()
+        run = UpdateRecord()
         if self.critic_batch_size is None:
             self._train_joint(run, full, old_distribution, clip_range, clip_vf, clip_cost_vf, jc)
         else:
@@ -446,7 +345,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
             return 0.0
         return self.critic_l2_coef * sum(w.pow(2).sum() for w in self.policy.critic_parameters())
 
-    def _check_kl(self, run: _UpdateRecord, old_distribution: Any, new_distribution: Any) -> bool:
+    def _check_kl(self, run: UpdateRecord, old_distribution: Any, new_distribution: Any) -> bool:
         """Exact KL of the whole rollout after a pass; :return: True when it exceeds ``target_kl`` (stop)."""
         if old_distribution is None or self.target_kl is None or self.kl_check == "sb3":
             return False
@@ -461,7 +360,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
 
     def _train_joint(
         self,
-        run: _UpdateRecord,
+        run: UpdateRecord,
         full: Any,
         old_distribution: Any,
         clip_range: float,
@@ -500,7 +399,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
             if stop:
                 break
 
-    def _train_actor(self, run: _UpdateRecord, full: Any, old_distribution: Any, clip_range: float, jc: float) -> None:
+    def _train_actor(self, run: UpdateRecord, full: Any, old_distribution: Any, clip_range: float, jc: float) -> None:
         """``actor_epochs`` passes over the rollout (full-batch steps when ``actor_batch_size`` is None), the exact
         KL checked after each pass.
 
@@ -544,7 +443,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
                     break
         self._n_updates += run.epochs_run
 
-    def _train_critics(self, run: _UpdateRecord, clip_vf: Any, clip_cost_vf: Any) -> None:
+    def _train_critics(self, run: UpdateRecord, clip_vf: Any, clip_cost_vf: Any) -> None:
         """``critic_epochs`` passes of minibatches of ``critic_batch_size`` over both critics (no actor forward)."""
         cost_vf_coef = self.vf_coef if self.cost_vf_coef is None else self.cost_vf_coef
         critic_epochs = self.n_epochs if self.critic_epochs is None else self.critic_epochs
@@ -560,7 +459,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
                 else:
                     run.skipped += 1
 
-    def _record_update_logs(self, run: _UpdateRecord, clip_range: float, clip_vf: Any, jc: float) -> None:
+    def _record_update_logs(self, run: UpdateRecord, clip_range: float, clip_vf: Any, jc: float) -> None:
         buffer = self.rollout_buffer
         for key, values_ in run.stats.items():  # SB3's keys (policy_gradient_loss, value_loss, ...) and the algorithm's
             self.logger.record(f"train/{key}", th.stack(values_).float().mean().item())
@@ -587,24 +486,6 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         self.logger.record("train/ep_cost_estimate", jc)
         self.logger.record("train/cost_limit", self.cost_limit)
         self.logger.record("train/cost_violation", jc - self.cost_limit)
+        if "cost_weight" not in run.stats:
+            self.logger.record("train/cost_weight", self._cost_weight(jc))
         self._record_penalty_logs(jc)
-
-
-class _UpdateRecord:
-    """What one update did: per-batch statistics (0-d tensors until the end), step counts, the last KL and loss."""
-
-    def __init__(self) -> None:
-        self.stats: dict[str, list[th.Tensor]] = {}
-        self.approx_kls: list[th.Tensor] = []
-        self.actor_updates = 0
-        self.critic_updates = 0
-        self.epochs_run = 0
-        self.skipped = 0
-        self.kl = 0.0
-        self.loss = th.zeros(())
-
-    def add(self, batch_stats: dict[str, th.Tensor], approx_kl: th.Tensor, **more: th.Tensor) -> None:
-        """Record one batch's statistics and approximate KL."""
-        self.approx_kls.append(approx_kl)
-        for key, value in {**batch_stats, **more}.items():
-            self.stats.setdefault(key, []).append(value)

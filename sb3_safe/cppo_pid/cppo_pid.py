@@ -1,15 +1,19 @@
-"""CPPO-PID: PPO with a PID-controlled Lagrange multiplier (algorithms.md §3)."""
+"""CPPO-PID: PPO with a PID-controlled Lagrange multiplier (``docs/algorithms/cppo_pid.rst``)."""
 
 from __future__ import annotations
 
 from typing import Any, ClassVar, Literal
 
 import torch as th
-from stable_baselines3.common.type_aliases import GymEnv
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
-from sb3_safe.common.constraints import PIDLagrangeMultiplier
+from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.on_policy_algorithm import EpCostSource
+from sb3_safe.common.penalty_state import PIDLagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
-from sb3_safe.common.ppo_base import SAFEPO_LEGACY_PROFILE, SafePPOBase, clipped_surrogate, pessimistic_cost_surrogate
+from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
+from sb3_safe.common.profiles import DEFAULT_LEARNING_RATE, SAFEPO_LEGACY_PROFILE
+from sb3_safe.common.surrogates import clipped_surrogate, pessimistic_cost_surrogate
 
 
 class CPPOPID(SafePPOBase):
@@ -18,77 +22,209 @@ class CPPOPID(SafePPOBase):
     The Lagrange multiplier is the output of a PID controller on the constraint error ``J_c − d``
     (proportional term on an EMA of the error, integral with anti-windup at 0, derivative of an EMA of
     ``J_c`` over ``pid_d_delay`` updates, penalising only increases), updated once per iteration.
-    The actor runs PPO on ``(A_r − λ·A_c)/(1 + λ)`` (``sum_norm``) or ``(1 − λ)·A_r − λ·A_c`` (``diff_norm``).
+    The actor runs PPO on ``(A_r − λ·A_c)/(1 + λ)`` (``sum_norm``) or ``(1 − λ)·A_r − λ·A_c`` (``diff_norm``),
+    or minimises SafePO-legacy's ``(−S_R + λ·S_C^max)/(1 + λ)`` (``loss_form="separate"``). Logs
+    ``train/lagrange_multiplier`` and the PID terms ``train/pid_p``, ``train/pid_i``, ``train/pid_d``.
 
-    Defaults are OmniSafe's CPPOPID.yaml: ``pid_kp=0.1, pid_ki=0.01, pid_kd=0.01, pid_d_delay=10``,
-    EMA alphas 0.95, ``sum_norm=True``, ``penalty_max=100`` (applies only with neither norm),
-    ``lagrangian_multiplier_init=0.001`` (the integral's start), ``n_epochs=40``.
-    P2BPO paper's baseline profile (SafePO-legacy): ``pid_kp=pid_ki=pid_kd=0.01``, ``pid_loss_form="separate"``,
-    ``ep_cost_source="last_rollout"``, ``cost_adv_norm="standardize"`` (``CPPOPID.paper_profile``).
+    Defaults are OmniSafe's CPPOPID.yaml (``pid_kp=0.1, pid_ki=0.01, pid_kd=0.01, pid_d_delay=10``, EMA alphas
+    0.95, ``sum_norm=True``, the cap 100 applying only with neither norm, 40 passes); the P2BPO paper's baseline
+    is ``CPPOPID.paper_profile`` (``docs/algorithms/profiles.rst``).
 
     :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy)
-    :param env: The environment to learn from; it must put the per-step cost in ``info["cost"]``
+    :param env: The environment to learn from (if registered in gymnasium, can be str); it must put the
+        per-step cost in ``info[cost_info_key]``
+    :param learning_rate: actor learning rate, a float or a schedule of the progress remaining (1 to 0)
+    :param n_steps: steps per env per rollout
+    :param batch_size: minibatch size
+    :param n_epochs: passes over the rollout per update
+    :param gamma: discount factor
+    :param gae_lambda: GAE λ of the reward stream
+    :param clip_range: PPO clipping parameter (float or schedule)
+    :param clip_range_vf: clipping of the reward value function around the old values (None: off)
+    :param clip_range_cost_vf: the same for the cost value function (None: off)
+    :param normalize_advantage: standardise the reward advantages once over the whole rollout
+        (not per minibatch as SB3's PPO does, which would undo the ``1/(1+λ)`` scaling)
+    :param cost_adv_norm: normalisation of the cost advantages over the rollout:
+        ``"center"`` (subtract the mean; OmniSafe), ``"standardize"`` (SafePO-legacy) or ``"none"``
+    :param ent_coef: entropy coefficient
+    :param vf_coef: reward value loss coefficient
+    :param cost_vf_coef: cost value loss coefficient (None: ``vf_coef``)
+    :param critic_l2_coef: L2 penalty on every critic parameter, weights and biases (OmniSafe's ``critic_norm_coef``)
+    :param max_grad_norm: gradient-norm clip, applied per param group (actor, reward critic, cost critic);
+        None: no clipping (SafePO-legacy's default)
+    :param use_sde: use generalized State Dependent Exploration
+    :param sde_sample_freq: sample a new gSDE noise matrix every n steps (-1: once per rollout)
+    :param target_kl: KL limit for early stopping of the epochs (None: no limit)
+    :param kl_check: ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over action
+        dimensions; OmniSafe), ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
+        SafePO-legacy) or ``"sb3"`` (SB3's approximate KL per minibatch against 1.5·target_kl)
+    :param actor_epochs: separate schedule only: passes of the actor over the rollout (None: ``n_epochs``),
+        the exact KL checked after each
+    :param actor_batch_size: separate schedule only: the actor's batch size (None: the whole rollout, one
+        full-batch step per pass, as SafePO-legacy)
+    :param critic_epochs: separate schedule only: passes of the critics over the rollout (None: ``n_epochs``)
+    :param critic_batch_size: None (default): the joint loop, where each minibatch step of ``batch_size`` trains
+        actor and critics together (OmniSafe). A number: the separate schedule, the actor's passes first, then the
+        critics' passes in minibatches of this size (SafePO-legacy)
+    :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
+        schedule of the progress remaining, applied at the start of every rollout
+    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_gamma: discount of the cost stream (None: ``gamma``)
+    :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
+    :param cost_info_key: the ``info`` key holding the per-step cost
+    :param ep_cost_source: ``"window"`` (last ``stats_window_size`` episodes) or ``"last_rollout"``
+    :param critic_learning_rate: learning rate of both critics, a float or a schedule (None: constant at the actor's
+        initial learning rate; OmniSafe decays only the actor's rate)
     :param pid_kp: proportional gain
     :param pid_ki: integral gain
     :param pid_kd: derivative gain
     :param pid_d_delay: number of updates over which the derivative is taken
     :param pid_delta_p_ema_alpha: EMA factor of the error for the P term
     :param pid_delta_d_ema_alpha: EMA factor of ``J_c`` for the D term
-    :param lagrangian_multiplier_init: initial value of the integral term
-    :param lambda_max: cap of λ when neither ``sum_norm`` nor ``diff_norm`` is on (OmniSafe's ``penalty_max``)
+    :param multiplier_init: initial value of the integral term
+    :param multiplier_max: cap of λ when neither ``sum_norm`` nor ``diff_norm`` is on (OmniSafe's ``penalty_max``)
     :param sum_norm: mixed advantage ``(A_r − λ·A_c)/(1 + λ)``
     :param diff_norm: mixed advantage ``(1 − λ)·A_r − λ·A_c`` with λ and the integral clamped to [0, 1]
-    :param pid_loss_form: ``"mixed"`` (PPO on the mixed advantage) or ``"separate"`` (SafePO-legacy:
+    :param loss_form: ``"mixed"`` (PPO on the mixed advantage) or ``"separate"`` (SafePO-legacy:
         ``(−S_R + λ·S_C^max)/(1 + λ)`` with the pessimistic cost surrogate)
-    :param kwargs: the shared arguments of ``SafePPOBase`` (``cost_limit``, ``n_steps``, ``batch_size``, ...)
+    :param rollout_buffer_class: a cost rollout buffer class (None: chosen from the observation space)
+    :param rollout_buffer_kwargs: keyword arguments for the rollout buffer
+    :param stats_window_size: window of episodes for the rollout logs and for ``J_c`` ("window")
+    :param tensorboard_log: the log location for tensorboard (None: no logging)
+    :param policy_kwargs: additional arguments for the policy (``net_arch`` may have a ``vc`` key)
+    :param verbose: verbosity level: 0 none, 1 info, 2 debug
+    :param seed: seed for the pseudo random generators
+    :param device: device (cpu, cuda, auto)
+    :param _init_setup_model: whether to build the network at the creation of the instance
     """
 
-    #: the P2BPO paper's CPPO-PID baseline (SafePO-legacy): ``CPPOPID("MlpPolicy", env, **CPPOPID.paper_profile)``
+    #: the P2BPO paper's CPPO-PID baseline: ``CPPOPID("MlpPolicy", env, **CPPOPID.paper_profile)``
     paper_profile: ClassVar[dict[str, Any]] = {
         **SAFEPO_LEGACY_PROFILE,
-        "pid_kp": 0.01,
+        "pid_kp": 0.01,  # appendix Table 2
         "pid_ki": 0.01,
         "pid_kd": 0.01,
-        "lagrangian_multiplier_init": 0.001,
-        "pid_loss_form": "separate",
+        "multiplier_init": 0.001,
+        "loss_form": "separate",
     }
-    dual: PIDLagrangeMultiplier
+    penalty_state: PIDLagrangeMultiplier
 
     def __init__(
         self,
         policy: str | type[CostActorCriticPolicy],
         env: GymEnv | str,
+        learning_rate: float | Schedule = DEFAULT_LEARNING_RATE,
+        n_steps: int = 20_000,
+        batch_size: int = 64,
+        n_epochs: int = 40,
+        gamma: float = 0.99,
+        gae_lambda: float = 0.95,
+        clip_range: float | Schedule = 0.2,
+        clip_range_vf: float | Schedule | None = None,
+        clip_range_cost_vf: float | Schedule | None = None,
+        normalize_advantage: bool = True,
+        cost_adv_norm: AdvNorm = "center",
+        ent_coef: float = 0.0,
+        vf_coef: float = 1.0,
+        cost_vf_coef: float | None = None,
+        critic_l2_coef: float = 1e-3,
+        max_grad_norm: float | None = 40.0,
+        use_sde: bool = False,
+        sde_sample_freq: int = -1,
+        target_kl: float | None = 0.02,
+        kl_check: KLCheck = "per_epoch_exact",
+        actor_epochs: int | None = None,
+        actor_batch_size: int | None = None,
+        critic_epochs: int | None = None,
+        critic_batch_size: int | None = None,
+        std_schedule: float | Schedule | None = None,
+        cost_limit: float = 25.0,
+        cost_gamma: float | None = None,
+        cost_gae_lambda: float | None = None,
+        cost_info_key: str = "cost",
+        ep_cost_source: EpCostSource = "window",
+        critic_learning_rate: float | Schedule | None = None,
         pid_kp: float = 0.1,
         pid_ki: float = 0.01,
         pid_kd: float = 0.01,
         pid_d_delay: int = 10,
         pid_delta_p_ema_alpha: float = 0.95,
         pid_delta_d_ema_alpha: float = 0.95,
-        lagrangian_multiplier_init: float = 0.001,
-        lambda_max: float = 100.0,
+        multiplier_init: float = 0.001,
+        multiplier_max: float = 100.0,
         sum_norm: bool = True,
         diff_norm: bool = False,
-        pid_loss_form: Literal["mixed", "separate"] = "mixed",
+        loss_form: Literal["mixed", "separate"] = "mixed",
+        rollout_buffer_class: Any = None,
+        rollout_buffer_kwargs: dict[str, Any] | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
         _init_setup_model: bool = True,
-        **kwargs: Any,
     ):
-        super().__init__(policy, env, _init_setup_model=False, **kwargs)
-        if pid_loss_form not in ("mixed", "separate"):
-            raise ValueError(f"pid_loss_form must be 'mixed' or 'separate', got {pid_loss_form!r}.")
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            batch_size=batch_size,
+            n_epochs=n_epochs,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            clip_range=clip_range,
+            clip_range_vf=clip_range_vf,
+            clip_range_cost_vf=clip_range_cost_vf,
+            normalize_advantage=normalize_advantage,
+            cost_adv_norm=cost_adv_norm,
+            ent_coef=ent_coef,
+            vf_coef=vf_coef,
+            cost_vf_coef=cost_vf_coef,
+            critic_l2_coef=critic_l2_coef,
+            max_grad_norm=max_grad_norm,
+            use_sde=use_sde,
+            sde_sample_freq=sde_sample_freq,
+            target_kl=target_kl,
+            kl_check=kl_check,
+            actor_epochs=actor_epochs,
+            actor_batch_size=actor_batch_size,
+            critic_epochs=critic_epochs,
+            critic_batch_size=critic_batch_size,
+            std_schedule=std_schedule,
+            cost_limit=cost_limit,
+            cost_gamma=cost_gamma,
+            cost_gae_lambda=cost_gae_lambda,
+            cost_info_key=cost_info_key,
+            ep_cost_source=ep_cost_source,
+            critic_learning_rate=critic_learning_rate,
+            rollout_buffer_class=rollout_buffer_class,
+            rollout_buffer_kwargs=rollout_buffer_kwargs,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+        )
+        if loss_form not in ("mixed", "separate"):
+            raise ValueError(f"loss_form must be 'mixed' or 'separate', got {loss_form!r}.")
         if sum_norm and diff_norm:
             raise ValueError("CPPOPID: choose at most one of sum_norm=True and diff_norm=True.")
         self.pid_kp, self.pid_ki, self.pid_kd = pid_kp, pid_ki, pid_kd
         self.pid_d_delay = pid_d_delay
         self.pid_delta_p_ema_alpha = pid_delta_p_ema_alpha
         self.pid_delta_d_ema_alpha = pid_delta_d_ema_alpha
-        self.lagrangian_multiplier_init = lagrangian_multiplier_init
-        self.lambda_max = lambda_max
+        self.multiplier_init = multiplier_init
+        self.multiplier_max = multiplier_max
         self.sum_norm, self.diff_norm = sum_norm, diff_norm
-        self.pid_loss_form = pid_loss_form
+        self.loss_form = loss_form
         if _init_setup_model:
             self._setup_model()
 
-    def _setup_dual(self) -> PIDLagrangeMultiplier:
+    def _setup_penalty_state(self) -> PIDLagrangeMultiplier:
         return PIDLagrangeMultiplier(
             kp=self.pid_kp,
             ki=self.pid_ki,
@@ -96,8 +232,8 @@ class CPPOPID(SafePPOBase):
             d_delay=self.pid_d_delay,
             delta_p_ema_alpha=self.pid_delta_p_ema_alpha,
             delta_d_ema_alpha=self.pid_delta_d_ema_alpha,
-            init=self.lagrangian_multiplier_init,
-            penalty_max=self.lambda_max,
+            init=self.multiplier_init,
+            multiplier_max=self.multiplier_max,
             sum_norm=self.sum_norm,
             diff_norm=self.diff_norm,
         )
@@ -105,13 +241,19 @@ class CPPOPID(SafePPOBase):
     @property
     def lagrange_multiplier(self) -> float:
         """The current λ (>= 0)."""
-        return self.dual.value
+        return self.penalty_state.value
+
+    def _cost_weight(self, jc: float) -> float:
+        lam = self.penalty_state.value
+        if self.diff_norm and self.loss_form == "mixed":  # (1 − λ)·A_r − λ·A_c: λ/(1 − λ) relative to A_r
+            return lam / max(1.0 - lam, 1e-8)
+        return lam
 
     def _actor_loss(
         self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: float
     ) -> tuple[th.Tensor, dict[str, th.Tensor]]:
-        lam = self.dual.value
-        if self.pid_loss_form == "separate":
+        lam = self.penalty_state.value
+        if self.loss_form == "separate":
             loss = -clipped_surrogate(ratio, adv, clip_range) + lam * pessimistic_cost_surrogate(ratio, cost_adv, clip_range)
             return loss / (1.0 + lam), {}
         if self.diff_norm:
@@ -119,4 +261,4 @@ class CPPOPID(SafePPOBase):
         return super()._actor_loss(ratio, log_ratio, adv, cost_adv, clip_range, jc)
 
     def _record_penalty_logs(self, jc: float) -> None:
-        self.logger.record("train/lagrange_multiplier", self.dual.value)
+        self.logger.record("train/lagrange_multiplier", self.penalty_state.value)

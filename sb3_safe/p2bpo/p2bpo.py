@@ -1,17 +1,20 @@
-"""P2BPO: Permeable Penalty Barrier-based Policy Optimization (algorithms.md §6) — a reconstruction."""
+"""P2BPO: Permeable Penalty Barrier-based Policy Optimization (``docs/algorithms/p2bpo.rst``) — a reconstruction."""
 
 from __future__ import annotations
 
 from typing import Any, ClassVar, Literal
 
 import torch as th
-from stable_baselines3.common.type_aliases import GymEnv
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from torch.nn import functional as F
 
-from sb3_safe.common.constraints import LagrangeMultiplier
+from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.on_policy_algorithm import EpCostSource
+from sb3_safe.common.penalty_state import LagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
-from sb3_safe.common.ppo_base import SAFEPO_LEGACY_PROFILE, SafePPOBase, clipped_surrogate, cost_surrogate
-from sb3_safe.p3o.p3o import violation_scale
+from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
+from sb3_safe.common.profiles import DEFAULT_LEARNING_RATE, SAFEPO_LEGACY_PROFILE
+from sb3_safe.common.surrogates import clipped_surrogate, cost_surrogate, resolve_violation_scale
 
 
 def p2bpo_barrier(
@@ -28,7 +31,7 @@ def p2bpo_barrier(
         return F.softplus(chi * violation, beta=beta, threshold=threshold), th.sigmoid(beta * chi * violation)
     if form == "chi_outside":
         return chi * F.softplus(violation, beta=beta, threshold=threshold), th.sigmoid(beta * violation)
-    raise ValueError(f"p2bpo_form must be 'chi_inside' (R1) or 'chi_outside' (R2), got {form!r}.")
+    raise ValueError(f"barrier_form must be 'chi_inside' (R1) or 'chi_outside' (R2), got {form!r}.")
 
 
 class P2BPO(SafePPOBase):
@@ -36,123 +39,253 @@ class P2BPO(SafePPOBase):
     for Safe RL").
 
     **This is a reconstruction.** The main paper text and the authors' code were not available; only the
-    appendix (softplus barrier with sharpness β, Lemma 1, the hyperparameter tables) and a third-party
-    port were. The reconstructed update (algorithms.md §6.3, "R1") is: a penalty parameter χ ≥ 0 trained
-    once per iteration like a Lagrange multiplier (Adam on ``−χ·(J_c − d)``), and the actor loss
+    appendix (softplus barrier with sharpness β, Lemma 1, the hyperparameter tables) and a third-party port
+    were (``docs/algorithms/p2bpo.rst``). The reconstructed update ("R1") is: a penalty parameter χ ≥ 0
+    trained once per iteration like a Lagrange multiplier (Adam on ``−χ·(J_c − d)``), and the actor loss
 
         ``x = S_C + s·(J_c − d)``,  ``B = softplus_β(χ·x)``,  ``L = (−S_R + B)/(1 + χ)``
 
     with ``S_C = mean(ρ·A_c)``, ``s = 1 − γ``. The choices that are reconstructed, not known, each have a
-    switch: where χ sits (``p2bpo_form``: ``"chi_inside"`` R1 or ``"chi_outside"`` R2, ``B = χ·softplus_β(x)``);
-    the factor of ``J_c − d`` (``p2bpo_violation_scale``: ``"1-gamma"`` or 1.0); the division by ``1 + χ``
-    (``p2bpo_normalize``); clipping of the cost ratio (``p2bpo_cost_clip``); and the ``J_c`` definition
+    switch: where χ sits (``barrier_form``: ``"chi_inside"`` R1 or ``"chi_outside"`` R2, ``B = χ·softplus_β(x)``);
+    the factor of ``J_c − d`` (``violation_scale``: ``"1-gamma"`` or a number); the division by ``1 + χ``
+    (``normalize_loss``); clipping of the cost ratio (``cost_ratio_clip``); and the ``J_c`` definition
     (``ep_cost_source``; the paper's SafePO-legacy base used ``"last_rollout"``).
-
-    The gate ``sigmoid(β·χ·x)`` is ½ at the boundary, → 1 while violating and small but positive while
-    feasible; the effective cost weight is ``χ·gate/(1 + χ)``.
-
-    Defaults follow the appendix where it speaks (χ init 0.001, penalty lr 0.2, β = 10, d = 25, clip 0.2,
-    lr 3e-4 linear decay) and the shared minibatch loop otherwise (``n_epochs=10, batch_size=64,
-    target_kl=0.02``). ``P2BPO.paper_profile`` is what the paper ran: the appendix's values on SafePO-legacy's
-    loop (30 000 steps per iteration, 80 full-batch actor steps, critics at 1e-4 in 40 passes of 16 minibatches,
-    the fixed annealed std, ``J_c`` of the last rollout, standardised cost advantages); the appendix sets
-    ``gae_lambda=0.97`` for Ant Run only.
 
     Why R1 is the default: a third-party port of P2BPO (github willsharpless/vdppo,
     ``rraa_rl/src/rl/utils/alg_utils.py``, ``_p2bpo_update_both``), which names the authors' code as its source,
     computes ``softplus_β(χ·(mean(ρ·A_c) + (1−γ)(J_c−d)))`` and divides by ``1 + χ``: R1 term for term. With χ
     inside the softplus the effective sharpness is ``β·χ`` (the barrier is nearly linear until χ ≳ 1); R2 keeps β.
 
+    The gate ``sigmoid(β·χ·x)`` is ½ at the boundary, → 1 while violating and small but positive while
+    feasible; the cost weight (``train/cost_weight``) is ``χ·gate``. Logs ``train/chi``, ``train/violation``,
+    ``train/barrier`` and ``train/barrier_gate``.
+
+    Defaults follow the appendix where it speaks (χ init 0.001, χ lr 0.2, β = 10, d = 25, clip 0.2, lr 3e-4
+    linear decay) and the shared minibatch loop otherwise (``n_epochs=10, batch_size=64, target_kl=0.02``).
+    ``P2BPO.paper_profile`` is what the paper ran: the appendix's values on SafePO-legacy's loop (30 000 steps per
+    iteration, 80 full-batch actor steps, critics at 1e-4 in 40 passes of 16 minibatches, the fixed annealed std,
+    ``J_c`` of the last rollout, standardised cost advantages); the appendix sets ``gae_lambda=0.97`` for Ant Run.
+
     :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy)
-    :param env: The environment to learn from; it must put the per-step cost in ``info["cost"]``
-    :param penalty_init: initial χ
-    :param penalty_lr: learning rate of χ's optimizer
-    :param penalty_optimizer: ``"Adam"`` or ``"SGD"``
-    :param penalty_max: upper bound of χ (None: unbounded)
-    :param beta: the softplus sharpness β ("permeability": larger is closer to ReLU)
-    :param p2bpo_form: ``"chi_inside"`` (R1, default) or ``"chi_outside"`` (R2)
-    :param p2bpo_violation_scale: factor of ``J_c − d``: ``"1-gamma"`` (default) or a number (1.0 is P3O's convention)
-    :param p2bpo_normalize: divide the actor loss by ``1 + χ``
-    :param p2bpo_cost_clip: ``"none"`` (unclipped ratio in ``S_C``) or ``"pessimistic"``
-    :param softplus_threshold: above ``β·z`` this the softplus is computed as linear (torch's ``threshold``)
+    :param env: The environment to learn from (if registered in gymnasium, can be str); it must put the
+        per-step cost in ``info[cost_info_key]``
+    :param learning_rate: actor learning rate, a float or a schedule of the progress remaining (1 to 0)
+    :param n_steps: steps per env per rollout
+    :param batch_size: minibatch size
     :param n_epochs: passes over the rollout per update
-    :param kwargs: the shared arguments of ``SafePPOBase`` (``cost_limit``, ``n_steps``, ``batch_size``, ...)
+    :param gamma: discount factor
+    :param gae_lambda: GAE λ of the reward stream
+    :param clip_range: PPO clipping parameter (float or schedule)
+    :param clip_range_vf: clipping of the reward value function around the old values (None: off)
+    :param clip_range_cost_vf: the same for the cost value function (None: off)
+    :param normalize_advantage: standardise the reward advantages once over the whole rollout
+        (not per minibatch as SB3's PPO does, which would undo the ``1/(1+λ)`` scaling)
+    :param cost_adv_norm: normalisation of the cost advantages over the rollout:
+        ``"center"`` (subtract the mean; OmniSafe), ``"standardize"`` (SafePO-legacy) or ``"none"``
+    :param ent_coef: entropy coefficient
+    :param vf_coef: reward value loss coefficient
+    :param cost_vf_coef: cost value loss coefficient (None: ``vf_coef``)
+    :param critic_l2_coef: L2 penalty on every critic parameter, weights and biases (OmniSafe's ``critic_norm_coef``)
+    :param max_grad_norm: gradient-norm clip, applied per param group (actor, reward critic, cost critic);
+        None: no clipping (SafePO-legacy's default)
+    :param use_sde: use generalized State Dependent Exploration
+    :param sde_sample_freq: sample a new gSDE noise matrix every n steps (-1: once per rollout)
+    :param target_kl: KL limit for early stopping of the epochs (None: no limit)
+    :param kl_check: ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over action
+        dimensions; OmniSafe), ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
+        SafePO-legacy) or ``"sb3"`` (SB3's approximate KL per minibatch against 1.5·target_kl)
+    :param actor_epochs: separate schedule only: passes of the actor over the rollout (None: ``n_epochs``),
+        the exact KL checked after each
+    :param actor_batch_size: separate schedule only: the actor's batch size (None: the whole rollout, one
+        full-batch step per pass, as SafePO-legacy)
+    :param critic_epochs: separate schedule only: passes of the critics over the rollout (None: ``n_epochs``)
+    :param critic_batch_size: None (default): the joint loop, where each minibatch step of ``batch_size`` trains
+        actor and critics together (OmniSafe). A number: the separate schedule, the actor's passes first, then the
+        critics' passes in minibatches of this size (SafePO-legacy)
+    :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
+        schedule of the progress remaining, applied at the start of every rollout
+    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_gamma: discount of the cost stream (None: ``gamma``)
+    :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
+    :param cost_info_key: the ``info`` key holding the per-step cost
+    :param ep_cost_source: ``"window"`` (last ``stats_window_size`` episodes) or ``"last_rollout"``
+    :param critic_learning_rate: learning rate of both critics, a float or a schedule (None: constant at the actor's
+        initial learning rate; OmniSafe decays only the actor's rate)
+    :param multiplier_init: initial χ
+    :param multiplier_lr: learning rate of χ's optimizer
+    :param multiplier_optimizer: ``"Adam"`` or ``"SGD"``
+    :param multiplier_max: upper bound of χ (None: unbounded)
+    :param beta: the softplus sharpness β ("permeability": larger is closer to ReLU)
+    :param barrier_form: ``"chi_inside"`` (R1, default) or ``"chi_outside"`` (R2)
+    :param violation_scale: the factor ``s`` of ``J_c − d``: ``"1-gamma"`` (default) or a number (1.0 is P3O's)
+    :param normalize_loss: divide the actor loss by ``1 + χ``
+    :param cost_ratio_clip: ``"none"`` (unclipped ratio in ``S_C``) or ``"pessimistic"``
+    :param softplus_threshold: above ``β·z`` this the softplus is computed as linear (torch's ``threshold``)
+    :param rollout_buffer_class: a cost rollout buffer class (None: chosen from the observation space)
+    :param rollout_buffer_kwargs: keyword arguments for the rollout buffer
+    :param stats_window_size: window of episodes for the rollout logs and for ``J_c`` ("window")
+    :param tensorboard_log: the log location for tensorboard (None: no logging)
+    :param policy_kwargs: additional arguments for the policy (``net_arch`` may have a ``vc`` key)
+    :param verbose: verbosity level: 0 none, 1 info, 2 debug
+    :param seed: seed for the pseudo random generators
+    :param device: device (cpu, cuda, auto)
+    :param _init_setup_model: whether to build the network at the creation of the instance
     """
 
-    #: the appendix's profile (Table 2 and SafePO-legacy's loop settings that the shared loop can express)
+    #: what the paper ran: ``P2BPO("MlpPolicy", env, **P2BPO.paper_profile)``
     paper_profile: ClassVar[dict[str, Any]] = {
         **SAFEPO_LEGACY_PROFILE,
-        "penalty_init": 0.001,  # appendix Table 2
-        "penalty_lr": 0.2,
+        "multiplier_init": 0.001,  # appendix Table 2: χ init, χ lr, β
+        "multiplier_lr": 0.2,
         "beta": 10.0,
     }
-    dual: LagrangeMultiplier
+    penalty_state: LagrangeMultiplier
 
     def __init__(
         self,
         policy: str | type[CostActorCriticPolicy],
         env: GymEnv | str,
-        penalty_init: float = 0.001,
-        penalty_lr: float = 0.2,
-        penalty_optimizer: Literal["Adam", "SGD"] = "Adam",
-        penalty_max: float | None = None,
-        beta: float = 10.0,
-        p2bpo_form: Literal["chi_inside", "chi_outside"] = "chi_inside",
-        p2bpo_violation_scale: float | Literal["1-gamma"] = "1-gamma",
-        p2bpo_normalize: bool = True,
-        p2bpo_cost_clip: Literal["none", "pessimistic"] = "none",
-        softplus_threshold: float = 20.0,
+        learning_rate: float | Schedule = DEFAULT_LEARNING_RATE,
+        n_steps: int = 20_000,
+        batch_size: int = 64,
         n_epochs: int = 10,
+        gamma: float = 0.99,
+        gae_lambda: float = 0.95,
+        clip_range: float | Schedule = 0.2,
+        clip_range_vf: float | Schedule | None = None,
+        clip_range_cost_vf: float | Schedule | None = None,
+        normalize_advantage: bool = True,
+        cost_adv_norm: AdvNorm = "center",
+        ent_coef: float = 0.0,
+        vf_coef: float = 1.0,
+        cost_vf_coef: float | None = None,
+        critic_l2_coef: float = 1e-3,
+        max_grad_norm: float | None = 40.0,
+        use_sde: bool = False,
+        sde_sample_freq: int = -1,
+        target_kl: float | None = 0.02,
+        kl_check: KLCheck = "per_epoch_exact",
+        actor_epochs: int | None = None,
+        actor_batch_size: int | None = None,
+        critic_epochs: int | None = None,
+        critic_batch_size: int | None = None,
+        std_schedule: float | Schedule | None = None,
+        cost_limit: float = 25.0,
+        cost_gamma: float | None = None,
+        cost_gae_lambda: float | None = None,
+        cost_info_key: str = "cost",
+        ep_cost_source: EpCostSource = "window",
+        critic_learning_rate: float | Schedule | None = None,
+        multiplier_init: float = 0.001,
+        multiplier_lr: float = 0.2,
+        multiplier_optimizer: Literal["Adam", "SGD"] = "Adam",
+        multiplier_max: float | None = None,
+        beta: float = 10.0,
+        barrier_form: Literal["chi_inside", "chi_outside"] = "chi_inside",
+        violation_scale: float | Literal["1-gamma"] = "1-gamma",
+        normalize_loss: bool = True,
+        cost_ratio_clip: Literal["none", "pessimistic"] = "none",
+        softplus_threshold: float = 20.0,
+        rollout_buffer_class: Any = None,
+        rollout_buffer_kwargs: dict[str, Any] | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
         _init_setup_model: bool = True,
-        **kwargs: Any,
     ):
-        super().__init__(policy, env, n_epochs=n_epochs, _init_setup_model=False, **kwargs)
-        if p2bpo_form not in ("chi_inside", "chi_outside"):
-            raise ValueError(f"p2bpo_form must be 'chi_inside' (R1) or 'chi_outside' (R2), got {p2bpo_form!r}.")
-        if p2bpo_cost_clip not in ("none", "pessimistic"):
-            raise ValueError(f"p2bpo_cost_clip must be 'none' or 'pessimistic', got {p2bpo_cost_clip!r}.")
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            batch_size=batch_size,
+            n_epochs=n_epochs,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            clip_range=clip_range,
+            clip_range_vf=clip_range_vf,
+            clip_range_cost_vf=clip_range_cost_vf,
+            normalize_advantage=normalize_advantage,
+            cost_adv_norm=cost_adv_norm,
+            ent_coef=ent_coef,
+            vf_coef=vf_coef,
+            cost_vf_coef=cost_vf_coef,
+            critic_l2_coef=critic_l2_coef,
+            max_grad_norm=max_grad_norm,
+            use_sde=use_sde,
+            sde_sample_freq=sde_sample_freq,
+            target_kl=target_kl,
+            kl_check=kl_check,
+            actor_epochs=actor_epochs,
+            actor_batch_size=actor_batch_size,
+            critic_epochs=critic_epochs,
+            critic_batch_size=critic_batch_size,
+            std_schedule=std_schedule,
+            cost_limit=cost_limit,
+            cost_gamma=cost_gamma,
+            cost_gae_lambda=cost_gae_lambda,
+            cost_info_key=cost_info_key,
+            ep_cost_source=ep_cost_source,
+            critic_learning_rate=critic_learning_rate,
+            rollout_buffer_class=rollout_buffer_class,
+            rollout_buffer_kwargs=rollout_buffer_kwargs,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+        )
+        if barrier_form not in ("chi_inside", "chi_outside"):
+            raise ValueError(f"barrier_form must be 'chi_inside' (R1) or 'chi_outside' (R2), got {barrier_form!r}.")
+        if cost_ratio_clip not in ("none", "pessimistic"):
+            raise ValueError(f"cost_ratio_clip must be 'none' or 'pessimistic', got {cost_ratio_clip!r}.")
         if beta <= 0:
             raise ValueError(f"beta must be > 0, got {beta}.")
-        violation_scale(p2bpo_violation_scale, self.gamma)
-        self.penalty_init = penalty_init
-        self.penalty_lr = penalty_lr
-        self.penalty_optimizer = penalty_optimizer
-        self.penalty_max = penalty_max
+        resolve_violation_scale(violation_scale, self.gamma)
+        self.multiplier_init = multiplier_init
+        self.multiplier_lr = multiplier_lr
+        self.multiplier_optimizer = multiplier_optimizer
+        self.multiplier_max = multiplier_max
         self.beta = beta
-        self.p2bpo_form = p2bpo_form
-        self.p2bpo_violation_scale = p2bpo_violation_scale
-        self.p2bpo_normalize = p2bpo_normalize
-        self.p2bpo_cost_clip = p2bpo_cost_clip
+        self.barrier_form = barrier_form
+        self.violation_scale = violation_scale
+        self.normalize_loss = normalize_loss
+        self.cost_ratio_clip = cost_ratio_clip
         self.softplus_threshold = softplus_threshold
         if _init_setup_model:
             self._setup_model()
 
-    def _setup_dual(self) -> LagrangeMultiplier:
-        return LagrangeMultiplier(self.penalty_init, self.penalty_lr, self.penalty_optimizer, self.penalty_max)
+    def _setup_penalty_state(self) -> LagrangeMultiplier:
+        return LagrangeMultiplier(self.multiplier_init, self.multiplier_lr, self.multiplier_optimizer, self.multiplier_max)
 
     @property
     def chi(self) -> float:
         """The current penalty parameter χ (>= 0)."""
-        return self.dual.value
+        return self.penalty_state.value
 
     def _actor_loss(
         self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: float
     ) -> tuple[th.Tensor, dict[str, th.Tensor]]:
-        chi = self.dual.value
+        chi = self.penalty_state.value
         reward_surrogate = clipped_surrogate(ratio, adv, clip_range)
-        scale = violation_scale(self.p2bpo_violation_scale, self.gamma)
-        violation = cost_surrogate(ratio, cost_adv, clip_range, self.p2bpo_cost_clip) + scale * (jc - self.cost_limit)
-        barrier, gate = p2bpo_barrier(violation, chi, self.beta, self.p2bpo_form, self.softplus_threshold)
+        scale = resolve_violation_scale(self.violation_scale, self.gamma)
+        violation = cost_surrogate(ratio, cost_adv, clip_range, self.cost_ratio_clip) + scale * (jc - self.cost_limit)
+        barrier, gate = p2bpo_barrier(violation, chi, self.beta, self.barrier_form, self.softplus_threshold)
         loss = -reward_surrogate + barrier
-        if self.p2bpo_normalize:
+        if self.normalize_loss:
             loss = loss / (1.0 + chi)
         extra = {
-            "p2bpo_violation": violation.detach(),
-            "p2bpo_barrier": barrier.detach(),
-            "p2bpo_gate": gate.detach(),
+            "violation": violation.detach(),
+            "barrier": barrier.detach(),
+            "barrier_gate": gate.detach(),
+            "cost_weight": chi * gate.detach(),
         }
         return loss, extra
 
     def _record_penalty_logs(self, jc: float) -> None:
-        self.logger.record("train/p2bpo_chi", self.dual.value)
-        self.logger.record("train/penalty", self.dual.value)
+        self.logger.record("train/chi", self.penalty_state.value)

@@ -1,75 +1,202 @@
-"""P3O: Penalized PPO with an exact ReLU penalty on the cost surrogate (algorithms.md §5)."""
+"""P3O: Penalized PPO with an exact ReLU penalty on the cost surrogate (``docs/algorithms/p3o.rst``)."""
 
 from __future__ import annotations
 
 from typing import Any, ClassVar, Literal
 
 import torch as th
-from stable_baselines3.common.type_aliases import GymEnv
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from torch.nn import functional as F
 
+from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.policies import CostActorCriticPolicy
-from sb3_safe.common.ppo_base import SAFEPO_LEGACY_PROFILE, SafePPOBase, clipped_surrogate, cost_surrogate
-
-
-def violation_scale(scale: float | str, gamma: float) -> float:
-    """The factor ``s`` of ``J_c − d`` in the violation: a number, or ``"1-gamma"`` for ``1 − γ``."""
-    if scale == "1-gamma":
-        return 1.0 - gamma
-    if isinstance(scale, (int, float)):
-        return float(scale)
-    raise ValueError(f"The violation scale must be a number or '1-gamma', got {scale!r}.")
+from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
+from sb3_safe.common.profiles import DEFAULT_LEARNING_RATE, SAFEPO_LEGACY_PROFILE
+from sb3_safe.common.surrogates import clipped_surrogate, cost_surrogate, resolve_violation_scale
 
 
 class P3O(SafePPOBase):
     """P3O (Zhang et al., IJCAI 2022, "Penalized Proximal Policy Optimization for Safe RL").
 
-    Actor loss ``−S_R + κ·ReLU(S_C + s·(J_c − d))``: plain PPO while the constraint is comfortably
-    met, a constant-weight κ push on the cost surrogate while it is not (an exact penalty for κ
-    large enough). Default (OmniSafe ``p3o.py``): ``S_C = mean(ρ·A_c)`` with the ratio unclipped and
-    ``s = 1``. The paper's form is ``p3o_cost_clip="pessimistic"`` (``S_C = mean(max(ρ·A_c, clip(ρ)·A_c))``)
-    and ``p3o_violation_scale="1-gamma"``.
+    Actor loss ``−S_R + κ·ReLU(S_C + s·(J_c − d))``: plain PPO while the constraint is comfortably met, a
+    constant-weight κ push on the cost surrogate while it is not (an exact penalty for κ large enough).
+    Default (OmniSafe ``p3o.py``, also SafePO-legacy): ``S_C = mean(ρ·A_c)`` with the ratio unclipped and
+    ``s = 1``. The paper's form is ``cost_ratio_clip="pessimistic"`` (``S_C = mean(max(ρ·A_c, clip(ρ)·A_c))``)
+    and ``violation_scale="1-gamma"``. Logs ``train/violation`` (``S_C + s·(J_c − d)``), ``train/cost_penalty_loss``
+    and ``train/penalty_active_frac`` (minibatches with a positive violation); ``train/cost_weight`` is
+    ``κ·penalty_active_frac``.
 
-    Defaults: ``kappa=20``, ``n_epochs=10`` (OmniSafe P3O.yaml; SafePO-legacy and the P2BPO appendix also
-    use κ = 20). P2BPO paper's baseline: ``P3O.paper_profile``.
+    Defaults: ``kappa=20``, ``n_epochs=10`` (OmniSafe P3O.yaml; SafePO-legacy and the P2BPO appendix also use
+    κ = 20); the P2BPO paper's baseline is ``P3O.paper_profile``.
 
     :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy)
-    :param env: The environment to learn from; it must put the per-step cost in ``info["cost"]``
-    :param kappa: the penalty factor κ
-    :param p3o_cost_clip: ``"none"`` (unclipped ratio) or ``"pessimistic"`` (the paper's max of both)
-    :param p3o_violation_scale: the factor of ``J_c − d``: 1.0 or ``"1-gamma"`` (the paper)
+    :param env: The environment to learn from (if registered in gymnasium, can be str); it must put the
+        per-step cost in ``info[cost_info_key]``
+    :param learning_rate: actor learning rate, a float or a schedule of the progress remaining (1 to 0)
+    :param n_steps: steps per env per rollout
+    :param batch_size: minibatch size
     :param n_epochs: passes over the rollout per update
-    :param kwargs: the shared arguments of ``SafePPOBase`` (``cost_limit``, ``n_steps``, ``batch_size``, ...)
+    :param gamma: discount factor
+    :param gae_lambda: GAE λ of the reward stream
+    :param clip_range: PPO clipping parameter (float or schedule)
+    :param clip_range_vf: clipping of the reward value function around the old values (None: off)
+    :param clip_range_cost_vf: the same for the cost value function (None: off)
+    :param normalize_advantage: standardise the reward advantages once over the whole rollout
+        (not per minibatch as SB3's PPO does, which would undo the ``1/(1+λ)`` scaling)
+    :param cost_adv_norm: normalisation of the cost advantages over the rollout:
+        ``"center"`` (subtract the mean; OmniSafe), ``"standardize"`` (SafePO-legacy) or ``"none"``
+    :param ent_coef: entropy coefficient
+    :param vf_coef: reward value loss coefficient
+    :param cost_vf_coef: cost value loss coefficient (None: ``vf_coef``)
+    :param critic_l2_coef: L2 penalty on every critic parameter, weights and biases (OmniSafe's ``critic_norm_coef``)
+    :param max_grad_norm: gradient-norm clip, applied per param group (actor, reward critic, cost critic);
+        None: no clipping (SafePO-legacy's default)
+    :param use_sde: use generalized State Dependent Exploration
+    :param sde_sample_freq: sample a new gSDE noise matrix every n steps (-1: once per rollout)
+    :param target_kl: KL limit for early stopping of the epochs (None: no limit)
+    :param kl_check: ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over action
+        dimensions; OmniSafe), ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
+        SafePO-legacy) or ``"sb3"`` (SB3's approximate KL per minibatch against 1.5·target_kl)
+    :param actor_epochs: separate schedule only: passes of the actor over the rollout (None: ``n_epochs``),
+        the exact KL checked after each
+    :param actor_batch_size: separate schedule only: the actor's batch size (None: the whole rollout, one
+        full-batch step per pass, as SafePO-legacy)
+    :param critic_epochs: separate schedule only: passes of the critics over the rollout (None: ``n_epochs``)
+    :param critic_batch_size: None (default): the joint loop, where each minibatch step of ``batch_size`` trains
+        actor and critics together (OmniSafe). A number: the separate schedule, the actor's passes first, then the
+        critics' passes in minibatches of this size (SafePO-legacy)
+    :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
+        schedule of the progress remaining, applied at the start of every rollout
+    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_gamma: discount of the cost stream (None: ``gamma``)
+    :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
+    :param cost_info_key: the ``info`` key holding the per-step cost
+    :param ep_cost_source: ``"window"`` (last ``stats_window_size`` episodes) or ``"last_rollout"``
+    :param critic_learning_rate: learning rate of both critics, a float or a schedule (None: constant at the actor's
+        initial learning rate; OmniSafe decays only the actor's rate)
+    :param kappa: the penalty factor κ
+    :param cost_ratio_clip: ``"none"`` (unclipped ratio in ``S_C``) or ``"pessimistic"`` (the paper's max of both)
+    :param violation_scale: the factor ``s`` of ``J_c − d``: a number (1.0) or ``"1-gamma"`` (the paper)
+    :param rollout_buffer_class: a cost rollout buffer class (None: chosen from the observation space)
+    :param rollout_buffer_kwargs: keyword arguments for the rollout buffer
+    :param stats_window_size: window of episodes for the rollout logs and for ``J_c`` ("window")
+    :param tensorboard_log: the log location for tensorboard (None: no logging)
+    :param policy_kwargs: additional arguments for the policy (``net_arch`` may have a ``vc`` key)
+    :param verbose: verbosity level: 0 none, 1 info, 2 debug
+    :param seed: seed for the pseudo random generators
+    :param device: device (cpu, cuda, auto)
+    :param _init_setup_model: whether to build the network at the creation of the instance
     """
 
-    #: the P2BPO paper's P3O baseline (SafePO-legacy): ``P3O("MlpPolicy", env, **P3O.paper_profile)``
+    #: the P2BPO paper's P3O baseline: ``P3O("MlpPolicy", env, **P3O.paper_profile)``
     paper_profile: ClassVar[dict[str, Any]] = {
         **SAFEPO_LEGACY_PROFILE,
         "kappa": 20.0,  # appendix Table 2; SafePO-legacy p3o.py: κ·ReLU(mean(ρ·A_c) + J_c − d), unclipped ratio
-        "p3o_cost_clip": "none",
-        "p3o_violation_scale": 1.0,
+        "cost_ratio_clip": "none",
+        "violation_scale": 1.0,
     }
 
     def __init__(
         self,
         policy: str | type[CostActorCriticPolicy],
         env: GymEnv | str,
-        kappa: float = 20.0,
-        p3o_cost_clip: Literal["none", "pessimistic"] = "none",
-        p3o_violation_scale: float | Literal["1-gamma"] = 1.0,
+        learning_rate: float | Schedule = DEFAULT_LEARNING_RATE,
+        n_steps: int = 20_000,
+        batch_size: int = 64,
         n_epochs: int = 10,
+        gamma: float = 0.99,
+        gae_lambda: float = 0.95,
+        clip_range: float | Schedule = 0.2,
+        clip_range_vf: float | Schedule | None = None,
+        clip_range_cost_vf: float | Schedule | None = None,
+        normalize_advantage: bool = True,
+        cost_adv_norm: AdvNorm = "center",
+        ent_coef: float = 0.0,
+        vf_coef: float = 1.0,
+        cost_vf_coef: float | None = None,
+        critic_l2_coef: float = 1e-3,
+        max_grad_norm: float | None = 40.0,
+        use_sde: bool = False,
+        sde_sample_freq: int = -1,
+        target_kl: float | None = 0.02,
+        kl_check: KLCheck = "per_epoch_exact",
+        actor_epochs: int | None = None,
+        actor_batch_size: int | None = None,
+        critic_epochs: int | None = None,
+        critic_batch_size: int | None = None,
+        std_schedule: float | Schedule | None = None,
+        cost_limit: float = 25.0,
+        cost_gamma: float | None = None,
+        cost_gae_lambda: float | None = None,
+        cost_info_key: str = "cost",
+        ep_cost_source: EpCostSource = "window",
+        critic_learning_rate: float | Schedule | None = None,
+        kappa: float = 20.0,
+        cost_ratio_clip: Literal["none", "pessimistic"] = "none",
+        violation_scale: float | Literal["1-gamma"] = 1.0,
+        rollout_buffer_class: Any = None,
+        rollout_buffer_kwargs: dict[str, Any] | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
         _init_setup_model: bool = True,
-        **kwargs: Any,
     ):
-        super().__init__(policy, env, n_epochs=n_epochs, _init_setup_model=False, **kwargs)
-        if p3o_cost_clip not in ("none", "pessimistic"):
-            raise ValueError(f"p3o_cost_clip must be 'none' or 'pessimistic', got {p3o_cost_clip!r}.")
-        violation_scale(p3o_violation_scale, self.gamma)  # validate now, not at the first update
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            batch_size=batch_size,
+            n_epochs=n_epochs,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            clip_range=clip_range,
+            clip_range_vf=clip_range_vf,
+            clip_range_cost_vf=clip_range_cost_vf,
+            normalize_advantage=normalize_advantage,
+            cost_adv_norm=cost_adv_norm,
+            ent_coef=ent_coef,
+            vf_coef=vf_coef,
+            cost_vf_coef=cost_vf_coef,
+            critic_l2_coef=critic_l2_coef,
+            max_grad_norm=max_grad_norm,
+            use_sde=use_sde,
+            sde_sample_freq=sde_sample_freq,
+            target_kl=target_kl,
+            kl_check=kl_check,
+            actor_epochs=actor_epochs,
+            actor_batch_size=actor_batch_size,
+            critic_epochs=critic_epochs,
+            critic_batch_size=critic_batch_size,
+            std_schedule=std_schedule,
+            cost_limit=cost_limit,
+            cost_gamma=cost_gamma,
+            cost_gae_lambda=cost_gae_lambda,
+            cost_info_key=cost_info_key,
+            ep_cost_source=ep_cost_source,
+            critic_learning_rate=critic_learning_rate,
+            rollout_buffer_class=rollout_buffer_class,
+            rollout_buffer_kwargs=rollout_buffer_kwargs,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+        )
+        if cost_ratio_clip not in ("none", "pessimistic"):
+            raise ValueError(f"cost_ratio_clip must be 'none' or 'pessimistic', got {cost_ratio_clip!r}.")
+        resolve_violation_scale(violation_scale, self.gamma)  # validate now, not at the first update
         if kappa < 0:
             raise ValueError(f"kappa must be >= 0, got {kappa}.")
         self.kappa = kappa
-        self.p3o_cost_clip = p3o_cost_clip
-        self.p3o_violation_scale = p3o_violation_scale
+        self.cost_ratio_clip = cost_ratio_clip
+        self.violation_scale = violation_scale
         if _init_setup_model:
             self._setup_model()
 
@@ -77,16 +204,15 @@ class P3O(SafePPOBase):
         self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: float
     ) -> tuple[th.Tensor, dict[str, th.Tensor]]:
         reward_loss = -clipped_surrogate(ratio, adv, clip_range)
-        violation = cost_surrogate(ratio, cost_adv, clip_range, self.p3o_cost_clip) + violation_scale(
-            self.p3o_violation_scale, self.gamma
-        ) * (jc - self.cost_limit)
+        scale = resolve_violation_scale(self.violation_scale, self.gamma)
+        violation = cost_surrogate(ratio, cost_adv, clip_range, self.cost_ratio_clip) + scale * (jc - self.cost_limit)
         cost_loss = self.kappa * F.relu(violation)
+        active = (violation > 0).float().detach()
         extra = {
-            "p3o_cost_loss": cost_loss.detach(),
+            "violation": violation.detach(),
+            "cost_penalty_loss": cost_loss.detach(),
             "reward_policy_loss": reward_loss.detach(),
-            "p3o_active_frac": (violation > 0).float().detach(),
+            "penalty_active_frac": active,
+            "cost_weight": self.kappa * active,
         }
         return reward_loss + cost_loss, extra
-
-    def _record_penalty_logs(self, jc: float) -> None:
-        self.logger.record("train/penalty", self.kappa)

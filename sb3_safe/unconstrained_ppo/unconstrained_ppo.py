@@ -4,23 +4,175 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-from sb3_safe.common.ppo_base import SAFEPO_LEGACY_PROFILE, SafePPOBase
+import torch as th
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
+
+from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.on_policy_algorithm import EpCostSource
+from sb3_safe.common.policies import CostActorCriticPolicy
+from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
+from sb3_safe.common.profiles import DEFAULT_LEARNING_RATE, SAFEPO_LEGACY_PROFILE
 
 
 class UnconstrainedPPO(SafePPOBase):
     """PPO (Schulman et al. 2017) that ignores the cost: the unconstrained reference of the benchmark tables.
 
     It is ``SafePPOBase`` with no penalty state, so the actor loss is PPO's clipped surrogate on the reward
-    advantages alone, while everything else is exactly what the safe algorithms run: the same rollout, the cost
-    critic trained and ``rollout/ep_cost_mean`` / ``train/ep_cost_estimate`` logged, the same update schedule and
-    defaults (OmniSafe's PPO). Comparing a safe algorithm with it isolates what the constraint costs in return.
-    SB3's own ``PPO`` differs in its loop (per-minibatch advantage normalisation, no cost critic, SB3's KL rule),
-    which is why the tables use this class. ``UnconstrainedPPO.paper_profile`` is SafePO-legacy's PPO loop, the
-    one every ``paper_profile`` of the safe algorithms builds on.
+    advantages alone (``train/cost_weight`` is 0), while everything else is what the safe algorithms run: the
+    same rollout, the cost critic trained and ``rollout/ep_cost_mean`` / ``train/ep_cost_estimate`` logged, the
+    same update schedule and defaults (OmniSafe's PPO). Comparing a safe algorithm with it isolates what the
+    constraint costs in return. SB3's own ``PPO`` differs in its loop (per-minibatch advantage normalisation,
+    no cost critic, SB3's KL rule), which is why the tables use this class. ``UnconstrainedPPO.paper_profile`` is
+    SafePO-legacy's PPO loop, the one every ``paper_profile`` of the safe algorithms builds on.
+    ``cost_limit`` is only logged (``train/cost_violation``) and used by evaluations to judge the result.
 
-    It takes exactly the arguments of :class:`~sb3_safe.common.ppo_base.SafePPOBase`; ``cost_limit`` is only
-    logged (``train/cost_violation``) and used by evaluations to judge the result.
+    :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy)
+    :param env: The environment to learn from (if registered in gymnasium, can be str); it must put the
+        per-step cost in ``info[cost_info_key]``
+    :param learning_rate: actor learning rate, a float or a schedule of the progress remaining (1 to 0)
+    :param n_steps: steps per env per rollout
+    :param batch_size: minibatch size
+    :param n_epochs: passes over the rollout per update
+    :param gamma: discount factor
+    :param gae_lambda: GAE λ of the reward stream
+    :param clip_range: PPO clipping parameter (float or schedule)
+    :param clip_range_vf: clipping of the reward value function around the old values (None: off)
+    :param clip_range_cost_vf: the same for the cost value function (None: off)
+    :param normalize_advantage: standardise the reward advantages once over the whole rollout
+        (not per minibatch as SB3's PPO does, which would undo the ``1/(1+λ)`` scaling)
+    :param cost_adv_norm: normalisation of the cost advantages over the rollout:
+        ``"center"`` (subtract the mean; OmniSafe), ``"standardize"`` (SafePO-legacy) or ``"none"``
+    :param ent_coef: entropy coefficient
+    :param vf_coef: reward value loss coefficient
+    :param cost_vf_coef: cost value loss coefficient (None: ``vf_coef``)
+    :param critic_l2_coef: L2 penalty on every critic parameter, weights and biases (OmniSafe's ``critic_norm_coef``)
+    :param max_grad_norm: gradient-norm clip, applied per param group (actor, reward critic, cost critic);
+        None: no clipping (SafePO-legacy's default)
+    :param use_sde: use generalized State Dependent Exploration
+    :param sde_sample_freq: sample a new gSDE noise matrix every n steps (-1: once per rollout)
+    :param target_kl: KL limit for early stopping of the epochs (None: no limit)
+    :param kl_check: ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over action
+        dimensions; OmniSafe), ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
+        SafePO-legacy) or ``"sb3"`` (SB3's approximate KL per minibatch against 1.5·target_kl)
+    :param actor_epochs: separate schedule only: passes of the actor over the rollout (None: ``n_epochs``),
+        the exact KL checked after each
+    :param actor_batch_size: separate schedule only: the actor's batch size (None: the whole rollout, one
+        full-batch step per pass, as SafePO-legacy)
+    :param critic_epochs: separate schedule only: passes of the critics over the rollout (None: ``n_epochs``)
+    :param critic_batch_size: None (default): the joint loop, where each minibatch step of ``batch_size`` trains
+        actor and critics together (OmniSafe). A number: the separate schedule, the actor's passes first, then the
+        critics' passes in minibatches of this size (SafePO-legacy)
+    :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
+        schedule of the progress remaining, applied at the start of every rollout
+    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_gamma: discount of the cost stream (None: ``gamma``)
+    :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
+    :param cost_info_key: the ``info`` key holding the per-step cost
+    :param ep_cost_source: ``"window"`` (last ``stats_window_size`` episodes) or ``"last_rollout"``
+    :param critic_learning_rate: learning rate of both critics, a float or a schedule (None: constant at the actor's
+        initial learning rate; OmniSafe decays only the actor's rate)
+    :param rollout_buffer_class: a cost rollout buffer class (None: chosen from the observation space)
+    :param rollout_buffer_kwargs: keyword arguments for the rollout buffer
+    :param stats_window_size: window of episodes for the rollout logs and for ``J_c`` ("window")
+    :param tensorboard_log: the log location for tensorboard (None: no logging)
+    :param policy_kwargs: additional arguments for the policy (``net_arch`` may have a ``vc`` key)
+    :param verbose: verbosity level: 0 none, 1 info, 2 debug
+    :param seed: seed for the pseudo random generators
+    :param device: device (cpu, cuda, auto)
+    :param _init_setup_model: whether to build the network at the creation of the instance
     """
 
     #: SafePO-legacy's PPO loop: ``UnconstrainedPPO("MlpPolicy", env, **UnconstrainedPPO.paper_profile)``
     paper_profile: ClassVar[dict[str, Any]] = {**SAFEPO_LEGACY_PROFILE}
+
+    def __init__(
+        self,
+        policy: str | type[CostActorCriticPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = DEFAULT_LEARNING_RATE,
+        n_steps: int = 20_000,
+        batch_size: int = 64,
+        n_epochs: int = 40,
+        gamma: float = 0.99,
+        gae_lambda: float = 0.95,
+        clip_range: float | Schedule = 0.2,
+        clip_range_vf: float | Schedule | None = None,
+        clip_range_cost_vf: float | Schedule | None = None,
+        normalize_advantage: bool = True,
+        cost_adv_norm: AdvNorm = "center",
+        ent_coef: float = 0.0,
+        vf_coef: float = 1.0,
+        cost_vf_coef: float | None = None,
+        critic_l2_coef: float = 1e-3,
+        max_grad_norm: float | None = 40.0,
+        use_sde: bool = False,
+        sde_sample_freq: int = -1,
+        target_kl: float | None = 0.02,
+        kl_check: KLCheck = "per_epoch_exact",
+        actor_epochs: int | None = None,
+        actor_batch_size: int | None = None,
+        critic_epochs: int | None = None,
+        critic_batch_size: int | None = None,
+        std_schedule: float | Schedule | None = None,
+        cost_limit: float = 25.0,
+        cost_gamma: float | None = None,
+        cost_gae_lambda: float | None = None,
+        cost_info_key: str = "cost",
+        ep_cost_source: EpCostSource = "window",
+        critic_learning_rate: float | Schedule | None = None,
+        rollout_buffer_class: Any = None,
+        rollout_buffer_kwargs: dict[str, Any] | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ):
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            batch_size=batch_size,
+            n_epochs=n_epochs,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            clip_range=clip_range,
+            clip_range_vf=clip_range_vf,
+            clip_range_cost_vf=clip_range_cost_vf,
+            normalize_advantage=normalize_advantage,
+            cost_adv_norm=cost_adv_norm,
+            ent_coef=ent_coef,
+            vf_coef=vf_coef,
+            cost_vf_coef=cost_vf_coef,
+            critic_l2_coef=critic_l2_coef,
+            max_grad_norm=max_grad_norm,
+            use_sde=use_sde,
+            sde_sample_freq=sde_sample_freq,
+            target_kl=target_kl,
+            kl_check=kl_check,
+            actor_epochs=actor_epochs,
+            actor_batch_size=actor_batch_size,
+            critic_epochs=critic_epochs,
+            critic_batch_size=critic_batch_size,
+            std_schedule=std_schedule,
+            cost_limit=cost_limit,
+            cost_gamma=cost_gamma,
+            cost_gae_lambda=cost_gae_lambda,
+            cost_info_key=cost_info_key,
+            ep_cost_source=ep_cost_source,
+            critic_learning_rate=critic_learning_rate,
+            rollout_buffer_class=rollout_buffer_class,
+            rollout_buffer_kwargs=rollout_buffer_kwargs,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+        )
+        if _init_setup_model:
+            self._setup_model()

@@ -36,7 +36,7 @@ def _with(extra: Callable[[Any], dict[str, Any]]) -> Callable[..., dict[str, Any
 
 
 SAFE_SAMPLERS: dict[str, Callable[..., dict[str, Any]]] = {
-    "ppo_lag": _with(lambda t: {"lambda_lr": t.suggest_float("lambda_lr", 1e-3, 0.5, log=True)}),
+    "ppo_lag": _with(lambda t: {"multiplier_lr": t.suggest_float("multiplier_lr", 1e-3, 0.5, log=True)}),
     "cppo_pid": _with(
         lambda t: {
             "pid_kp": t.suggest_float("pid_kp", 1e-3, 1.0, log=True),
@@ -49,7 +49,7 @@ SAFE_SAMPLERS: dict[str, Callable[..., dict[str, Any]]] = {
     "unconstrained_ppo": sample_safe_ppo_params,
     "p2bpo": _with(
         lambda t: {
-            "penalty_lr": t.suggest_float("penalty_lr", 1e-2, 1.0, log=True),
+            "multiplier_lr": t.suggest_float("multiplier_lr", 1e-2, 1.0, log=True),
             "beta": t.suggest_float("beta", 1.0, 50.0, log=True),
         }
     ),

@@ -62,8 +62,8 @@ SafePointGoal1-v0: &appendix
   pid_kp: 0.01
   pid_ki: 0.01
   pid_kd: 0.01
-  lagrangian_multiplier_init: 0.001
-  pid_loss_form: 'separate'
+  multiplier_init: 0.001
+  loss_form: 'separate'
 
 SafeCarGoal1-v0:
   <<: *appendix

@@ -5,11 +5,11 @@
 # Sources:
 #  - toy ids: tuned here to learn in seconds on a laptop (tests, docs, `make run`);
 #  - navigation level-1 (Goal1/Button1), Circle and Run ids: the class's paper_profile, key for key (a test
-#    compares them): kappa 0.01, penalty_max 1, the 'separate' loss (P2BPO appendix Table 2) on SafePO-legacy's loop (80 full-batch actor
+#    compares them): kappa 0.01, cost_weight_max 1, the 'separate' loss (P2BPO appendix Table 2) on SafePO-legacy's loop (80 full-batch actor
 #    steps, critics 40 x 16 minibatches at lr 1e-4 (appendix Table 1), fixed std 0.499*progress + 0.01, J_c of
 #    the last rollout, standardised cost advantages, 30 000 steps per epoch, 500 epochs); every value and its
 #    source line: docs/algorithms/profiles.rst;
-#  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: OmniSafe (OmniSafe IPO.yaml (class defaults): kappa 0.01, penalty_max 1);
+#  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: OmniSafe (OmniSafe IPO.yaml (class defaults): kappa 0.01, cost_weight_max 1);
 #    shared values from algorithms.md §1.8 (OmniSafe column): 20 000 steps per epoch, 1e7 steps, obs normalised.
 # Marathon* ids give no cost: they are configured for the ppo/trpo baselines only.
 
@@ -60,8 +60,8 @@ SafePointGoal1-v0: &appendix
   std_schedule: 'lin_0.509_0.01'
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
   kappa: 0.01
-  penalty_max: 1.0
-  ipo_mode: 'separate'
+  cost_weight_max: 1.0
+  loss_form: 'separate'
 
 SafeCarGoal1-v0:
   <<: *appendix

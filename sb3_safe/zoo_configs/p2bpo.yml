@@ -59,8 +59,8 @@ SafePointGoal1-v0: &appendix
   kl_check: 'per_epoch_exact_dim_mean'
   std_schedule: 'lin_0.509_0.01'
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
-  penalty_init: 0.001
-  penalty_lr: 0.2
+  multiplier_init: 0.001
+  multiplier_lr: 0.2
   beta: 10.0
 
 SafeCarGoal1-v0:

@@ -61,8 +61,8 @@ SafePointGoal1-v0: &appendix
   std_schedule: 'lin_0.509_0.01'
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
   kappa: 20.0
-  p3o_cost_clip: 'none'
-  p3o_violation_scale: 1.0
+  cost_ratio_clip: 'none'
+  violation_scale: 1.0
 
 SafeCarGoal1-v0:
   <<: *appendix

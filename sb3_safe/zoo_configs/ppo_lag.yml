@@ -24,7 +24,7 @@ SafeToySpeed-v0: &toy
   learning_rate: 0.003
   target_kl: null
   cost_limit: 25.0
-  lambda_lr: 0.1
+  multiplier_lr: 0.1
   policy_kwargs: "dict(net_arch=[32])"
 
 SafeToySpeedDict-v0:
@@ -60,9 +60,9 @@ SafePointGoal1-v0: &appendix
   kl_check: 'per_epoch_exact_dim_mean'
   std_schedule: 'lin_0.509_0.01'
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
-  lagrangian_multiplier_init: 0.001
-  lambda_lr: 0.2
-  lag_loss_form: 'separate'
+  multiplier_init: 0.001
+  multiplier_lr: 0.2
+  loss_form: 'separate'
 
 SafeCarGoal1-v0:
   <<: *appendix

@@ -49,7 +49,7 @@ def test_toplevel_zoo_configs_is_the_packaged_folder():
 def test_p2bpo_appendix_values():
     entry, _ = load_hyperparams("p2bpo", "SafePointGoal1-v0")
     assert entry["n_envs"] * entry["n_steps"] == 30_000 and entry["n_timesteps"] == 1.5e7
-    chi = (entry["penalty_init"], entry["penalty_lr"], entry["beta"], entry["critic_learning_rate"])
+    chi = (entry["multiplier_init"], entry["multiplier_lr"], entry["beta"], entry["critic_learning_rate"])
     assert chi == (0.001, 0.2, 10.0, 1e-4)
     assert load_hyperparams("p2bpo", "SafeAntRun-v0")[0]["gae_lambda"] == 0.97
 
@@ -64,7 +64,7 @@ BASE = {"n_timesteps": 1000, "policy": "MlpPolicy"}
         ({"n_steps": "250x"}, r"key 'n_steps' must be int, got '250x'"),
         ({"n_steps": 250.0}, r"key 'n_steps' must be int"),
         ({"cost_limit": "25"}, r"key 'cost_limit' must be float"),
-        ({"lag_loss_form": "mixd"}, r"key 'lag_loss_form' must be Literal\['mixed', 'separate'\]"),
+        ({"loss_form": "mixd"}, r"key 'loss_form' must be Literal\['mixed', 'separate'\]"),
         ({"learning_rate": "linear_3e-4"}, r"learning_rate 'linear_3e-4' is not understood.*lin_3e-4"),
         ({"seed": 3}, r"key 'seed' is set from the command line"),
         ({"n_envs": 0}, r"n_envs must be a positive integer"),

@@ -193,6 +193,6 @@ def test_optimize_scores_with_cost(zoo):
     assert code == 0, output[-4000:]
     (report,) = (folder / "opt_logs" / "ppo_lag").glob("report_*.csv")
     trials = pd.read_csv(report)
-    assert len(trials) == 2 and {"user_attrs_mean_reward", "user_attrs_mean_cost", "params_lambda_lr"} <= set(trials)
+    assert len(trials) == 2 and {"user_attrs_mean_reward", "user_attrs_mean_cost", "params_multiplier_lr"} <= set(trials)
     expected = trials["user_attrs_mean_reward"] - np.maximum(0.0, trials["user_attrs_mean_cost"] - 25.0)
     assert trials["value"].to_numpy() == pytest.approx(expected.to_numpy())

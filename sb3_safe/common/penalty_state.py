@@ -1,9 +1,11 @@
-"""Dual and penalty state of the safe algorithms, as ``nn.Module`` so it is saved with the model.
+"""The penalty state of the safe algorithms, as ``nn.Module`` so it is saved with the model.
 
-SB3's ``load()`` rebuilds objects in ``_setup_model()`` and then restores only state dicts, so every
-quantity that changes during training (λ, the PID terms, the last valid ``J_c``) lives here as a
-parameter or registered buffer, and a multiplier trained by gradient ascent keeps its optimizer here
-too (``self.optimizer``, saved as ``dual.optimizer``).
+An algorithm's *penalty state* is everything its penalty rule changes during training: a Lagrange multiplier
+λ (PPOLag) or χ (P2BPO) with its optimizer, the PID controller's terms (CPPOPID), and for every algorithm the
+last valid episode-cost estimate ``J_c``. SB3's ``load()`` rebuilds objects in ``_setup_model()`` and then
+restores only state dicts, so these live here as parameters or registered buffers (saved as
+``penalty_state.pth``; a multiplier's optimizer as ``penalty_state.optimizer.pth``). See
+``docs/algorithms/common.rst``, "The penalty state".
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ class PenaltyState(nn.Module):
     """Base class: remembers the last valid episode-cost estimate ``J_c``.
 
     Penalty methods (IPO, P3O, P2BPO) use the last valid ``J_c`` when an iteration has none
-    (algorithms.md §1.4); it is a buffer so it survives save/load.
+    (``docs/algorithms/common.rst``, "The episode-cost estimate J_c"); it is a buffer so it survives save/load.
     """
 
     #: a torch optimizer when the state is trained by gradient steps, else None
@@ -84,11 +86,11 @@ class LagrangeMultiplier(PenaltyState):
 
 
 class PIDLagrangeMultiplier(PenaltyState):
-    """PID Lagrangian multiplier (Stooke et al. 2020), in OmniSafe's formulation (algorithms.md §3).
+    """PID Lagrangian multiplier (Stooke et al. 2020), in OmniSafe's formulation (``docs/algorithms/cppo_pid.rst``).
 
     Per update with ``e = J_c − d``: ``I ← max(0, I + k_i·e)``; ``P = EMA_{α_p}(e)``;
     ``C = EMA_{α_d}(J_c)``; ``D = max(0, C − C_{delay updates ago})`` (the history is seeded with 0,
-    as the reference is); ``λ = max(0, k_p·P + I + k_d·D)``, capped at ``penalty_max`` unless a norm
+    as the reference is); ``λ = max(0, k_p·P + I + k_d·D)``, capped at ``multiplier_max`` unless a norm
     mode is on; with ``diff_norm`` both ``I`` and ``λ`` are clamped to [0, 1].
     The history of ``C`` is a fixed-size tensor ring buffer so it is saved with the model.
     """
@@ -102,7 +104,7 @@ class PIDLagrangeMultiplier(PenaltyState):
         delta_p_ema_alpha: float = 0.95,
         delta_d_ema_alpha: float = 0.95,
         init: float = 0.001,
-        penalty_max: float = 100.0,
+        multiplier_max: float = 100.0,
         sum_norm: bool = True,
         diff_norm: bool = False,
     ):
@@ -114,7 +116,7 @@ class PIDLagrangeMultiplier(PenaltyState):
         self.kp, self.ki, self.kd = kp, ki, kd
         self.d_delay = d_delay
         self.alpha_p, self.alpha_d = delta_p_ema_alpha, delta_d_ema_alpha
-        self.penalty_max = penalty_max
+        self.multiplier_max = multiplier_max
         self.sum_norm, self.diff_norm = sum_norm, diff_norm
         self.register_buffer("integral", th.tensor(float(init), dtype=th.float64))
         self.register_buffer("p_ema", th.tensor(0.0, dtype=th.float64))
@@ -140,7 +142,7 @@ class PIDLagrangeMultiplier(PenaltyState):
         if self.diff_norm:
             multiplier = min(1.0, multiplier)
         if not (self.sum_norm or self.diff_norm):
-            multiplier = min(multiplier, self.penalty_max)
+            multiplier = min(multiplier, self.multiplier_max)
         # append c_ema to the bounded history (drop the oldest when full)
         n = int(self.history_len)
         if n < self.d_delay:

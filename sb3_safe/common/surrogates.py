@@ -1,0 +1,66 @@
+"""The surrogate objectives and the KL of the PPO-style updates (``docs/algorithms/common.rst``, "Surrogates").
+
+``S_R`` (PPO's clipped reward surrogate), the cost surrogate ``S_C`` in its unclipped and pessimistic forms, the
+factor of ``J_c − d`` in a penalty's violation, and the exact KL between the old and the new policy.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import torch as th
+
+#: ratio = exp(log_ratio) with log_ratio clamped here: an unclipped cost surrogate ρ·A_c stays finite
+MAX_LOG_RATIO = 20.0
+
+
+def clipped_surrogate(ratio: th.Tensor, advantages: th.Tensor, clip_range: float) -> th.Tensor:
+    """PPO's clipped surrogate ``mean(min(ρ·A, clip(ρ, 1±ε)·A))`` (to maximise)."""
+    return th.min(advantages * ratio, advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range)).mean()
+
+
+def pessimistic_cost_surrogate(ratio: th.Tensor, cost_advantages: th.Tensor, clip_range: float) -> th.Tensor:
+    """``mean(max(ρ·A_c, clip(ρ)·A_c))``: the cost surrogate of SafePO-legacy and the P3O paper."""
+    return th.max(cost_advantages * ratio, cost_advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range)).mean()
+
+
+def cost_surrogate(ratio: th.Tensor, cost_advantages: th.Tensor, clip_range: float, mode: str = "none") -> th.Tensor:
+    """The cost surrogate ``S_C``: ``mean(ρ·A_c)`` (``mode="none"``, OmniSafe's P3O) or the pessimistic
+    ``mean(max(ρ·A_c, clip(ρ)·A_c))`` (``mode="pessimistic"``, the P3O paper, SafePO-legacy)."""
+    if mode == "none":
+        return (ratio * cost_advantages).mean()
+    if mode == "pessimistic":
+        return pessimistic_cost_surrogate(ratio, cost_advantages, clip_range)
+    raise ValueError(f"Unknown cost-ratio clipping {mode!r}: use 'none' or 'pessimistic'.")
+
+
+def resolve_violation_scale(scale: float | str, gamma: float) -> float:
+    """The factor ``s`` of ``J_c − d`` in a penalty's violation ``S_C + s·(J_c − d)`` (P3O, P2BPO): a number, or
+    ``"1-gamma"`` for ``1 − γ`` (which puts the episode-cost gap on the scale of a per-step advantage)."""
+    if scale == "1-gamma":
+        return 1.0 - gamma
+    if isinstance(scale, (int, float)) and not isinstance(scale, bool):
+        return float(scale)
+    raise ValueError(f"violation_scale must be a number or '1-gamma', got {scale!r}.")
+
+
+def exact_kl(old: Any, new: Any, dims: Literal["sum", "mean"] = "sum") -> th.Tensor:
+    """Mean over states of ``KL(π_old(·|s) ‖ π_new(·|s))``.
+
+    ``old`` and ``new`` are SB3 ``Distribution`` objects or the torch distributions they hold
+    (``Distribution.distribution``). Keep the *torch* distribution of the old policy: a policy's SB3
+    ``Distribution`` object is reused by every ``get_distribution`` call, so an old one held across a later call
+    would silently hold the new policy's distribution (and the KL would be 0).
+
+    :param dims: how a factorised distribution's per-dimension KLs combine: ``"sum"`` (the KL of the joint
+        distribution; OmniSafe) or ``"mean"`` (averaged over action dimensions, as SafePO-legacy's
+        ``kl_divergence(...).mean()``)
+    """
+    old_dist, new_dist = getattr(old, "distribution", old), getattr(new, "distribution", new)
+    if isinstance(old_dist, list):  # MultiCategorical
+        kl = sum(th.distributions.kl_divergence(o, n) for o, n in zip(old_dist, new_dist, strict=True))  # type: ignore[arg-type]
+    else:
+        kl = th.distributions.kl_divergence(old_dist, new_dist)
+        if kl.dim() > 1:  # per-dimension (Gaussian, Bernoulli)
+            kl = kl.sum(dim=-1) if dims == "sum" else kl.mean(dim=-1)
+    return kl.mean()  # type: ignore[union-attr]
