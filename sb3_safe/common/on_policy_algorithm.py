@@ -57,6 +57,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
     :param std_schedule: None (the Gaussian policy's std is learned, SB3's default) or a fixed std that is not
         trained: a number or a schedule of the progress remaining (1 to 0), applied at the start of every rollout
         (SafePO-legacy's annealed exploration noise ``0.499·progress_remaining + 0.01``)
+
     The other parameters are ``OnPolicyAlgorithm``'s.
     """
 
