@@ -108,17 +108,54 @@ def test_same_seed_same_run(algo):
 
 
 def test_load_corrupt_checkpoint(tmp_path):
+    """A file that is not a zip, a zip that is not a saved model, a truncated zip: messages that say so."""
     path = tmp_path / "broken.zip"
     path.write_bytes(b"not a zip file")
-    with pytest.raises(ValueError, match="zip-file"):
+    with pytest.raises(ValueError, match="not a readable zip"):
         ALGOS[0].load(path)
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w") as archive:
-        archive.writestr("data", "{}")
+        archive.writestr("other.txt", "{}")
     path.write_bytes(buffer.getvalue())
-    with pytest.raises(ValueError, match="corrupt, incomplete, or not an sb3-safe PPOLag checkpoint"):
+    with pytest.raises(ValueError, match="not a complete saved model"):
         ALGOS[0].load(path)
-    # a P2BPO checkpoint loaded as PPOLag: the penalty state does not match
-    ALGOS[4]("MlpPolicy", _env(), n_steps=8, batch_size=8).save(tmp_path / "p2bpo.zip")
-    with pytest.raises(ValueError, match="Load it with the class that saved it"):
-        ALGOS[1].load(tmp_path / "p2bpo.zip")
+    # issue 12.2: a truncated zip gave SB3's bare "AssertionError: No data found"
+    ALGOS[0]("MlpPolicy", _env(), n_steps=8, batch_size=8).save(tmp_path / "ok.zip")
+    whole = (tmp_path / "ok.zip").read_bytes()
+    (tmp_path / "cut.zip").write_bytes(whole[: len(whole) // 2])
+    with pytest.raises(ValueError, match="truncated"):
+        ALGOS[0].load(tmp_path / "cut.zip")
+    with pytest.raises(FileNotFoundError, match="no checkpoint"):
+        ALGOS[0].load(tmp_path / "missing.zip")
+
+
+def test_load_with_the_wrong_class_is_refused(tmp_path):
+    """Issue 12.2: PPOLag.load of a P2BPO zip gave a PPOLag holding P2BPO's χ (and P2BPO.load of a PPOLag zip
+    loaded too); SB3's PPO.load of a PPOLag zip failed with "Key dual is an invalid object name"."""
+    from stable_baselines3 import PPO
+
+    from sb3_safe import P2BPO, PPOLag
+
+    P2BPO("MlpPolicy", _env(), n_steps=8, batch_size=8).save(tmp_path / "p2bpo.zip")
+    PPOLag("MlpPolicy", _env(), n_steps=8, batch_size=8).save(tmp_path / "ppolag.zip")
+    PPO("MlpPolicy", _env(), n_steps=8, batch_size=8).save(tmp_path / "ppo.zip")
+    with pytest.raises(ValueError, match=r"checkpoint of P2BPO, not of PPOLag.*sb3_safe\.P2BPO\.load"):
+        PPOLag.load(tmp_path / "p2bpo.zip")
+    with pytest.raises(ValueError, match=r"checkpoint of PPOLag, not of P2BPO"):
+        P2BPO.load(tmp_path / "ppolag.zip")
+    with pytest.raises(ValueError, match=r"saved by sb3-safe's PPOLag: load it with sb3_safe\.PPOLag\.load"):
+        PPO.load(tmp_path / "ppolag.zip")
+    with pytest.raises(ValueError, match=r"not a checkpoint of an sb3-safe algorithm.*stable_baselines3\.PPO\.load"):
+        PPOLag.load(tmp_path / "ppo.zip")
+    # the right class still loads, also with a policy_kwargs check
+    assert PPOLag.load(tmp_path / "ppolag.zip").penalty_state.value == pytest.approx(0.001)
+
+
+def test_load_with_an_env_of_other_spaces(tmp_path):
+    """Issue 12.2: an env whose spaces differ was reported as "the file is corrupt"."""
+    from sb3_safe import PPOLag
+
+    PPOLag("MlpPolicy", _env(), n_steps=8, batch_size=8).save(tmp_path / "m.zip")
+    other = make_vec_env("SafeToySpeedDiscrete-v0", n_envs=1)
+    with pytest.raises(ValueError, match=r"env's action space .* differs from the one the checkpoint"):
+        PPOLag.load(tmp_path / "m.zip", env=other)

@@ -26,6 +26,7 @@ from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor, safe_me
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_safe.common.buffers import CostDictRolloutBuffer, CostRolloutBuffer
+from sb3_safe.common.checkpoint import CHECKPOINT_KEY, check_loadable, check_spaces, read_checkpoint_data
 from sb3_safe.common.penalty_state import PenaltyState
 from sb3_safe.common.costs import MissingCostError, NonFiniteCostError, extract_costs
 from sb3_safe.common.policies import (
@@ -38,6 +39,23 @@ from sb3_safe.common.policies import (
 SelfSafeOnPolicyAlgorithm = TypeVar("SelfSafeOnPolicyAlgorithm", bound="SafeOnPolicyAlgorithm")
 
 EpCostSource = Literal["window", "last_rollout"]
+
+
+def check_cost_limit(cost_limit: Any) -> float:
+    """``cost_limit`` as a float, or a ValueError that names it and says what is allowed."""
+    if isinstance(cost_limit, bool) or not isinstance(cost_limit, (int, float, np.integer, np.floating)):
+        raise ValueError(
+            f"cost_limit must be a number, the limit on the expected undiscounted episode cost (e.g. 25.0), got "
+            f"{cost_limit!r} ({type(cost_limit).__name__})."
+        )
+    if not np.isfinite(cost_limit):
+        raise ValueError(f"cost_limit must be a finite number, got {cost_limit!r}.")
+    if cost_limit < 0:
+        raise ValueError(
+            f"cost_limit must be >= 0, got {cost_limit!r}: costs are >= 0, so a negative limit can never be met "
+            "(0 allows no cost at all)."
+        )
+    return float(cost_limit)
 
 
 class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
@@ -129,9 +147,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         )
         if ep_cost_source not in ("window", "last_rollout"):
             raise ValueError(f"ep_cost_source must be 'window' or 'last_rollout', got {ep_cost_source!r}.")
-        if not np.isfinite(cost_limit):
-            raise ValueError(f"cost_limit must be a finite number, got {cost_limit!r}.")
-        self.cost_limit = float(cost_limit)
+        self.cost_limit = check_cost_limit(cost_limit)
         self.cost_gamma = cost_gamma
         self.cost_gae_lambda = cost_gae_lambda
         self.cost_info_key = cost_info_key
@@ -147,6 +163,8 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
     # Model set-up, save and load
     # ------------------------------------------------------------------------------------------
     def _setup_model(self) -> None:
+        # the class name a saved zip records; this class checked it in ``load`` (the policy must not see it)
+        self.policy_kwargs = {k: v for k, v in self.policy_kwargs.items() if k != CHECKPOINT_KEY}
         if self.rollout_buffer_class is None:
             self.rollout_buffer_class = (
                 CostDictRolloutBuffer if isinstance(self.observation_space, spaces.Dict) else CostRolloutBuffer
@@ -192,18 +210,33 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "penalty_state", "_ep_cost_running", "_rollout_ep_costs"]
 
+    def save(self, path: Any, exclude: Any = None, include: Any = None) -> None:
+        """SB3's ``save``; the zip also records this class's name (``policy_kwargs[CHECKPOINT_KEY]``), so that
+        ``load`` with another class fails with a clear message (``sb3_safe.common.checkpoint``)."""
+        policy_kwargs = self.policy_kwargs
+        self.policy_kwargs = {**policy_kwargs, CHECKPOINT_KEY: type(self).__name__}
+        try:
+            super().save(path, exclude, include)
+        finally:
+            self.policy_kwargs = policy_kwargs
+
     @classmethod
     def load(cls, path: Any, env: Any = None, device: th.device | str = "auto", *args: Any, **kwargs: Any):  # type: ignore[override]
-        """SB3's ``load``, with a clear error when the file is not a complete checkpoint of this algorithm."""
+        """SB3's ``load``, refusing with a clear message a file that is truncated or not a saved model, a
+        checkpoint of another class (PPOLag's loaded as P2BPO, SB3 PPO's loaded as PPOLag), and an env whose
+        spaces differ from the training env's."""
+        data = read_checkpoint_data(path, cls.__name__)
+        check_loadable(data, cls, path)
+        if env is not None:
+            check_spaces(data, env, cls, path)
+        if "policy_kwargs" in kwargs:  # SB3 compares them with the stored ones, which carry the class name
+            kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], CHECKPOINT_KEY: data["policy_kwargs"][CHECKPOINT_KEY]}
         try:
             return super().load(path, env, device, *args, **kwargs)
-        except (KeyError, ValueError, RuntimeError, EOFError, zipfile.BadZipFile) as error:
-            if isinstance(error, ValueError) and "observation" in str(error).lower():
-                raise  # an env/space mismatch: SB3's own message says what to do
+        except (KeyError, RuntimeError, EOFError, zipfile.BadZipFile) as error:
             raise ValueError(
-                f"Could not load {cls.__name__} from {path!s}: the file is corrupt, incomplete, or not an sb3-safe "
-                f"{cls.__name__} checkpoint ({type(error).__name__}: {error}). Load it with the class that saved it "
-                "(a checkpoint of P2BPO cannot be loaded as PPOLag), or pick another checkpoint."
+                f"Could not load {cls.__name__} from {path!s}: a part of the file is damaged or from another version "
+                f"({type(error).__name__}: {error}). Pick another checkpoint."
             ) from error
 
     def _setup_learn(

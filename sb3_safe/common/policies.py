@@ -22,6 +22,8 @@ from stable_baselines3.common.torch_layers import (
 from stable_baselines3.common.type_aliases import PyTorchObs
 from torch import nn
 
+from sb3_safe.common.checkpoint import CHECKPOINT_KEY, foreign_load_message
+
 #: The keys a ``net_arch`` dict may have: actor (``pi``), reward critic (``vf``), cost critic (``vc``).
 NET_ARCH_KEYS = frozenset({"pi", "vf", "vc"})
 
@@ -68,6 +70,8 @@ class CostActorCriticPolicy(ActorCriticPolicy):
     """
 
     def __init__(self, observation_space: spaces.Space, action_space: spaces.Space, *args: Any, **kwargs: Any) -> None:
+        if CHECKPOINT_KEY in kwargs:  # a saved sb3-safe model loaded by another class (SB3's PPO.load, ...)
+            raise ValueError(foreign_load_message(kwargs[CHECKPOINT_KEY]))
         # Validate before ActorCriticPolicy stores it; ``net_arch`` may be positional (3rd after lr_schedule).
         net_arch = kwargs.get("net_arch", args[1] if len(args) > 1 else None)
         validate_net_arch(net_arch)

@@ -1,11 +1,7 @@
 """``SafePPOBase``: the PPO-style update shared by PPO-Lag, CPPO-PID, IPO, P3O, P2BPO and UnconstrainedPPO.
 
-One iteration (``docs/algorithms/common.rst``, "One iteration"): normalise both advantage streams over the
-whole rollout, take this iteration's ``J_c``, update the penalty state once (``_update_penalty_state``), then
-run the actor and critic updates, jointly per minibatch (OmniSafe's loop) or separately (SafePO-legacy's).
-The actor loss is the algorithm's own (``_actor_loss``); the critic losses are shared: MSE of the reward
-critic, MSE of the cost critic, and an optional L2 penalty on the critics' parameters. The algorithms differ
-only in ``_setup_penalty_state``, ``_update_penalty_state`` (optional), ``_cost_weight`` and ``_actor_loss``.
+One iteration is described in ``docs/algorithms/common.rst``, "One iteration". The algorithms differ only in
+``_setup_penalty_state``, ``_update_penalty_state`` (optional), ``_cost_weight`` and ``_actor_loss``.
 """
 
 from __future__ import annotations
@@ -23,7 +19,12 @@ from sb3_safe.common.on_policy_algorithm import EpCostSource, SafeOnPolicyAlgori
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.profiles import DEFAULT_LEARNING_RATE
 from sb3_safe.common.surrogates import MAX_LOG_RATIO, clipped_surrogate, exact_kl
-from sb3_safe.common.update import UpdateRecord, clip_grad_norm_per_group, validate_update_schedule
+from sb3_safe.common.update import (
+    UpdateRecord,
+    clip_grad_norm_per_group,
+    validate_update_schedule,
+    warn_about_batch_sizes,
+)
 
 KLCheck = Literal["per_epoch_exact", "per_epoch_exact_dim_mean", "sb3"]
 
@@ -194,6 +195,11 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         self.critic_epochs = critic_epochs
         self.critic_batch_size = critic_batch_size
         validate_update_schedule(actor_epochs, actor_batch_size, critic_epochs, critic_batch_size)
+        if self.env is not None:
+            sizes = {"batch_size": batch_size} if critic_batch_size is None else {"critic_batch_size": critic_batch_size}
+            if critic_batch_size is not None and actor_batch_size is not None:
+                sizes["actor_batch_size"] = actor_batch_size
+            warn_about_batch_sizes(sizes, self.n_steps, self.env.num_envs)
         if _init_setup_model:
             self._setup_model()
 

@@ -3,6 +3,7 @@ did, per-group gradient clipping, and the check of the update-schedule settings.
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -72,3 +73,27 @@ def validate_update_schedule(
     for name, value in values.items():
         if value is not None and (not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1):
             raise ValueError(f"{name} must be a positive integer or None, got {value!r}.")
+
+
+def warn_about_batch_sizes(sizes: dict[str, int], n_steps: int, n_envs: int) -> None:
+    """Warn (as SB3's PPO does) when a batch size is larger than the rollout or leaves a truncated last batch.
+
+    :param sizes: the batch sizes in use, by parameter name
+    :param n_steps: steps per env per rollout
+    :param n_envs: number of envs
+    """
+    rollout = n_steps * n_envs
+    for name, size in sizes.items():
+        if size > rollout:
+            warnings.warn(
+                f"{name}={size} is larger than the rollout (n_steps * n_envs = {n_steps} * {n_envs} = {rollout}): "
+                f"every pass is one batch of the whole rollout. Use {name} <= {rollout}, or a longer rollout.",
+                stacklevel=4,
+            )
+        elif rollout % size:
+            warnings.warn(
+                f"{name}={size} does not divide the rollout (n_steps * n_envs = {rollout}): after every "
+                f"{rollout // size} full batches there is a truncated batch of {rollout % size} samples. "
+                f"Choose a {name} that divides {rollout}.",
+                stacklevel=4,
+            )

@@ -217,10 +217,9 @@ class IPO(SafePPOBase):
 
     def _setup_model(self) -> None:
         super()._setup_model()
-        if self.cost_limit <= 0:
+        if self.cost_limit == 0:
             warnings.warn(
-                f"IPO with cost_limit={self.cost_limit} <= 0: every cost is infeasible, so the weight stays at "
-                "cost_weight_max.",
+                "IPO with cost_limit=0: every cost is infeasible, so the weight stays at cost_weight_max.",
                 stacklevel=2,
             )
 
