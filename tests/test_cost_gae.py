@@ -56,7 +56,7 @@ def test_cost_gae_hand_computed_with_truncation_and_termination():
     np.testing.assert_allclose(buf.raw_costs[:, 0], [1, 2, 0, 3, 1], rtol=1e-6)
     np.testing.assert_allclose(buf.cost_advantages[:, 0], [2.03, 1.5, 2.074, 2.95, 0.95], rtol=1e-5)
     np.testing.assert_allclose(buf.cost_returns[:, 0], np.array([2.03, 1.5, 2.074, 2.95, 0.95]) + 0.5, rtol=1e-5)
-    # Episode costs are the raw sums: the bootstrap never leaks into them (pitfall P6)
+    # Episode costs are the raw sums: the timeout bootstrap never leaks into them
     assert list(model.ep_cost_buffer) == [3.0, 3.0]
 
 

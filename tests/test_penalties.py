@@ -1,4 +1,5 @@
-"""Each penalty / multiplier rule and each actor loss on algorithms.md's worked numbers, with autograd checks."""
+"""Each penalty / multiplier rule and each actor loss on the worked numbers of the algorithm pages (docs/algorithms/),
+with autograd checks."""
 
 import math
 

@@ -1,4 +1,4 @@
-# rl-zoo3 hyperparameters of P2BPO (Permeable Penalty Barrier PO; a reconstruction, see algorithms.md §6) for every sb3-safe task id.
+# rl-zoo3 hyperparameters of P2BPO (Permeable Penalty Barrier PO; a reconstruction, see docs/algorithms/p2bpo.rst) for every sb3-safe task id.
 # Used by `sb3-safe train --algo p2bpo --env <id>` (no -conf needed), `sb3-safe sweep` and `sb3-safe run`.
 # Keys: the zoo's own (n_timesteps, policy, n_envs, normalize, env_wrapper, callback, policy_kwargs, env_kwargs)
 # and constructor arguments of the algorithm (validated: a typo fails naming the key).
@@ -10,7 +10,7 @@
 #    the last rollout, standardised cost advantages, 30 000 steps per epoch, 500 epochs); every value and its
 #    source line: docs/algorithms/profiles.rst;
 #  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: OmniSafe (no OmniSafe P2BPO exists: the class defaults (the P2BPO profile) with OmniSafe's shared loop);
-#    shared values from algorithms.md §1.8 (OmniSafe column): 20 000 steps per epoch, 1e7 steps, obs normalised.
+#    OmniSafe's shared values (docs/algorithms/profiles.rst, "OmniSafe's defaults (the classes' defaults)"): 20 000 steps per epoch, 1e7 steps, obs normalised.
 # Marathon* ids give no cost: they are configured for the ppo/trpo baselines only.
 
 # --- toy tasks (sb3_safe/tasks/toy.py): 100-step episodes, cost 1 per step above speed 0.5

@@ -10,7 +10,7 @@
 #    the last rollout, standardised cost advantages, 30 000 steps per epoch, 500 epochs); every value and its
 #    source line: docs/algorithms/profiles.rst;
 #  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: OmniSafe (OmniSafe PPOLag.yaml (class defaults): lambda lr 0.035, init 0.001, Adam);
-#    shared values from algorithms.md §1.8 (OmniSafe column): 20 000 steps per epoch, 1e7 steps, obs normalised.
+#    OmniSafe's shared values (docs/algorithms/profiles.rst, "OmniSafe's defaults (the classes' defaults)"): 20 000 steps per epoch, 1e7 steps, obs normalised.
 # Marathon* ids give no cost: they are configured for the ppo/trpo baselines only.
 
 # --- toy tasks (sb3_safe/tasks/toy.py): 100-step episodes, cost 1 per step above speed 0.5
