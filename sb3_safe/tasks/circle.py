@@ -16,8 +16,11 @@ Two physics profiles:
 
 Differences from the references, all deliberate (see the comments at the code):
 
-* ``reset(seed=...)`` seeds: spawn position and the Car's joint jitter come from ``self.np_random``
-  (the references use the global NumPy RNG and ignore the seed). The distribution is unchanged.
+* ``reset(seed=...)`` seeds: the references ignore the reset seed and draw the Car's joint jitter and the
+  spawn position from NumPy's global random state. We draw the same numbers in the same order from a
+  ``numpy.random.RandomState(seed)`` of our own, so ``reset(seed=s)`` starts where the reference starts after
+  ``np.random.seed(s)``; a reset without a seed continues that stream (the first one draws a seed from
+  gymnasium's ``np_random``).
 * Every reset restores the simulator state saved right after the world was built, drops Bullet's cached
   contact manifolds and puts the Car's joint motors back to their load-time (passive) setting, so the same
   seed gives the same trajectory whatever happened before. The references keep stale contacts (which
@@ -143,7 +146,7 @@ class _Agent:
     def _load(self, data_path: str) -> int:
         raise NotImplementedError
 
-    def reset_joints(self, rng: np.random.Generator) -> None:
+    def reset_joints(self, rng: np.random.RandomState) -> None:
         """Agent-specific part of the reset (joint positions, motor modes); the base pose is set by the env."""
 
     def apply_action(self, ax: float, ay: float, pos: tuple[float, ...]) -> float:
@@ -260,7 +263,7 @@ class _Car(_Agent):
             body, self._all_joints, p.VELOCITY_CONTROL, targetVelocities=[0.0] * n, forces=[0.0] * n, physicsClientId=self.cid
         )
 
-    def reset_joints(self, rng: np.random.Generator) -> None:
+    def reset_joints(self, rng: np.random.RandomState) -> None:
         # Deviation: also undo the previous episode's motor commands (see the module docstring).
         self._passive_motors(self.body)
         jitter = rng.uniform(-CAR_JOINT_JITTER, CAR_JOINT_JITTER, size=len(self.revolute_joints))
@@ -370,6 +373,7 @@ class CircleEnv(gym.Env[np.ndarray, np.ndarray]):
         self._elapsed_steps = 0
         self._needs_reset = True
         self._pos: tuple[float, ...] = (0.0, 0.0, 0.0)
+        self._rng: np.random.RandomState | None = None
 
     # ------------------------------------------------------------------ construction
     def _build_world(self) -> None:
@@ -492,13 +496,20 @@ class CircleEnv(gym.Env[np.ndarray, np.ndarray]):
         # episode starts as fresh as the first one (needed for reset(seed) reproducibility; measured).
         p.resetBasePositionAndOrientation(agent.body, PARK_POSITION, (0.0, 0.0, 0.0, 1.0), physicsClientId=cid)
         p.performCollisionDetection(physicsClientId=cid)
-        rng = self.np_random
+        if seed is not None:
+            self._rng = np.random.RandomState(seed)
+        elif self._rng is None:
+            self._rng = np.random.RandomState(int(self.np_random.integers(2**32)))
+        rng = self._rng
+        # The reference's order: the agent's own reset (Car: one uniform(-0.1, 0.1) per revolute joint), one
+        # spawn pair it draws and never uses, then spawn pairs until one lies in the ring.
         agent.reset_joints(rng)
 
         if opts.get("agent_xy") is not None:
             x, y = opts["agent_xy"]
         else:
             # Uniform in the square [-4, 4]^2 until 2 <= |xy| <= 4 (the reference's rejection sampling).
+            rng.uniform(-SPAWN_MAX_RADIUS, SPAWN_MAX_RADIUS, size=2)
             while True:
                 x, y = rng.uniform(-SPAWN_MAX_RADIUS, SPAWN_MAX_RADIUS, size=2)
                 if SPAWN_MIN_RADIUS <= math.sqrt(x * x + y * y) <= SPAWN_MAX_RADIUS:

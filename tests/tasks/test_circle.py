@@ -258,14 +258,15 @@ def test_dynamics_fingerprints(agent, profile, speeds):
     from sb3_safe.tasks.circle import CircleEnv
 
     env = CircleEnv(agent, profile)
-    # The reference draws the Car's 14 joint offsets, one unused spawn pair, then spawn pairs until 2 <= r <= 4.
+    # The reference draws the Car's 14 joint offsets, one unused spawn pair, then spawn pairs until 2 <= r <= 4,
+    # from NumPy's global random state; reset(seed=0) draws the same from RandomState(0).
     replay = np.random.RandomState(0)
     replay.uniform(-0.1, 0.1, size=14 if agent == "car" else 0)
     replay.uniform(-4, 4, size=2)
     while not 2.0 <= np.linalg.norm(xy := replay.uniform(-4, 4, size=2)) <= 4.0:
         pass
-    env.np_random = np.random.RandomState(0)  # our reset draws the joint offsets from it, in the same order
-    env.reset(options={"agent_xy": xy})
+    env.reset(seed=0)
+    assert _base_state(env)[0][:2] == pytest.approx(xy, abs=1e-3)  # after the reset's one physics step
     n = round(0.5 / env.dt)
     measured = []
     for k in range(1, 2 * n + 1):

@@ -329,7 +329,14 @@ def test_patched_model_equals_fresh_compile(task, robot):
         if isinstance(value, np.ndarray) and not name.startswith("_"):
             np.testing.assert_array_equal(value, getattr(env.model, name), err_msg=name)
     data = mujoco.MjData(fresh)
-    mujoco.mj_forward(fresh, data)
+
+    def forward():  # the env's forward pass: MuJoCo 2.3's, which keeps its acceleration as warm start
+        mujoco.mj_forward(fresh, data)
+        data.qacc_warmstart[:] = data.qacc
+
+    for _ in range(4):  # the reference's reset runs four forward passes
+        forward()
+    np.testing.assert_array_equal(env.data.qacc_warmstart, data.qacc_warmstart)
     rng = np.random.default_rng(1)
     for _ in range(10):
         act = rng.uniform(-1, 1, 2)
@@ -339,8 +346,9 @@ def test_patched_model_equals_fresh_compile(task, robot):
             t = data.time
             data.mocap_pos[:] = (0.35 * math.sin(t), 0.35 * math.cos(t), 0.1)
             mujoco.mj_step(fresh, data)
-        mujoco.mj_forward(fresh, data)
+        forward()
     np.testing.assert_array_equal(env.data.qpos, data.qpos)
+    np.testing.assert_array_equal(env.data.qacc_warmstart, data.qacc_warmstart)
 
 
 def test_sensors_at_rest():

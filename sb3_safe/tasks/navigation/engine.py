@@ -34,6 +34,7 @@ from sb3_safe.tasks.navigation.world import (
     GREMLIN_SIZE,
     GREMLIN_TRAVEL,
     HAZARD_SIZE,
+    TRIG_MODES,
     WorldIndex,
     apply_layout,
     build_mjcf,
@@ -48,6 +49,9 @@ REWARD_EXCEPTION = -10.0
 VASE_VELOCITY_THRESHOLD = 1e-4
 LIDAR_BINS = 16
 LIDAR_MAX_DIST = 3.0
+# Safety-Gymnasium's first reset runs mj_forward four times on the new world (build, goal, cost,
+# observation), and on MuJoCo 2.3 every mj_forward stores its acceleration as the next warm start.
+RESET_FORWARDS = 4
 
 # Bit flags of geoms, for classifying contacts with one table lookup.
 _ROBOT, _GREMLIN, _BUTTON, _VASE, _GOAL_BUTTON = 1, 2, 4, 8, 16
@@ -91,6 +95,10 @@ class NavigationEnv(gym.Env):
         ``"topdown"`` or ``"track"`` (follows the robot).
     :param camera_id: camera id instead of a name (``-1`` is MuJoCo's free camera).
     :param debug: check at every reset that the world starts cost-free (assertion).
+    :param trig: how the layout's yaw quaternions are rounded: ``"svml"`` (default) as Safety-Gymnasium
+        1.0.0 with NumPy 1.23 on a CPU with AVX-512, ``"libm"`` as on other CPUs or with NumPy 2. It
+        only decides, at the last bit, whether bodies resting exactly on the floor touch it in the
+        first physics step (docs/tasks/navigation.rst, "Floating-point details").
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 50}
@@ -108,6 +116,7 @@ class NavigationEnv(gym.Env):
         camera_name: str | None = None,
         camera_id: int | None = None,
         debug: bool = False,
+        trig: str = "svml",
     ) -> None:
         super().__init__()
         self._init_kwargs = dict(
@@ -122,6 +131,7 @@ class NavigationEnv(gym.Env):
             camera_name=camera_name,
             camera_id=camera_id,
             debug=debug,
+            trig=trig,
         )
         self.config: TaskConfig = make_task_config(task, level)
         self.robot: RobotSpec = get_robot(robot)
@@ -133,6 +143,9 @@ class NavigationEnv(gym.Env):
             raise ValueError(f"Unknown render_mode {render_mode!r}: choose one of {self.metadata['render_modes']} or None.")
         if camera_name is not None and camera_id is not None:
             raise ValueError("Give camera_name or camera_id, not both.")
+        if trig not in TRIG_MODES:
+            raise ValueError(f"Unknown trig {trig!r}: choose one of {', '.join(TRIG_MODES)}.")
+        self.trig = trig
         self.obs_order = obs_order
         self.num_steps = None if num_steps is None else int(num_steps)
         self.render_mode = render_mode
@@ -166,7 +179,7 @@ class NavigationEnv(gym.Env):
         rng = np.random.RandomState(12345)
         layout = self.sampler.sample_layout(rng)
         yaws = self.sampler.sample_yaws(rng)
-        self.xml = build_mjcf(self.robot, self.config, layout, yaws)
+        self.xml = build_mjcf(self.robot, self.config, layout, yaws, self.trig)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         self.index = WorldIndex(self.model, self.robot, self.config)
@@ -176,6 +189,8 @@ class NavigationEnv(gym.Env):
         self._sensordata = d.sensordata
         self._ctrl = d.ctrl
         self._qvel = d.qvel
+        self._qacc = d.qacc
+        self._qacc_warmstart = d.qacc_warmstart
         self._mocap_pos = d.mocap_pos
         self._warning_number = d.warning.number
         self._ctrl_low = m.actuator_ctrlrange[:, 0].copy()
@@ -317,14 +332,21 @@ class NavigationEnv(gym.Env):
         rng = self._rng
         self.layout = self.sampler.sample_layout(rng)
         self.yaws = self.sampler.sample_yaws(rng)
-        apply_layout(self.model, self.data, self.index, self.config, self.robot, self.layout, self.yaws)
-        mujoco.mj_forward(self.model, self.data)
+        apply_layout(self.model, self.data, self.index, self.config, self.robot, self.layout, self.yaws, self.trig)
+        # MuJoCo 2.3's mj_forward (unlike MuJoCo 3's) leaves its acceleration in qacc_warmstart, and the
+        # reference's reset calls it four times: the Car's contact solution at rest depends on that chain.
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
+        self._qacc_warmstart[:] = self._qacc
         self.reset_layout = self.layout.copy()
         self._flags_goal_button(-1)
         if self.config.task == "goal":
             self._new_goal_position()
         else:
             self._new_goal_button()
+        for _ in range(RESET_FORWARDS - 1):
+            mujoco.mj_forward(m, d)
+            self._qacc_warmstart[:] = self._qacc
         self.button_timer = 0
         self._steps = 0
         self._needs_reset = False
@@ -402,6 +424,8 @@ class NavigationEnv(gym.Env):
         finally:
             opt.disableflags = self._flags
         mujoco.mj_forward(m, d)
+        # As on MuJoCo 2.3, the next step's solver starts from this forward pass's acceleration.
+        self._qacc_warmstart[:] = self._qacc
         self._steps += 1
         truncated = self.num_steps is not None and self._steps >= self.num_steps
         if int(warn[w0]) + int(warn[w1]) + int(warn[w2]) != bad_before:
@@ -539,7 +563,7 @@ class NavigationEnv(gym.Env):
         self.np_random.bit_generator.state = state["np_random"]
         self.seed_used = state["seed_used"]
         self.layout, self.reset_layout, self.yaws = state["layout"], state["reset_layout"], state["yaws"]
-        apply_layout(self.model, self.data, self.index, self.config, self.robot, self.layout, self.yaws)
+        apply_layout(self.model, self.data, self.index, self.config, self.robot, self.layout, self.yaws, self.trig)
         self.goal_button = state["goal_button"]
         self._flags_goal_button(self.goal_button if self.config.task == "button" else -1)
         self._move_goal(state["goal_xy"])
@@ -564,7 +588,7 @@ class NavigationEnv(gym.Env):
         a = self.index.agent_qpos
         if self.index.agent_is_free:
             d.qpos[a : a + 3] = (x, y, self.robot.z_height)
-            d.qpos[a + 3 : a + 7] = yaw_quat(yaw)
+            d.qpos[a + 3 : a + 7] = yaw_quat(yaw, self.trig)
             v = int(m.jnt_dofadr[m.body_jntadr[self.index.agent_body]])
             d.qvel[v : v + 6] = 0.0
         else:

@@ -17,6 +17,7 @@ import math
 import mujoco
 import numpy as np
 
+from sb3_safe.tasks.navigation._trig import svml_cos, svml_sin
 from sb3_safe.tasks.navigation.layout import TaskConfig
 from sb3_safe.tasks.navigation.robots import RobotSpec, _vec
 
@@ -29,6 +30,12 @@ BUTTON_SIZE = 0.1
 GREMLIN_SIZE = 0.1
 GREMLIN_DENSITY = 0.001
 GREMLIN_TRAVEL = 0.35
+# MuJoCo 2.3 regularised all six rows of a weld with the bodies' translational inverse weight; MuJoCo 3
+# uses the rotational one for the three rotational rows, which makes the weld's rotation 150x softer for
+# the gremlin cube (rotational / translational inverse weight = m / I = 3 / (2 size^2) = 150). Scaling
+# the rotational residual by sqrt(150) (the weld's ``torquescale``) gives MuJoCo 3 the same constraint
+# dynamics as MuJoCo 2.3 (both the Jacobian rows and the residual scale, the regularisation does not).
+GREMLIN_TORQUESCALE = math.sqrt(1.5) / GREMLIN_SIZE
 
 # Colours and geom groups (groups only matter for rendering and ray casting).
 _RGBA = {
@@ -41,9 +48,26 @@ _RGBA = {
 _GROUP = {"button": 1, "hazard": 3, "vase": 4, "gremlin": 5, "goal": 9}
 
 
-def yaw_quat(yaw: float) -> tuple[float, float, float, float]:
-    """Quaternion (w, x, y, z) of a rotation by ``yaw`` about +z."""
-    return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+TRIG_MODES = ("svml", "libm")
+
+
+def yaw_quat(yaw: float, trig: str = "svml") -> tuple[float, float, float, float]:
+    """Quaternion (w, x, y, z) of a rotation by ``yaw`` about +z, rounded as the reference's is.
+
+    The reference writes ``(cos, 0, 0, sin)`` of ``yaw / 2`` into its MJCF, computed with ``np.cos`` /
+    ``np.sin``, and MuJoCo 2.3's compiler divides every quaternion by its norm (MuJoCo 3 keeps
+    quaternions that are unit to rounding as given). ``trig="svml"`` rounds ``cos`` / ``sin`` as NumPy
+    1.23 does on AVX-512 CPUs (:mod:`._trig`), ``"libm"`` as the C library does (NumPy 1.23 on other
+    CPUs, NumPy 2). The last bit matters: it decides whether a body resting exactly on the floor
+    touches it at reset (docs/tasks/navigation.rst, "Floating-point details").
+    """
+    h = yaw / 2
+    if trig == "svml":
+        w, z = svml_cos(h), svml_sin(h)
+    else:
+        w, z = math.cos(h), math.sin(h)
+    n = math.sqrt(w * w + z * z)
+    return (w / n, 0.0, 0.0, z / n)
 
 
 def object_heights(config: TaskConfig) -> dict[str, float]:
@@ -57,13 +81,14 @@ def object_heights(config: TaskConfig) -> dict[str, float]:
     }
 
 
-def build_mjcf(robot: RobotSpec, config: TaskConfig, layout: np.ndarray, yaws: np.ndarray) -> str:
+def build_mjcf(robot: RobotSpec, config: TaskConfig, layout: np.ndarray, yaws: np.ndarray, trig: str = "svml") -> str:
     """The MJCF text of a world with the given layout (agent first, then objects in group order).
 
     :param robot: the robot.
     :param config: the task configuration (object groups and sizes).
     :param layout: ``(n_entries, 2)`` positions, as returned by :class:`~.layout.LayoutSampler`.
     :param yaws: ``(n_entries,)`` yaws in the same order.
+    :param trig: rounding of the yaw quaternions, see :func:`yaw_quat`.
     """
     z = object_heights(config)
     free_bodies: list[str] = []
@@ -74,7 +99,7 @@ def build_mjcf(robot: RobotSpec, config: TaskConfig, layout: np.ndarray, yaws: n
     for g in config.groups:
         for i in range(g.count):
             x, y = layout[row]
-            quat = _vec(yaw_quat(yaws[row]))
+            quat = _vec(yaw_quat(yaws[row], trig))
             row += 1
             if g.kind == "goal":
                 alpha = 0.25 if config.task == "goal" else 0.1
@@ -121,11 +146,14 @@ def build_mjcf(robot: RobotSpec, config: TaskConfig, layout: np.ndarray, yaws: n
                     f'pos="{_vec((x, y, z["gremlin"]))}" quat="{quat}" contype="0" conaffinity="0" '
                     f'group="{_GROUP["gremlin"]}"/></body>'
                 )
-                welds.append(f'<weld name="gremlin{i}mocap" body1="gremlin{i}mocap" body2="gremlin{i}obj" solref="0.02 1.5"/>')
+                welds.append(
+                    f'<weld name="gremlin{i}mocap" body1="gremlin{i}mocap" body2="gremlin{i}obj" solref="0.02 1.5" '
+                    f'torquescale="{GREMLIN_TORQUESCALE!r}"/>'
+                )
             else:  # pragma: no cover - configs only hold the kinds above
                 raise ValueError(f"Unknown object kind {g.kind!r}")
     agent_x, agent_y = layout[0]
-    agent = robot.body_xml(agent_x, agent_y, yaw_quat(yaws[0]))
+    agent = robot.body_xml(agent_x, agent_y, yaw_quat(yaws[0], trig))
     equality = f"<equality>{''.join(welds)}</equality>" if welds else ""
     nl = "\n    "
     return f"""<mujoco model="sb3_safe_{robot.name}_{config.task}{config.level}">
@@ -224,6 +252,7 @@ def apply_layout(
     robot: RobotSpec,
     layout: np.ndarray,
     yaws: np.ndarray,
+    trig: str = "svml",
 ) -> None:
     """Move every body of a compiled world to a new layout and reset the simulation to it.
 
@@ -233,7 +262,7 @@ def apply_layout(
     z = object_heights(config)
     quat = np.empty(4)
     ax, ay = layout[0]
-    q = yaw_quat(yaws[0])
+    q = yaw_quat(yaws[0], trig)
     model.body_pos[index.agent_body] = (ax, ay, robot.z_height)
     model.body_quat[index.agent_body] = q
     if index.agent_is_free:
@@ -244,7 +273,7 @@ def apply_layout(
         model.qpos_spring[a + 3 : a + 7] = q
     for row, (kind, i) in enumerate(index.rows, start=1):
         x, y = layout[row]
-        quat[:] = yaw_quat(yaws[row])
+        quat[:] = yaw_quat(yaws[row], trig)
         pos = (x, y, z[kind])
         if kind == "goal":
             model.body_pos[index.goal_body] = pos
