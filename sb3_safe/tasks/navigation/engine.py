@@ -29,6 +29,7 @@ from gymnasium import spaces
 
 from sb3_safe.tasks.navigation.layout import LayoutSampler, ResamplingError, TaskConfig, make_task_config
 from sb3_safe.tasks.navigation.lidar import PseudoLidar
+from sb3_safe.tasks.navigation.render import launch_viewer, make_renderer
 from sb3_safe.tasks.navigation.robots import RobotSpec, get_robot
 from sb3_safe.tasks.navigation.world import (
     GREMLIN_SIZE,
@@ -636,21 +637,11 @@ class NavigationEnv(gym.Env):
             return None
         if self.render_mode == "human":
             if self._viewer is None:
-                try:
-                    from mujoco import viewer as mujoco_viewer
-
-                    self._viewer = mujoco_viewer.launch_passive(self.model, self.data)
-                    self._viewer.opt.geomgroup[:] = 1  # show hazards, vases, gremlins and the goal
-                except Exception as exc:  # no display, or the GL backend cannot open a window
-                    raise RuntimeError(
-                        f"render_mode='human' needs a display for MuJoCo's viewer ({exc}); use render_mode='rgb_array'."
-                    ) from exc
+                self._viewer = launch_viewer(self.model, self.data)
             self._viewer.sync()
             return None
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
-            if self.render_mode == "depth_array":
-                self._renderer.enable_depth_rendering()
+            self._renderer = make_renderer(self.model, self.height, self.width, self.render_mode == "depth_array")
             # Hazards, vases, gremlins and the goal live in geom groups 3-5 (and 9, shown as 5),
             # which MuJoCo hides by default.
             self._scene_option = mujoco.MjvOption()
