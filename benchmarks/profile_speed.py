@@ -6,7 +6,8 @@ one torch thread and the same seed, so drifts of the machine's speed hit both si
 ``--iterations`` full iterations (rollout + update) and reports env steps per second of CPU time of its process
 and of wall time. The figure is the median over repeats of the paired ratio after / before.
 
-    python benchmarks/profile_speed.py --before 15e8b9f --algo P2BPO --env SafePointGoal1-v0 --iterations 3 --repeats 3
+    python benchmarks/profile_speed.py --before 15e8b9f --algo P2BPO --env SafePointGoal1-v0 --iterations 2 --repeats 3
+    python benchmarks/profile_speed.py --before 15e8b9f --n-envs 10 ...   # the rollout of the zoo configs
 """
 
 from __future__ import annotations
@@ -27,9 +28,12 @@ import json, sys, time
 import torch as th
 th.set_num_threads(1)
 import sb3_safe
-algo, env_id, iterations, seed = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+from stable_baselines3.common.env_util import make_vec_env
+algo, env_id, iterations, seed, n_envs = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
 cls = getattr(sb3_safe, algo)
-model = cls("MlpPolicy", env_id, seed=seed, **cls.paper_profile)
+profile = dict(cls.paper_profile)
+profile["n_steps"] = profile["n_steps"] // n_envs  # the same rollout, split over n_envs envs (as the zoo configs)
+model = cls("MlpPolicy", make_vec_env(env_id, n_envs=n_envs, seed=seed), seed=seed, **profile)
 steps = iterations * model.n_steps * model.n_envs
 start, start_cpu = time.perf_counter(), time.process_time()
 model.learn(steps)
@@ -38,11 +42,11 @@ print(json.dumps({"steps": steps, "cpu": cpu, "wall": wall, "file": sb3_safe.__f
 """
 
 
-def run(tree: Path, algo: str, env_id: str, iterations: int, seed: int) -> dict[str, float]:
+def run(tree: Path, algo: str, env_id: str, iterations: int, seed: int, n_envs: int) -> dict[str, float]:
     """Train in a subprocess that imports ``sb3_safe`` from ``tree``; return its steps and times."""
     env = {**os.environ, "PYTHONPATH": str(tree), "OMP_NUM_THREADS": "1"}
     out = subprocess.run(
-        [sys.executable, "-c", WORKER, algo, env_id, str(iterations), str(seed)],
+        [sys.executable, "-c", WORKER, algo, env_id, str(iterations), str(seed), str(n_envs)],
         env=env, cwd=tree, capture_output=True, text=True, check=True,
     )  # fmt: skip
     result = json.loads(out.stdout.strip().splitlines()[-1])
@@ -58,6 +62,7 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=3)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--n-envs", type=int, default=1, help="envs of the rollout (the zoo configs use 10)")
     parser.add_argument("--out", default=None, help="write the raw times and the ratios as JSON here")
     args = parser.parse_args()
 
@@ -70,7 +75,7 @@ def main() -> None:
             for repeat in range(args.repeats):
                 pair = {}
                 for side, tree in (("before", before), ("after", REPO)):
-                    pair[side] = run(tree, args.algo, args.env, args.iterations, args.seed)
+                    pair[side] = run(tree, args.algo, args.env, args.iterations, args.seed, args.n_envs)
                     r = pair[side]
                     cpu_rate, wall_rate = r["steps"] / r["cpu"], r["steps"] / r["wall"]
                     print(f"repeat {repeat} {side:6s}: {cpu_rate:7.0f} steps/s CPU, {wall_rate:7.0f} wall", flush=True)

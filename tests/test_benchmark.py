@@ -119,3 +119,37 @@ def test_table_marks_unfinished_runs():
     ]  # fmt: skip
     table = benchmark_table(rows, None)
     assert table.iloc[0]["n_seeds"] == 1 and table.iloc[0]["n_runs"] == 2 and table.iloc[0]["feasible_fraction"] == 0.0
+
+
+def test_export_copies_the_report_and_small_run_files(tmp_path):
+    from sb3_safe.benchmark import export_results
+
+    suite = BenchmarkSuite.from_dict({**TOY_SUITE, "envs": ["SafeToySpeed-v0"], "seeds": 1}, "toy")
+    run_benchmark(suite, tmp_path / "out", backend="serial", command="test")
+    export_results(tmp_path / "out", tmp_path / "exported")
+    files = {p.relative_to(tmp_path / "exported").as_posix() for p in (tmp_path / "exported").rglob("*") if p.is_file()}
+    assert {"table.md", "table.csv", "command.txt", "suite.json", "curves/SafeToySpeed-v0.png"} <= files
+    assert "runs/SafeToySpeed-v0/PPO/seed_0/episodes.csv" in files and not any(f.endswith(".zip") for f in files)
+
+
+COMMITTED = sorted((Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "learning").glob("*/table.csv"))
+
+
+@pytest.mark.parametrize("table_csv", COMMITTED, ids=[p.parent.name for p in COMMITTED])
+def test_committed_tables_are_their_runs(table_csv):
+    """Every committed benchmark table equals the table recomputed from its committed per-run result.json files."""
+    folder = table_csv.parent
+    committed = pd.read_csv(table_csv)
+    rows = []
+    for result in sorted((folder / "runs").glob("*/*/seed_*/result.json")):
+        data = json.loads(result.read_text())
+        rows.append({**data, "label": result.parent.parent.name})
+    reference = json.loads((folder / "suite.json").read_text()).get("reference", "PPO")
+    recomputed = benchmark_table(rows, reference).set_index(["env", "label"])
+    done = committed[committed["n_seeds"] > 0].set_index(["env", "label"])
+    assert set(done.index) <= set(recomputed.index)
+    for key, row in done.iterrows():
+        for column in ("n_seeds", "return_stochastic_mean", "return_stochastic_std", "cost_stochastic_mean",
+                       "cost_stochastic_std", "feasible_fraction", "train_return_mean", "train_cost_mean",
+                       "train_violation_mean", "steps_per_second_mean"):  # fmt: skip
+            assert recomputed.loc[key, column] == pytest.approx(row[column], rel=1e-9, nan_ok=True), (key, column)

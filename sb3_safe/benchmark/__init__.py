@@ -2,7 +2,7 @@
 their results table (Markdown, CSV) and learning curves. ``sb3-safe benchmark SUITE`` is the command line."""
 
 from sb3_safe.benchmark.report import benchmark_table, collect_rows, write_report
-from sb3_safe.benchmark.run import report, run_benchmark
+from sb3_safe.benchmark.run import export_results, report, run_benchmark
 from sb3_safe.benchmark.suite import BenchmarkSuite, SuiteConfig, packaged_suites
 
 __all__ = [
@@ -10,6 +10,7 @@ __all__ = [
     "SuiteConfig",
     "benchmark_table",
     "collect_rows",
+    "export_results",
     "packaged_suites",
     "report",
     "run_benchmark",

@@ -42,6 +42,9 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> argparse.Arg
     parser.add_argument("--out", default=None, help="benchmark folder (default benchmarks/<suite>)")
     parser.add_argument("--dry-run", action="store_true", help="validate the suite and list the runs without running")
     parser.add_argument("--report-only", action="store_true", help="rewrite the table and curves from the finished runs")
+    parser.add_argument(
+        "--export", default=None, metavar="DIR", help="then copy the report and each run's small files (no models) to DIR"
+    )
     parser.set_defaults(handler=run_benchmark_command)
     return parser
 
@@ -88,6 +91,10 @@ def run_benchmark_command(args: argparse.Namespace) -> int:
             suite, out, args.timesteps, args.backend, args.workers, args.address, args.num_cpus, on_result=_print_row
         )
     print(f"\nwrote {os.path.join(out, 'table.md')}, table.csv and {len(pngs)} curve PNG(s) in {os.path.join(out, 'curves')}")
+    if args.export:
+        from sb3_safe.benchmark.run import export_results
+
+        print(f"exported {len(export_results(out, args.export))} files to {args.export}")
     missing = int((table["n_runs"] - table["n_seeds"]).sum())
     if missing:
         print(f"{missing} run(s) did not finish; run the same command again to retry them.")

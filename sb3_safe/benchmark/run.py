@@ -90,6 +90,7 @@ def run_benchmark(
                 "envs": suite.envs,
                 "seeds": suite.seeds,
                 "n_timesteps": n_timesteps or suite.n_timesteps,
+                "reference": suite.reference,
                 "configs": [
                     {"label": c.label, "algo": c.algo, "source": c.source, "hyperparams": c.hyperparams} for c in suite.configs
                 ],
@@ -110,3 +111,32 @@ def report(
     specs = suite.runs(out_dir, n_timesteps)
     title = f"Benchmark `{suite.name}`"
     return write_report(specs, out_dir, title, report_notes(suite, specs, n_timesteps, command), suite.reference)
+
+
+#: what ``export_results`` copies of every run: small text files, no model zips or monitor folders
+RUN_FILES = ("result.json", "config.json", "episodes.csv", "progress.csv")
+REPORT_FILES = ("table.md", "table.csv", "command.txt", "suite.json")
+
+
+def export_results(out_dir: str | Path, dest: str | Path) -> list[Path]:
+    """Copy a benchmark folder's report (table, curves, command, suite) and each run's small files (result.json,
+    config.json, episodes.csv, progress.csv; not the model zips) to ``dest``, for committing them."""
+    import shutil
+
+    out_dir, dest = Path(out_dir), Path(dest)
+    copied = []
+    for name in REPORT_FILES:
+        if (out_dir / name).is_file():
+            dest.mkdir(parents=True, exist_ok=True)
+            copied.append(Path(shutil.copy2(out_dir / name, dest / name)))
+    for png in sorted((out_dir / "curves").glob("*.png")):
+        (dest / "curves").mkdir(parents=True, exist_ok=True)
+        copied.append(Path(shutil.copy2(png, dest / "curves" / png.name)))
+    for result in sorted((out_dir / "runs").rglob("result.json")):
+        run = result.parent
+        target = dest / run.relative_to(out_dir)
+        target.mkdir(parents=True, exist_ok=True)
+        for name in RUN_FILES:
+            if (run / name).is_file():
+                copied.append(Path(shutil.copy2(run / name, target / name)))
+    return copied
