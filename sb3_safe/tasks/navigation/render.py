@@ -14,7 +14,9 @@ import sys
 import warnings
 from typing import Any
 
+import gymnasium as gym
 import mujoco
+import numpy as np
 
 HEADLESS_HINT = (
     "On a machine without a display, render off-screen: render_mode='rgb_array' with the environment "
@@ -76,3 +78,39 @@ def make_renderer(model: mujoco.MjModel, height: int, width: int, depth: bool) -
     if depth:
         renderer.enable_depth_rendering()
     return renderer
+
+
+class RenderMixin:
+    """``render`` / ``close`` of a :class:`NavigationEnv` (its ``render_mode``, camera and size settings)."""
+
+    def render(self) -> np.ndarray | None:
+        """Render with MuJoCo's renderer (``rgb_array``/``depth_array``) or the passive viewer (``human``)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode: pass render_mode='rgb_array' to gym.make().")
+            return None
+        if self.render_mode == "human":
+            if self._viewer is None:
+                self._viewer = launch_viewer(self.model, self.data)
+            self._viewer.sync()
+            return None
+        if self._renderer is None:
+            self._renderer = make_renderer(self.model, self.height, self.width, self.render_mode == "depth_array")
+            # Hazards, vases, gremlins and the goal live in geom groups 3-5 (and 9, shown as 5),
+            # which MuJoCo hides by default.
+            self._scene_option = mujoco.MjvOption()
+            self._scene_option.geomgroup[:] = 1
+        if self.camera_id is not None:
+            camera: int | str = self.camera_id
+        else:
+            camera = self.camera_name or "fixedfar"
+        self._renderer.update_scene(self.data, camera=camera, scene_option=self._scene_option)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        """Free the renderer and close the viewer."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
