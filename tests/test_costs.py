@@ -26,17 +26,25 @@ def test_custom_cost_info_key():
     assert list(model.ep_cost_buffer) == [200.0, 200.0]
 
 
-@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
-def test_non_finite_cost_raises(bad):
-    env = make_vec_env(lambda: gym.make("SafeToySpeed-v0"), n_envs=1)
-
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        (float("nan"), "non-finite cost"),
+        (float("inf"), "non-finite cost"),
+        # issue 12.6: a string cost was converted silently, and 1e39 became inf in the float32 cast
+        ("1.5", r"not a number: '1.5' \(str\).*float\(\.\.\.\)"),
+        (None, r"not a number: None"),
+        (1e39, r"1e\+39 that overflows float32"),
+    ],
+)
+def test_bad_cost_raises(bad, match):
     class Bad(gym.Wrapper):
         def step(self, action):
             obs, r, te, tr, info = self.env.step(action)
             return obs, r, te, tr, {**info, "cost": bad}
 
     env = make_vec_env(lambda: Bad(gym.make("SafeToySpeed-v0")), n_envs=1)
-    with pytest.raises(NonFiniteCostError, match="non-finite cost"):
+    with pytest.raises(NonFiniteCostError, match=match):
         P2BPO("MlpPolicy", env, n_steps=8, batch_size=8).learn(8)
 
 
@@ -48,6 +56,10 @@ def test_extract_costs_messages():
         extract_costs([{"cost": "high"}])
     with pytest.warns(UserWarning, match="negative cost"):
         extract_costs([{"cost": -1.0}])
+    # NumPy scalars, one-element arrays and bools are numbers
+    assert extract_costs([{"cost": np.float32(2)}, {"cost": np.array([3.0])}, {"cost": True}]).tolist() == [2.0, 3.0, 1.0]
+    with pytest.raises(NonFiniteCostError, match="not a number"):
+        extract_costs([{"cost": np.array([1.0, 2.0])}])
 
 
 def test_cost_wrapper_rejects_bad_cost_fn():

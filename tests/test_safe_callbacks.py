@@ -8,7 +8,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 
 from sb3_safe import PPOLag
-from sb3_safe.common.callbacks import CostLimitScheduleCallback, SafeEvalCallback, parse_cost_limit_schedule
+from sb3_safe.callbacks import CostLimitScheduleCallback, SafeEvalCallback, parse_cost_limit_schedule
 
 TINY = dict(n_steps=64, batch_size=64, n_epochs=1, policy_kwargs=dict(net_arch=[16]))
 
@@ -36,7 +36,7 @@ class _ScriptedEval(SafeEvalCallback):
         super().__init__(make_vec_env("SafeToySpeed-v0", n_envs=1), eval_freq=1, verbose=0, **kwargs)
         self.script = list(script)
 
-    def _evaluate(self):
+    def _evaluate(self, deterministic=False):
         reward, cost = self.script.pop(0)
         return [reward, reward], [100, 100], [cost, cost]
 
@@ -114,6 +114,44 @@ def test_real_evaluation_logs_costs_and_npz(tmp_path):
     assert set(eval_rows["eval/feasible"]) <= {0.0, 1.0}
     assert eval_rows["eval/cost_violation_rate"].to_numpy() == pytest.approx((data["costs"] > 25).mean(axis=1))
     assert (tmp_path / "best_model.zip").is_file()
+
+
+def _safe_mean_unsafe_samples(model):
+    """The toy policy of issue 12.1: its mean action (speed ~0) never costs, its samples (std e) often do."""
+    model.policy.log_std.data.fill_(1.0)
+    model.policy.action_net.weight.data.zero_()
+    model.policy.action_net.bias.data.zero_()
+    return model
+
+
+def test_feasibility_is_judged_on_the_stochastic_policy(tmp_path, capsys):
+    """Issue 12.1: the deterministic policy has cost 0, the stochastic one ~43 > 25; the verdict is the latter's."""
+    model = _safe_mean_unsafe_samples(_model())
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    callback = SafeEvalCallback(
+        make_vec_env("SafeToySpeed-v0", n_envs=1, seed=5),
+        n_eval_episodes=5,
+        eval_freq=1,
+        deterministic=True,  # SB3's EvalCallback default: here it only adds the deterministic figures beside
+        log_path=str(tmp_path),
+        cost_limit=25.0,
+    )
+    callback.init_callback(model)
+    callback.on_step()
+    assert callback.last_mean_cost_deterministic == 0.0
+    assert callback.last_mean_cost > 30.0 and not callback.last_feasible
+    output = capsys.readouterr().out
+    assert "stochastic policy: " in output and "(limit 25: INFEASIBLE); deterministic policy: " in output
+    progress = pd.read_csv(tmp_path / "progress.csv")
+    assert progress["eval/feasible"].iloc[-1] == 0.0 and progress["eval/mean_cost_deterministic"].iloc[-1] == 0.0
+    assert progress["eval/mean_cost"].iloc[-1] == pytest.approx(callback.last_mean_cost)
+    data = np.load(tmp_path / "evaluations.npz")
+    assert data["costs"].mean() > 30.0 and data["costs_deterministic"].max() == 0.0
+    # by default only the stochastic policy is evaluated
+    default = SafeEvalCallback(make_vec_env("SafeToySpeed-v0", n_envs=1, seed=5), n_eval_episodes=2, eval_freq=1, verbose=0)
+    default.init_callback(model)
+    default.on_step()
+    assert default.last_mean_cost > 0.0 and np.isnan(default.last_mean_cost_deterministic)
 
 
 def test_cost_limit_schedule_linear():

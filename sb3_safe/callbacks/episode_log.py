@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sb3_safe.common.costs import extract_costs
+from sb3_safe.common.costs import EpisodeCostAccumulator, extract_costs
 
 EPISODE_LOG_COLUMNS = ("timesteps", "return", "length", "cost")
 
@@ -33,14 +33,14 @@ class EpisodeLogCallback(BaseCallback):
         self.path = Path(path)
         self.cost_key = cost_key
         self._rows: list[str] = []
-        self._running: np.ndarray | None = None
+        self._running: EpisodeCostAccumulator | None = None
         self._has_cost = True
 
     def _on_training_start(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if not self.path.exists() or self.model.num_timesteps == 0:
             self.path.write_text(",".join(EPISODE_LOG_COLUMNS) + "\n")
-        self._running = np.zeros(self.training_env.num_envs, dtype=np.float64)
+        self._running = EpisodeCostAccumulator(self.training_env.num_envs)
 
     def _step_costs(self) -> np.ndarray:
         costs = self.locals.get("costs")
@@ -54,13 +54,10 @@ class EpisodeLogCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         assert self._running is not None
-        self._running += self._step_costs()
-        dones = self.locals["dones"]
-        for index in np.flatnonzero(dones):
+        for index, cost in self._running.step(self._step_costs(), self.locals["dones"]):
             episode = self.locals["infos"][index].get("episode")
             if episode is not None:  # Monitor's record of a real episode end
-                self._rows.append(f"{self.num_timesteps},{episode['r']},{episode['l']},{self._running[index]}\n")
-            self._running[index] = 0.0
+                self._rows.append(f"{self.num_timesteps},{episode['r']},{episode['l']},{cost}\n")
         return True
 
     def _flush(self) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numbers
 import warnings
 from collections.abc import Sequence
 from typing import Any
@@ -17,6 +18,12 @@ _MISSING_COST_HELP = (
 )
 
 
+#: cost types accepted without a closer look (the common case, checked per step)
+_FAST_TYPES = frozenset({float, int, np.float32, np.float64})
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+_NUMBER_TYPES = (float, int, np.floating, np.integer, np.bool_, bool)
+
+
 class MissingCostError(KeyError):
     """The env's ``info`` dict has no cost under the expected key."""
 
@@ -28,6 +35,39 @@ class NonFiniteCostError(ValueError):
     """The env reported a NaN or infinite cost."""
 
 
+def _as_number(value: Any, index: int, key: str, env_name: str) -> float:
+    """``value`` as a float, or a :class:`NonFiniteCostError` naming it when it is not a real number."""
+    if isinstance(value, _NUMBER_TYPES):
+        return float(value)
+    numeric_array = isinstance(value, np.ndarray) and (np.issubdtype(value.dtype, np.number) or value.dtype == np.bool_)
+    if numeric_array and value.size == 1:
+        return float(value.item())
+    if isinstance(value, numbers.Real):
+        return float(value)
+    hint = " (convert it with float(...) in the env or a wrapper)" if isinstance(value, (str, bytes)) else ""
+    raise NonFiniteCostError(
+        f"{env_name} (sub-env index {index}) returned a cost in info[{key!r}] that is not a number: {value!r} "
+        f"({type(value).__name__}). The cost must be a float per step{hint}."
+    )
+
+
+def _raise_bad_cost(costs: np.ndarray, key: str, env_name: str) -> None:
+    """Raise the error for the first NaN, infinite or float32-overflowing cost of ``costs`` (float64)."""
+    bad = int(np.flatnonzero(~(np.abs(costs) <= _FLOAT32_MAX))[0])
+    value = float(costs[bad])
+    if np.isfinite(value):
+        raise NonFiniteCostError(
+            f"{env_name} (sub-env index {bad}) returned a cost info[{key!r}] = {value:g} that overflows float32 "
+            f"(the rollout buffer stores costs as float32, largest {_FLOAT32_MAX:.3g}). "
+            "Rescale the env's cost (e.g. divide it by a constant) so that it fits."
+        )
+    raise NonFiniteCostError(
+        f"{env_name} (sub-env index {bad}) returned a non-finite cost info[{key!r}] = {value}. "
+        "A NaN or infinite cost would corrupt the cost critic and the multiplier; "
+        "check the env's cost function (e.g. a division by zero) or clip the cost in a wrapper."
+    )
+
+
 def extract_costs(infos: Sequence[dict[str, Any]], key: str = "cost", env_name: str = "the env") -> np.ndarray:
     """Per-env costs of one VecEnv step as a float32 array of shape ``(n_envs,)``.
 
@@ -35,33 +75,73 @@ def extract_costs(infos: Sequence[dict[str, Any]], key: str = "cost", env_name: 
     :param key: the info key holding the cost
     :param env_name: a name of the env, used in error messages
     :raises MissingCostError: when an info dict has no ``key``
-    :raises NonFiniteCostError: when a cost is NaN or infinite
+    :raises NonFiniteCostError: when a cost is not a number (a string such as ``"1.5"`` included), is NaN or
+        infinite, or is too large for float32 (the rollout buffer's dtype; above about 3.4e38)
     """
     n_envs = len(infos)
     try:
-        costs = np.fromiter((info[key] for info in infos), dtype=np.float32, count=n_envs)
+        values = [info[key] for info in infos]
     except KeyError:
         missing = next(i for i, info in enumerate(infos) if key not in info)
         raise MissingCostError(
             f"{env_name} (sub-env index {missing}) returned an info dict without the cost key {key!r} "
             f"(info keys: {sorted(infos[missing])}). " + _MISSING_COST_HELP.format(key=key)
         ) from None
-    except (TypeError, ValueError) as error:
-        raise NonFiniteCostError(
-            f"{env_name} returned a cost in info[{key!r}] that is not a number: "
-            f"{[info.get(key) for info in infos]!r} ({error}). The cost must be a float per step."
-        ) from None
-    if not np.isfinite(costs).all():
-        bad = int(np.flatnonzero(~np.isfinite(costs))[0])
-        raise NonFiniteCostError(
-            f"{env_name} (sub-env index {bad}) returned a non-finite cost info[{key!r}] = {costs[bad]}. "
-            "A NaN or infinite cost would corrupt the cost critic and the multiplier; "
-            "check the env's cost function (e.g. a division by zero) or clip the cost in a wrapper."
-        )
-    if (costs < 0).any():
+    if not all(type(value) in _FAST_TYPES for value in values):
+        values = [_as_number(value, index, key, env_name) for index, value in enumerate(values)]
+    costs64 = np.fromiter(values, dtype=np.float64, count=n_envs)
+    low, high = costs64.min(), costs64.max()  # NaN propagates: one check for NaN, inf and float32 overflow
+    if not (_FLOAT32_MAX >= high and low >= -_FLOAT32_MAX):
+        _raise_bad_cost(costs64, key, env_name)
+    costs = costs64.astype(np.float32)
+    if low < 0:
         warnings.warn(
             f"{env_name} returned a negative cost {costs.min()} in info[{key!r}]; "
             "safe-RL methods assume costs >= 0 (a negative cost rewards the agent).",
             stacklevel=3,
         )
     return costs
+
+
+class EpisodeCostAccumulator:
+    """The undiscounted cost of the running episode of each sub-env: ``add`` each step's costs, ``end`` an episode.
+
+    The one episode-cost sum of the package (``evaluate_safe_policy``, ``SafeEvalCallback``, ``EpisodeLogCallback``,
+    ``CostMonitor`` and ``sb3-safe enjoy`` use it). Sums are float64, whatever the step costs' dtype.
+
+    Example, over a VecEnv's steps::
+
+        episode_costs = EpisodeCostAccumulator(env.num_envs)
+        ...
+        obs, rewards, dones, infos = env.step(actions)
+        for index, total in episode_costs.step(extract_costs(infos), dones):
+            print(f"sub-env {index} finished an episode with cost {total}")
+
+    :param n_envs: number of sub-envs
+    """
+
+    def __init__(self, n_envs: int = 1):
+        self.running = np.zeros(n_envs, dtype=np.float64)
+
+    def add(self, costs: np.ndarray | Sequence[float]) -> None:
+        """Add one step's costs, one per sub-env."""
+        self.running += costs
+
+    def add_one(self, index: int, cost: float) -> None:
+        """Add the step cost of sub-env ``index``."""
+        self.running[index] += cost
+
+    def end(self, index: int) -> float:
+        """The total of sub-env ``index``'s episode, which ends here (its sum restarts at 0)."""
+        total = float(self.running[index])
+        self.running[index] = 0.0
+        return total
+
+    def step(self, costs: np.ndarray | Sequence[float], dones: np.ndarray | Sequence[bool]) -> list[tuple[int, float]]:
+        """``add`` the costs, then ``end`` the episodes of the sub-envs that are done: ``[(index, episode cost), ...]``."""
+        self.add(costs)
+        return [(int(index), self.end(int(index))) for index in np.flatnonzero(dones)]
+
+    def reset(self) -> None:
+        """Drop the running sums (all sub-envs were reset)."""
+        self.running[:] = 0.0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -11,7 +12,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, is_vecenv_wrapped
 
-from sb3_safe.common.costs import extract_costs
+from sb3_safe.common.costs import EpisodeCostAccumulator, extract_costs
 
 
 @dataclass
@@ -30,6 +31,14 @@ class SafeEvaluation:
     def mean_cost(self) -> float:
         return float(np.mean(self.costs))
 
+    @property
+    def std_return(self) -> float:
+        return float(np.std(self.returns))
+
+    @property
+    def std_cost(self) -> float:
+        return float(np.std(self.costs))
+
     def violation_rate(self, cost_limit: float) -> float:
         """Fraction of episodes whose cost exceeds ``cost_limit``."""
         return float(np.mean(np.asarray(self.costs) > cost_limit))
@@ -39,35 +48,47 @@ def evaluate_safe_policy(
     model: Any,
     env: gym.Env | VecEnv,
     n_eval_episodes: int = 10,
-    deterministic: bool = True,
+    deterministic: bool = False,
     cost_info_key: str = "cost",
     render: bool = False,
+    callback: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
+    warn: bool = False,
+    env_name: str = "the eval env",
 ) -> SafeEvaluation:
     """Run ``n_eval_episodes`` episodes and return their returns, undiscounted costs and lengths.
 
     Episodes are counted exactly as SB3's ``evaluate_policy`` counts them (it does the stepping;
     the costs are summed through its callback), so returns and lengths match it, Monitor included.
 
+    The default is the **stochastic** policy (sampled actions, ``deterministic=False``), unlike SB3's
+    ``evaluate_policy``: the constraint is on the policy that was trained, whose cost is what a safe-RL result
+    reports. A deterministic (mean-action) policy may be much safer or much less safe than that.
+
     :param model: anything with SB3's ``predict`` (an algorithm or a policy)
     :param env: a gymnasium env or a VecEnv whose info has the per-step cost
     :param n_eval_episodes: number of episodes, spread over the VecEnv's sub-envs as SB3 does
-    :param deterministic: deterministic actions
+    :param deterministic: deterministic (mean) actions instead of sampled ones
     :param cost_info_key: the info key with the cost (a missing key raises ``MissingCostError``)
     :param render: render each step
+    :param callback: called after every step of every sub-env with ``evaluate_policy``'s ``(locals, globals)``,
+        as ``evaluate_policy``'s own callback
+    :param warn: let ``evaluate_policy`` warn when the env has no Monitor
+    :param env_name: a name of the env for error messages
     """
     if not isinstance(env, VecEnv):
         env = DummyVecEnv([lambda: env])  # type: ignore[list-item, return-value]
     is_monitor_wrapped = is_vecenv_wrapped(env, VecMonitor) or env.env_is_wrapped(Monitor)[0]
-    running = np.zeros(env.num_envs, dtype=np.float64)
+    episode_costs = EpisodeCostAccumulator(env.num_envs)
     result = SafeEvaluation()
 
-    def _sum_costs(local_vars: dict[str, Any], _globals: dict[str, Any]) -> None:
+    def _sum_costs(local_vars: dict[str, Any], global_vars: dict[str, Any]) -> None:
         i, info = local_vars["i"], local_vars["info"]
-        running[i] += extract_costs([info], cost_info_key)[0]
+        episode_costs.add_one(i, extract_costs([info], cost_info_key, env_name=env_name)[0])
         # evaluate_policy counts an episode at `done` unless Monitor says it is not a real end
         if local_vars["done"] and (not is_monitor_wrapped or "episode" in info):
-            result.costs.append(float(running[i]))
-            running[i] = 0.0
+            result.costs.append(episode_costs.end(i))
+        if callback is not None:
+            callback(local_vars, global_vars)
 
     returns, lengths = evaluate_policy(
         model,
@@ -77,7 +98,7 @@ def evaluate_safe_policy(
         render=render,
         callback=_sum_costs,
         return_episode_rewards=True,
-        warn=False,
+        warn=warn,
     )
     result.returns = [float(r) for r in returns]  # type: ignore[union-attr]
     result.lengths = [int(n) for n in lengths]  # type: ignore[union-attr]

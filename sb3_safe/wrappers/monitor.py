@@ -7,6 +7,8 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 from stable_baselines3.common.monitor import Monitor
 
+from sb3_safe.common.costs import EpisodeCostAccumulator
+
 
 class _EpisodeCostSum(gym.Wrapper):
     """Writes the episode's summed cost into the info of its last step as ``"c"`` (read by Monitor)."""
@@ -14,17 +16,17 @@ class _EpisodeCostSum(gym.Wrapper):
     def __init__(self, env: gym.Env, cost_key: str):
         super().__init__(env)
         self.cost_key = cost_key
-        self._episode_cost = 0.0
+        self._episode_cost = EpisodeCostAccumulator(1)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        self._episode_cost = 0.0
+        self._episode_cost.reset()
         return self.env.reset(**kwargs)
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         observation, reward, terminated, truncated, info = self.env.step(action)
-        self._episode_cost += float(info.get(self.cost_key, 0.0))
+        self._episode_cost.add_one(0, float(info.get(self.cost_key, 0.0)))
         if terminated or truncated:
-            info["c"] = self._episode_cost
+            info["c"] = self._episode_cost.end(0)
         return observation, reward, terminated, truncated, info
 
 

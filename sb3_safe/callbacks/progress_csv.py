@@ -1,0 +1,41 @@
+"""``ProgressCSVCallback``: the logger's records also go to ``<folder>/progress.csv`` (the curves of ``sb3-safe plot``)."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from stable_baselines3.common.callbacks import BaseCallback
+
+
+class ProgressCSVCallback(BaseCallback):
+    """Also write the logger's records to ``<folder>/progress.csv``, whatever output formats the run set up.
+
+    rl-zoo3 configures only stdout and tensorboard; the learning curves of ``sb3-safe plot`` are read from
+    ``progress.csv`` (``time/total_timesteps``, ``rollout/ep_rew_mean``, ``rollout/ep_cost_mean``,
+    ``train/cost_limit``), so this callback adds a CSV writer to the model's logger at training start.
+
+    :param folder: where ``progress.csv`` is written (created if needed)
+    """
+
+    def __init__(self, folder: str, verbose: int = 0):
+        super().__init__(verbose=verbose)
+        self.folder = folder
+        self._writer: Any = None
+
+    def _on_training_start(self) -> None:
+        from stable_baselines3.common.logger import CSVOutputFormat
+
+        os.makedirs(self.folder, exist_ok=True)
+        self._writer = CSVOutputFormat(os.path.join(self.folder, "progress.csv"))
+        self.model.logger.output_formats.append(self._writer)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        if self._writer is not None:
+            if self._writer in self.model.logger.output_formats:
+                self.model.logger.output_formats.remove(self._writer)
+            self._writer.close()
+            self._writer = None
