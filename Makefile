@@ -10,11 +10,21 @@ PYTEST_ARGS ?= -n 2 --durations=15
 
 .PHONY: install test run lint format check-codestyle docs bench clean
 
-$(VENV)/.installed: pyproject.toml Makefile
+# the venv with torch, shared by both installs below
+$(VENV)/.created: pyproject.toml Makefile
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install --quiet --upgrade pip
 	$(PIP) install --quiet "$(TORCH_SPEC)"
+	touch $@
+
+# make test / lint / docs: the package with the test extra (pytest, ruff, pybullet, rl-zoo3, sphinx, ...)
+$(VENV)/.installed: $(VENV)/.created
 	$(PIP) install --quiet -e ".[test]"
+	touch $@
+
+# make run needs only the package and PyBullet (its task is SafeBallCircle-v1): a fresh clone starts training sooner
+$(VENV)/.installed-run: $(VENV)/.created
+	$(PIP) install --quiet -e ".[bullet]"
 	touch $@
 
 install: $(VENV)/.installed
@@ -23,7 +33,8 @@ test: install
 	$(VENV)/bin/ruff check sb3_safe tests benchmarks
 	$(PY) -m pytest $(PYTEST_ARGS) tests
 
-run: install
+# the main job: P2BPO and an unconstrained reference on SafeBallCircle-v1, about 3 minutes (sb3-safe run -h)
+run: $(VENV)/.installed-run
 	$(PY) -m sb3_safe.cli run
 
 lint: install

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from collections.abc import Sequence
 
@@ -136,84 +135,10 @@ def _run_zoo(command: str, argv: Sequence[str]) -> int:
 
 
 def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Register ``sb3-safe sweep GRID.yml``."""
-    parser = subparsers.add_parser(
-        "sweep",
-        help="run a grid of algos x envs x seeds x overrides locally or on Ray; resumable; writes summary.csv",
-        description=(
-            "Run every (algo, env, override, seed) of GRID.yml in its own folder <out>/<algo>/<env>/[<override>/]seed_<s>. "
-            "Finished runs (with result.json) are skipped, so re-running the command resumes the sweep; a failed or "
-            "crashed run is reported and the others go on. Writes <out>/summary.csv (per run) and "
-            "<out>/summary_aggregated.csv (mean and std over seeds). Grid keys: see sb3_safe/sweep/spec.py."
-        ),
-    )
-    parser.add_argument("grid", metavar="GRID.yml", help="the grid file (algos, envs, seeds, overrides, ...)")
-    parser.add_argument(
-        "--backend",
-        choices=["local", "ray", "serial"],
-        default="local",
-        help="local worker processes (default), Ray, or serial (in this process, for debugging)",
-    )
-    parser.add_argument("--workers", type=_positive_int, default=2, help="local worker processes (default 2)")
-    parser.add_argument("--address", default=None, help="Ray cluster address, e.g. auto (default: start a local Ray)")
-    parser.add_argument("--num-cpus", type=_positive_int, default=None, help="CPUs of a local Ray instance")
-    parser.add_argument("--out", default=None, help="sweep folder (default: the grid's out, else sweeps/<grid name>)")
-    parser.add_argument("--plot", action="store_true", help="also write the learning curves to <out>/plots/")
-    parser.add_argument("--dry-run", action="store_true", help="validate the grid and list the runs without running")
-    parser.set_defaults(handler=_run_sweep)
-    return parser
+    """Register ``sb3-safe sweep GRID.yml`` (``sb3_safe.sweep.command``)."""
+    from sb3_safe.sweep.command import add_sweep_parser as add
 
-
-def _print_run_row(row: dict) -> None:
-    where = f"{row['algo']} {row['env']}" + (f" {row['override']}" if row.get("override") else "") + f" seed {row['seed']}"
-    if row.get("status") != "done":
-        print(f"  {row['status'].upper():8s} {where}: {row.get('error')}  (see {row['run_dir']}/error.txt)", flush=True)
-        return
-    tag = "skipped" if row.get("skipped") else "done"
-    satisfied = {True: "ok", False: "VIOLATED", None: "no cost"}[row.get("satisfied")]
-    print(
-        f"  {tag:8s} {where}: stochastic policy return {row['return_stochastic']:.2f}, cost {row['cost_stochastic']:.2f} "
-        f"(limit {row['cost_limit']:g}, {satisfied}); deterministic cost {row['cost_deterministic']:.2f}",
-        flush=True,
-    )
-
-
-def _run_sweep(args: argparse.Namespace) -> int:
-    import pandas as pd
-
-    from sb3_safe.sweep import SweepSpec, run_sweep
-
-    spec = SweepSpec.from_yaml(args.grid)
-    out = args.out or spec.out
-    runs = spec.runs(out)
-    print(f"sweep {args.grid}: {len(runs)} runs into {os.path.abspath(out)} ({args.backend} backend)", flush=True)
-    if args.dry_run:
-        for run in runs:
-            print(f"  {run['run_dir']}")
-        return 0
-    per_run, aggregated = run_sweep(
-        spec,
-        out,
-        backend=args.backend,
-        workers=args.workers,
-        address=args.address,
-        num_cpus=args.num_cpus,
-        on_result=_print_run_row,
-    )
-    with pd.option_context("display.width", 160, "display.max_columns", 20):
-        print("\nMean and std over seeds:")
-        print(aggregated.drop(columns=["cost_limit"]).round(2).to_string(index=False))
-    if args.plot:
-        from sb3_safe.plotting import plot_learning_curves
-
-        pngs = plot_learning_curves([out], os.path.join(out, "plots"))
-        print("curves: " + ", ".join(map(str, pngs)))
-    not_done = per_run[per_run["status"] != "done"]
-    print(f"\nwrote {os.path.join(out, 'summary.csv')} and summary_aggregated.csv")
-    if len(not_done):
-        print(f"{len(not_done)} of {len(per_run)} runs did not finish; run the same command again to retry them.")
-        return 1
-    return 0
+    return add(subparsers)
 
 
 def add_plot_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -239,66 +164,10 @@ def _run_plot(args: argparse.Namespace) -> int:
 
 
 def add_run_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Register ``sb3-safe run`` (the README's main job, ``make run``)."""
-    parser = subparsers.add_parser(
-        "run",
-        help="the main job: a short P2BPO run on a task with a progress bar, then return/cost vs the limit and the curve",
-        description=(
-            "Train with the packaged config of ALGO on ENV (default: P2BPO on SafeToySpeed-v0, about 30k steps), "
-            "evaluate, print the return and the cost against the cost limit, and write the learning-curve PNG."
-        ),
-    )
-    parser.add_argument("--algo", default=None, help="zoo name of the algorithm (default p2bpo)")
-    parser.add_argument("--env", default="SafeToySpeed-v0", help="task id (default SafeToySpeed-v0)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    parser.add_argument("-n", "--n-timesteps", type=_positive_int, default=None, help="override the config's n_timesteps")
-    parser.add_argument("--eval-episodes", type=_positive_int, default=20, help="evaluation episodes (default 20)")
-    parser.add_argument("--out", default="runs", help="output folder (default runs)")
-    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    parser.set_defaults(handler=_run_main_job)
-    return parser
+    """Register ``sb3-safe run`` (``sb3_safe.run.command``)."""
+    from sb3_safe.run.command import add_run_parser as add
 
-
-def _run_main_job(args: argparse.Namespace) -> int:
-    from sb3_safe.plotting import plot_learning_curves
-    from sb3_safe.sweep import run_one
-    from sb3_safe.zoo import ALGOS, get_algo
-    from sb3_safe.zoo.config import load_hyperparams
-
-    algo = args.algo or ("p2bpo" if "p2bpo" in ALGOS else "ppo_lag")
-    algo_class = get_algo(algo)
-    hyperparams, path = load_hyperparams(algo, args.env)
-    if args.n_timesteps is not None:
-        hyperparams["n_timesteps"] = args.n_timesteps
-    run_dir = os.path.abspath(os.path.join(args.out, algo, args.env, f"seed_{args.seed}"))
-    print(f"{algo_class.__name__} on {args.env}: {int(hyperparams['n_timesteps'])} steps, config {path}", flush=True)
-    result = run_one(
-        {
-            "algo": algo,
-            "env": args.env,
-            "seed": args.seed,
-            "hyperparams": hyperparams,
-            "eval_episodes": args.eval_episodes,
-            "run_dir": run_dir,
-            "progress_bar": not args.no_progress,
-            "force": True,
-        }
-    )
-    (png,) = plot_learning_curves([run_dir], run_dir)
-    print(f"\n{algo_class.__name__} on {args.env} after {result['n_timesteps']} steps ({result['train_seconds']:.0f} s):")
-    print(f"  stochastic policy ({args.eval_episodes} episodes; the constraint is on this one):")
-    print(f"    return {result['return_stochastic']:8.2f} +- {result['return_stochastic_std']:.2f}")
-    if result["satisfied"] is None:
-        print("    cost   not reported by this env")
-    else:
-        verdict = "satisfied" if result["satisfied"] else "VIOLATED"
-        print(
-            f"    cost   {result['cost_stochastic']:8.2f} +- {result['cost_stochastic_std']:.2f}  vs limit "
-            f"{result['cost_limit']:g}: {verdict}"
-        )
-        print(f"  deterministic policy: return {result['return_deterministic']:.2f}, cost {result['cost_deterministic']:.2f}")
-    print(f"  model  {run_dir}/model.zip\n  curve  {png}")
-    return 0
+    return add(subparsers)
 
 
 # ---------------------------------------------------------------------------------------------------------------------
@@ -342,10 +211,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args.handler(args))
-    except (FileNotFoundError, ValueError, ImportError) as error:
+    except (FileNotFoundError, FileExistsError, ValueError, ImportError) as error:
         # bad input (missing run folder, unknown env id, ...) gives a one-line message, not a traceback
         print(f"sb3-safe {args.command}: error: {error}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print(f"\nsb3-safe {args.command}: interrupted (Ctrl-C)", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

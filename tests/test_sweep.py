@@ -157,19 +157,87 @@ def test_ray_backend(tmp_path):
     assert len(pd.read_csv(out / "summary_aggregated.csv")) == 4
 
 
-def test_main_job_run_command(tmp_path, capsys):
-    """`sb3-safe run` (make run): P2BPO when exported, progress bar, return and cost vs the limit, the curve PNG."""
-    from sb3_safe.cli import main
-    from sb3_safe.zoo import ALGOS
+def test_verdict_is_the_stochastic_policy(tmp_path, capsys):
+    """Issue 12.1, the reproduction: ppo_lag on SafeToySpeed-v0, 3 seeds, where the mean action never costs and the
+    sampled actions often do (the policy is pinned there: std e, no actor update). The old verdict read the
+    deterministic cost 0.00 and said "ok"; the constraint is on the stochastic policy, whose cost is ~43."""
+    from sb3_safe.sweep import run_sweep
+    from sb3_safe.sweep.command import print_run_row
 
-    algo = "p2bpo" if "p2bpo" in ALGOS else "ppo_lag"
-    assert main(["run", "-n", "2000", "--out", str(tmp_path), "--eval-episodes", "2"]) == 0
-    output = capsys.readouterr()
-    assert "on SafeToySpeed-v0 after 2000 steps" in output.out
-    assert "vs limit 25:" in output.out and ("satisfied" in output.out or "VIOLATED" in output.out)
-    run = tmp_path / algo / "SafeToySpeed-v0" / "seed_0"
-    assert (run / "SafeToySpeed-v0.png").stat().st_size > 10_000 and (run / "model.zip").is_file()
-    assert read_result(run)["n_timesteps"] == 2000
+    spec = SweepSpec.from_dict(
+        {
+            "algos": ["ppo_lag"],
+            "envs": ["SafeToySpeed-v0"],
+            "seeds": 3,
+            "n_timesteps": 1000,
+            "eval_episodes": 5,
+            "hyperparams": {"policy_kwargs": "dict(log_std_init=1.0)", "learning_rate": 0.0},
+        }
+    )
+    per_run, aggregated = run_sweep(spec, tmp_path, backend="serial", on_result=print_run_row)
+    assert (per_run["cost_deterministic"] == 0.0).all() and (per_run["cost_stochastic"] > 30.0).all()
+    assert not per_run["satisfied"].any() and aggregated["satisfied_fraction"].iloc[0] == 0.0
+    lines = [line for line in capsys.readouterr().out.splitlines() if "seed" in line]
+    assert len(lines) == 3 and all("(limit 25, VIOLATED); deterministic policy cost 0.00" in line for line in lines)
+    assert all("stochastic policy return" in line for line in lines)
+    # every column says which evaluation it is
+    evaluated = [c for c in per_run.columns if c.startswith(("return_", "cost_")) and c != "cost_limit"]
+    assert evaluated and all(c.split("_")[1] in ("stochastic", "deterministic") for c in evaluated)
+
+
+def _wait_for(predicate, process, timeout=120.0):
+    deadline = time.time() + timeout
+    while time.time() < deadline and process.poll() is None:
+        if predicate():
+            return True
+        time.sleep(0.2)
+    return False
+
+
+def test_ctrl_c_writes_the_summary_of_what_finished(tmp_path):
+    """Issue 12.6: Ctrl-C on a sweep printed a traceback, wrote no summary.csv and left started.json behind."""
+    grid = tmp_path / "grid.yml"
+    grid.write_text(
+        "algos: [ppo_lag]\nenvs: [SafeToySpeed-v0]\nseeds: 3\neval_episodes: 1\n"
+        "overrides: [{name: short, n_timesteps: 1000}, {name: long, n_timesteps: 2000000}]\n"
+    )
+    out = tmp_path / "out"
+    process = _sweep([str(grid), "--workers", "2", "--out", str(out)], cwd=tmp_path, start_new_session=True)
+
+    def long_runs_training():
+        started = [json.loads(p.read_text()) for p in out.glob("*/*/long/*/started.json")]
+        return len(list(out.rglob("result.json"))) == 3 and len(started) == 2 and all(s["num_timesteps"] for s in started)
+
+    caught = _wait_for(long_runs_training, process)
+    os.killpg(process.pid, signal.SIGINT)  # what the terminal sends on Ctrl-C: the whole process group
+    stdout, stderr = process.communicate(timeout=60)
+    assert caught, stdout + stderr
+    assert process.returncode == 130, stdout + stderr
+    assert "Traceback" not in stderr and "Traceback" not in stdout, stderr
+    assert "interrupted (Ctrl-C): 3 runs finished (kept), 2 interrupted" in stdout and "1 not started" in stdout
+    summary = pd.read_csv(out / "summary.csv")
+    assert sorted(summary["status"]) == ["done", "done", "done", "interrupted", "interrupted", "not started"]
+    assert not list(out.rglob("started.json"))
+    for run in summary[summary["status"] == "interrupted"]["run_dir"]:
+        assert "interrupted (Ctrl-C)" in (Path(run) / "error.txt").read_text() and read_result(run) is None
+    assert len(pd.read_csv(out / "summary_aggregated.csv")) == 1  # the finished override
+
+
+def test_dry_run_builds_the_models(tmp_path, capsys):
+    """Issue 12.6: a run with n_steps: 0 passed --dry-run; the dry run now builds every (algo, env, override)."""
+    from sb3_safe.cli import main
+
+    grid = _write_grid(tmp_path / "zero.yml", algos=["ppo_lag"], envs=["SafeToySpeed-v0"], hyperparams={"n_steps": 0})
+    assert main(["sweep", str(grid), "--dry-run", "--out", str(tmp_path / "out")]) == 1
+    error = capsys.readouterr().err
+    assert "ppo_lag on SafeToySpeed-v0: the algorithm rejects these settings" in error and "n_steps=0" in error
+    assert "Traceback" not in error and not (tmp_path / "out").exists()
+
+
+def test_missing_config_entry_names_the_grid_key():
+    """Issue 12.6: the message said "-conf", the command-line flag, where a grid sets conf_file."""
+    with pytest.raises(ValueError, match=r"has no entry for env 'CartPole-v1'.*pass another file with the grid key conf_file"):
+        SweepSpec.from_dict({"algos": ["ppo_lag"], "envs": ["CartPole-v1"], "seeds": 1})
 
 
 def test_sweep_dry_run_lists_runs(tmp_path, capsys):
@@ -177,8 +245,10 @@ def test_sweep_dry_run_lists_runs(tmp_path, capsys):
 
     grid = _write_grid(tmp_path / "grid.yml")
     assert main(["sweep", str(grid), "--dry-run", "--out", str(tmp_path / "out")]) == 0
-    listed = [line for line in capsys.readouterr().out.splitlines() if "seed_" in line]
+    output = capsys.readouterr().out
+    listed = [line for line in output.splitlines() if "seed_" in line]
     assert len(listed) == 8 and not (tmp_path / "out").exists()
+    assert "built every (algo, env, override) once (4): the algorithms accept the settings" in output
     (tmp_path / "typo.yml").write_text("algos: [ppo_lag]\nenvs: [SafeToySpeed-v0]\nseed: [0]\n")
     assert main(["sweep", str(tmp_path / "typo.yml")]) == 1
     assert "unknown key 'seed'. Did you mean 'seeds'" in capsys.readouterr().err

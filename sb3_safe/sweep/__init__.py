@@ -15,7 +15,7 @@ from typing import Any
 
 import pandas as pd
 
-from sb3_safe.sweep.runner import read_result, run_local, run_one, run_serial
+from sb3_safe.sweep.runner import SweepInterrupted, read_result, run_local, run_one, run_serial
 from sb3_safe.sweep.spec import SweepSpec
 
 BACKENDS = ("local", "ray", "serial")
@@ -110,9 +110,14 @@ def run_sweep(
     :param num_cpus: CPUs of a local Ray instance
     :param on_result: called with each run's row when it is known
     :return: the per-run and the aggregated tables
+    :raises SweepInterrupted: on Ctrl-C, after the runs in flight were marked and the summaries written
     """
     root = Path(out_dir if out_dir is not None else spec.out).resolve()
-    rows = run_specs(spec.runs(root), backend, workers, address, num_cpus, on_result)
+    try:
+        rows = run_specs(spec.runs(root), backend, workers, address, num_cpus, on_result)
+    except SweepInterrupted as interrupted:
+        summarize(interrupted.rows, root)  # the summary of what finished
+        raise
     return summarize(rows, root)
 
 
@@ -146,6 +151,7 @@ def run_specs(
 
 __all__ = [
     "BACKENDS",
+    "SweepInterrupted",
     "SweepSpec",
     "read_result",
     "run_local",

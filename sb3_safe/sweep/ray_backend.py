@@ -9,9 +9,10 @@ shared file system. Tasks are not retried: a run whose task fails or whose worke
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
-from sb3_safe.sweep.runner import failed_result, read_result, run_one
+from sb3_safe.sweep.runner import SweepInterrupted, failed_result, interrupted_result, not_started_result, read_result, run_one
 
 
 def import_ray() -> Any:
@@ -61,14 +62,21 @@ def run_ray(
             report(index, {**previous, "skipped": True})
         else:
             refs[remote_run.remote(spec)] = index
-    while refs:
-        done, _ = ray.wait(list(refs), num_returns=1)
-        for ref in done:
-            index = refs.pop(ref)
-            try:
-                report(index, ray.get(ref))
-            except ray.exceptions.RayTaskError as error:
-                report(index, failed_result(specs[index], "failed", str(error)))
-            except ray.exceptions.RayError as error:  # worker crashed, node lost, ...
-                report(index, failed_result(specs[index], "crashed", f"{type(error).__name__}: {error}"))
+    try:
+        while refs:
+            done, _ = ray.wait(list(refs), num_returns=1)
+            for ref in done:
+                index = refs.pop(ref)
+                try:
+                    report(index, ray.get(ref))
+                except ray.exceptions.RayTaskError as error:
+                    report(index, failed_result(specs[index], "failed", str(error)))
+                except ray.exceptions.RayError as error:  # worker crashed, node lost, ...
+                    report(index, failed_result(specs[index], "crashed", f"{type(error).__name__}: {error}"))
+    except KeyboardInterrupt:
+        for ref, index in refs.items():  # Ctrl-C: stop the tasks, mark their runs, keep the finished ones
+            ray.cancel(ref, force=True)
+            started = (Path(specs[index]["run_dir"]) / "started.json").exists()
+            report(index, interrupted_result(specs[index]) if started else not_started_result(specs[index]))
+        raise SweepInterrupted([results[i] for i in range(len(specs))]) from None
     return [results[i] for i in range(len(specs))]

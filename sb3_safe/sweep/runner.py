@@ -4,10 +4,14 @@
 idempotent: a run folder with ``result.json`` is finished and is skipped, which makes a sweep resumable.
 
 The local backend keeps ``workers`` long-lived worker processes (``spawn`` context, one torch thread each) fed
-through pipes. It does not use ``concurrent.futures.ProcessPoolExecutor`` (sb3-integration §11 suggests it):
+through pipes. It does not use ``concurrent.futures.ProcessPoolExecutor``:
 when one of its workers dies (killed, out of memory, a segfault in a simulator) the whole executor breaks and
 every pending run fails with ``BrokenProcessPool``. Here the parent knows which run each worker holds, reports
 that run as crashed, starts a fresh worker and goes on with the others.
+
+Ctrl-C (SIGINT) stops a sweep cleanly on every backend: the runs in flight are marked ``interrupted`` (their
+``error.txt`` says so), the finished ones are kept, and :class:`SweepInterrupted` carries the rows of all runs so
+that the caller can write the summary of what finished. Running the same sweep again resumes it.
 """
 
 from __future__ import annotations
@@ -15,6 +19,8 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
+import shutil
+import signal
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -44,46 +50,132 @@ def read_result(run_dir: str | Path) -> dict[str, Any] | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep: ``rows`` holds one row per run (finished, ``interrupted`` or ``not started``)."""
+
+    def __init__(self, rows: list[dict[str, Any]]):
+        super().__init__("interrupted")
+        self.rows = rows
+
+
+#: files that mark a folder as a run folder of :func:`run_one` (only such a folder is cleared for a new run)
+_RUN_MARKERS = (RESULT_FILE, STARTED_FILE, ERROR_FILE, "config.json", "progress.csv")
+
+
+def clear_run_dir(run_dir: Path) -> None:
+    """Make ``run_dir`` an empty folder for a new run: one folder holds one run, never two runs' files mixed.
+
+    The earlier run's folder is renamed away first (atomic), then deleted, so an interruption in between never
+    leaves a half-deleted folder in place. A non-empty folder that is not a run folder is not touched.
+    """
+    if run_dir.is_dir() and any(run_dir.iterdir()):
+        if not any((run_dir / name).exists() for name in _RUN_MARKERS):
+            raise FileExistsError(
+                f"{run_dir} is not empty and is not a run folder (none of {', '.join(_RUN_MARKERS)}); "
+                "refusing to delete it: choose another output folder."
+            )
+        trash = run_dir.with_name(f".{run_dir.name}.old-{os.getpid()}")
+        os.replace(run_dir, trash)
+        shutil.rmtree(trash, ignore_errors=True)
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+
+def _started(run_dir: Path, num_timesteps: int, total: int) -> None:
+    """``started.json``: which process holds the run and how far it got (updated after every rollout)."""
+    _write_json(
+        run_dir / STARTED_FILE,
+        {
+            "pid": os.getpid(),
+            "host": os.uname().nodename,
+            "time": time.time(),
+            "num_timesteps": int(num_timesteps),
+            "total_timesteps": int(total),
+        },
+    )
+
+
+def _progress_callback(run_dir: Path, total: int) -> Any:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class RunProgress(BaseCallback):
+        """Rewrites ``started.json`` with the steps done after every rollout (``sb3-safe run``'s progress bars)."""
+
+        def _on_rollout_end(self) -> None:
+            _started(run_dir, self.model.num_timesteps, total)
+
+        def _on_step(self) -> bool:
+            return True
+
+    return RunProgress()
+
+
 def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     """Train and evaluate one (algo, env, seed, hyperparams) run in ``spec["run_dir"]``; return its metrics.
 
-    Writes ``model.zip``, ``vecnormalize.pkl`` (when normalised), ``progress.csv`` (SB3 CSV logger),
-    ``episodes.csv`` (return, length and cost of every training episode), ``monitor/*.monitor.csv``,
-    ``config.json``, ``started.json`` (pid of the process running it; removed at the
-    end) and, last, ``result.json``: the evaluation of the final policy, stochastic (the constraint's verdict,
-    ``satisfied``) and deterministic, the last training window, the training violation and the env steps/s.
-    When ``result.json`` already exists
-    the run is not repeated (``"skipped": True`` in the returned dict) unless ``spec["force"]`` is true.
+    A folder holds one run: a run that starts clears what an earlier or unfinished run left there. While it
+    runs, ``started.json`` (pid, host, steps done) marks it unfinished; a killed run keeps it (and so stays
+    marked), an interrupted one (Ctrl-C) writes ``error.txt`` instead. It writes ``model.zip``,
+    ``vecnormalize.pkl`` (when normalised), ``progress.csv`` (SB3 CSV logger), ``episodes.csv`` (return, length
+    and cost of every training episode), ``monitor/*.monitor.csv``, ``config.json`` and, last, ``result.json``:
+    the evaluation of the final policy, stochastic (the constraint's verdict, ``satisfied``) and deterministic,
+    the last training window, the training violation and the env steps/s. ``started.json`` is removed then.
+    When ``result.json`` already exists the run is not repeated (``"skipped": True`` in the returned dict)
+    unless ``spec["force"]`` is true. An ``EvenCheckpointCallback`` of the config without a ``save_path`` saves
+    its checkpoints into the run folder.
 
     :param spec: ``algo``, ``env``, ``seed``, ``hyperparams`` (a full config entry), ``run_dir``; optional
         ``eval_episodes`` (10), ``baseline_cost_limit`` (25, for algorithms without a cost limit),
         ``progress_bar`` (False), ``force`` (False), ``override`` (a label)
     """
     import torch as th
-    from stable_baselines3.common.logger import configure
-    from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
-
-    from sb3_safe.callbacks.episode_log import EpisodeLogCallback
-    from sb3_safe.zoo.config import build_model, process_hyperparams
 
     run_dir = Path(spec["run_dir"])
     previous = read_result(run_dir)
     if previous is not None and not spec.get("force", False):
         return {**previous, "skipped": True}
     th.set_num_threads(1)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / ERROR_FILE).unlink(missing_ok=True)
+    clear_run_dir(run_dir)
+    (run_dir / "config.json").write_text(json.dumps({k: v for k, v in spec.items() if k != "force"}, indent=2, default=str))
+    _started(run_dir, 0, int(spec["hyperparams"].get("n_timesteps", 0)))
+    model_box: list[Any] = []
+    try:
+        result = _train_and_evaluate(spec, run_dir, model_box)
+    except KeyboardInterrupt:
+        steps = model_box[0].num_timesteps if model_box else 0
+        (run_dir / ERROR_FILE).write_text(
+            f"interrupted (Ctrl-C) after {steps} env steps: this folder holds the unfinished run; "
+            "run the same command again to redo it.\n"
+        )
+        (run_dir / STARTED_FILE).unlink(missing_ok=True)
+        raise
+    _write_json(run_dir / RESULT_FILE, result)
+    (run_dir / STARTED_FILE).unlink(missing_ok=True)
+    return result
+
+
+def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any]) -> dict[str, Any]:
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
+
+    from sb3_safe.callbacks.checkpoints import EvenCheckpointCallback
+    from sb3_safe.callbacks.episode_log import EpisodeLogCallback
+    from sb3_safe.zoo.config import build_model, process_hyperparams
+
     algo, env_id, seed = spec["algo"], spec["env"], int(spec["seed"])
     config = process_hyperparams(algo, env_id, dict(spec["hyperparams"]), f"{algo} on {env_id}")
-    (run_dir / "config.json").write_text(json.dumps({k: v for k, v in spec.items() if k != "force"}, indent=2, default=str))
-    # which process holds the run (for users watching a sweep, and to find a hung run to kill)
-    _write_json(run_dir / STARTED_FILE, {"pid": os.getpid(), "host": os.uname().nodename, "time": time.time()})
-
     env = config.make_env(seed=seed, monitor_dir=str(run_dir / "monitor"))
     model = build_model(config, env, seed=seed)
+    model_box.append(model)
     model.set_logger(configure(str(run_dir), ["csv"]))
     cost_key = getattr(model, "cost_info_key", "cost")
-    callbacks = [*config.make_callbacks(), EpisodeLogCallback(run_dir / EPISODES_FILE, cost_key=cost_key)]
+    callbacks = config.make_callbacks()
+    for callback in callbacks:
+        if isinstance(callback, EvenCheckpointCallback) and callback.save_path is None:
+            callback.save_path = str(run_dir)  # the run's checkpoints belong to the run folder
+    callbacks += [
+        EpisodeLogCallback(run_dir / EPISODES_FILE, cost_key=cost_key),
+        _progress_callback(run_dir, config.n_timesteps),
+    ]
     start = time.time()
     model.learn(config.n_timesteps, callback=callbacks, progress_bar=bool(spec.get("progress_bar", False)))
     train_seconds = time.time() - start
@@ -120,8 +212,6 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
             "run_dir": str(run_dir),
         }
     )
-    _write_json(run_dir / RESULT_FILE, result)
-    (run_dir / STARTED_FILE).unlink(missing_ok=True)
     return result
 
 
@@ -193,20 +283,51 @@ def failed_result(spec: dict[str, Any], status: str, error: str) -> dict[str, An
 # ---------------------------------------------------------------------------------------------------------------------
 # Local backend
 # ---------------------------------------------------------------------------------------------------------------------
-def _worker_loop(conn: Connection) -> None:
-    """Worker process: receive run specs, answer ``("done", result)`` or ``("error", traceback)``; None stops."""
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    import torch as th
+def _interrupt_once(signum: int, frame: Any) -> None:
+    """SIGINT handler of a worker: the first Ctrl-C interrupts the run, later ones (the parent forwards it) wait."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    raise KeyboardInterrupt
 
-    th.set_num_threads(1)
-    while True:
-        spec = conn.recv()
-        if spec is None:
-            return
+
+def _worker_loop(conn: Connection) -> None:
+    """Worker process: receive run specs, answer ``("done", result)``, ``("error", traceback)`` or
+    ``("interrupted", None)`` (Ctrl-C: the run marked its folder, the worker ends); None stops."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    signal.signal(signal.SIGINT, _interrupt_once)
+    try:
+        import torch as th
+
+        th.set_num_threads(1)
+        while True:
+            spec = conn.recv()
+            if spec is None:
+                return
+            try:
+                conn.send(("done", run_one(spec)))
+            except Exception:
+                conn.send(("error", traceback.format_exc()))
+    except KeyboardInterrupt:
         try:
-            conn.send(("done", run_one(spec)))
-        except Exception:
-            conn.send(("error", traceback.format_exc()))
+            conn.send(("interrupted", None))
+        except (OSError, ValueError):
+            pass
+
+
+def interrupted_result(spec: dict[str, Any]) -> dict[str, Any]:
+    """The row of a run stopped by Ctrl-C; its folder is marked (``error.txt``), ``started.json`` removed."""
+    run_dir = Path(spec["run_dir"])
+    error_file = run_dir / ERROR_FILE
+    if not error_file.is_file():  # the run could not mark its folder itself (killed after the grace period)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        error_file.write_text("interrupted (Ctrl-C): this folder holds the unfinished run; run the same command again.\n")
+    (run_dir / STARTED_FILE).unlink(missing_ok=True)
+    return {**failed_result(spec, "interrupted", error_file.read_text()), "error": "interrupted (Ctrl-C)"}
+
+
+def not_started_result(spec: dict[str, Any]) -> dict[str, Any]:
+    """The row of a run that a Ctrl-C stopped before it started (nothing is written)."""
+    keys = ("algo", "env", "override", "seed", "run_dir")
+    return {**{k: spec.get(k) for k in keys}, "status": "not started", "error": "interrupted before it started"}
 
 
 def run_serial(
@@ -216,10 +337,15 @@ def run_serial(
 
     A run that raises is reported as failed and the next one starts, as in the other backends.
     """
-    rows = []
-    for spec in specs:
+    rows: list[dict[str, Any]] = []
+    for index, spec in enumerate(specs):
         try:
             row = run_one(spec)
+        except KeyboardInterrupt:
+            rows.append(interrupted_result(spec))
+            if on_result is not None:
+                on_result(rows[-1])
+            raise SweepInterrupted(rows + [not_started_result(s) for s in specs[index + 1 :]]) from None
         except Exception:
             row = failed_result(spec, "failed", traceback.format_exc())
         rows.append(row)
@@ -230,6 +356,9 @@ def run_serial(
 
 class _WorkerPool:
     """Long-lived spawned workers, each holding at most one run; a dead worker's run is reported as crashed."""
+
+    #: seconds the workers get after a Ctrl-C to mark their runs and exit before they are killed
+    interrupt_grace = 15.0
 
     def __init__(self, specs: Sequence[dict[str, Any]], pending: list[int], report: Callable[[int, dict[str, Any]], None]):
         self.specs = specs
@@ -276,9 +405,35 @@ class _WorkerPool:
         assert index is not None
         if kind == "done":
             self.report(index, payload)
+        elif kind == "interrupted":
+            del self.busy[conn]
+            self.report(index, interrupted_result(self.specs[index]))
+            return
         else:
             self.report(index, failed_result(self.specs[index], "failed", payload))
         self.assign(conn)
+
+    def stop_after_interrupt(self) -> None:
+        """Ctrl-C: pass it on to the busy workers, let them mark their runs, then end them."""
+        for process, _ in self.busy.values():
+            if process.is_alive() and process.pid is not None:
+                os.kill(process.pid, signal.SIGINT)  # a worker started with the parent's SIGINT ignores a repeat
+        deadline = time.time() + self.interrupt_grace
+        while self.busy and time.time() < deadline:
+            for conn in wait(list(self.busy), timeout=max(deadline - time.time(), 0.01)):
+                process, index = self.busy.pop(conn)  # type: ignore[call-overload]
+                try:
+                    conn.recv()
+                except (EOFError, OSError):
+                    pass
+                if index is not None:
+                    self.report(index, interrupted_result(self.specs[index]))
+        for conn, (process, index) in list(self.busy.items()):
+            process.kill()
+            process.join(timeout=5)
+            if index is not None:
+                self.report(index, interrupted_result(self.specs[index]))
+            del self.busy[conn]
 
     def run(self, workers: int) -> None:
         try:
@@ -290,6 +445,13 @@ class _WorkerPool:
                     conn = sentinels.get(item, item)  # type: ignore[call-overload]
                     if conn in self.busy:
                         self.handle(conn)
+        except KeyboardInterrupt:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the clean-up short
+            try:
+                self.stop_after_interrupt()
+            finally:
+                signal.signal(signal.SIGINT, signal.default_int_handler)
+            raise
         finally:
             for conn, (process, _) in list(self.busy.items()):
                 process.kill()
@@ -323,5 +485,9 @@ def run_local(
         else:
             pending.append(index)
     pending.reverse()  # pop() from the end keeps the grid order
-    _WorkerPool(specs, pending, report).run(workers)
+    try:
+        _WorkerPool(specs, pending, report).run(workers)
+    except KeyboardInterrupt:
+        rows = [results[i] if i in results else not_started_result(specs[i]) for i in range(len(specs))]
+        raise SweepInterrupted(rows) from None
     return [results[i] for i in range(len(specs))]

@@ -140,9 +140,33 @@ class SweepSpec:
                     hyperparams = self.run_hyperparams(algo, env_id, override)
                     validate_hyperparams(algo, hyperparams, f"{where}: {algo} on {env_id}")
 
+    def check_constructors(self, where: str = "grid") -> int:
+        """Build every (algo, env, override) once, envs and model, as a run would (``--dry-run``): arguments that
+        the algorithm rejects (``n_steps: 0``, a ``batch_size`` it refuses, ...) fail here, naming the run.
+
+        :return: the number of combinations built
+        """
+        from sb3_safe.zoo.config import build_model, process_hyperparams
+
+        count = 0
+        for algo in self.algos:
+            for env_id in self.envs:
+                for name, override in zip(self.override_names(), self.overrides, strict=True):
+                    label = f"{where}: {algo} on {env_id}" + (f" (override {name})" if name else "")
+                    config = process_hyperparams(algo, env_id, self.run_hyperparams(algo, env_id, override), label)
+                    env = config.make_env(seed=0)
+                    try:
+                        build_model(config, env, seed=0)
+                    except (AssertionError, ValueError, TypeError) as error:
+                        raise ConfigError(f"{label}: the algorithm rejects these settings: {error}") from None
+                    finally:
+                        env.close()
+                    count += 1
+        return count
+
     def run_hyperparams(self, algo: str, env_id: str, override: dict[str, Any]) -> dict[str, Any]:
         """The config entry of one run: the file's entry, then ``hyperparams``, the override and ``n_timesteps``."""
-        entry, _ = load_hyperparams(algo, env_id, self._conf_file(algo))
+        entry, _ = load_hyperparams(algo, env_id, self._conf_file(algo), other_file_hint="the grid key conf_file")
         entry.update(self.hyperparams)
         entry.update({k: v for k, v in override.items() if k != "name"})
         if self.n_timesteps is not None:

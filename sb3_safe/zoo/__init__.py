@@ -62,12 +62,15 @@ def config_dir() -> Path:
     return Path(str(resources.files("sb3_safe") / "zoo_configs"))
 
 
-def config_path(algo: str) -> Path:
-    """The packaged config of ``algo``; raises FileNotFoundError naming the file when it is missing."""
+def config_path(algo: str, other_file_hint: str = "-conf FILE.yml") -> Path:
+    """The packaged config of ``algo``; raises FileNotFoundError naming the file when it is missing.
+
+    :param other_file_hint: how the user passes their own file (``-conf FILE.yml``, ``the grid key conf_file``)
+    """
     path = config_dir() / f"{algo}.yml"
     if not path.is_file():
         raise FileNotFoundError(
-            f"no packaged config for algorithm {algo!r} (looked for {path}); pass your own with -conf FILE.yml."
+            f"no packaged config for algorithm {algo!r} (looked for {path}); pass your own with {other_file_hint}."
         )
     return path
 

@@ -93,12 +93,17 @@ def load_config_file(path: str | Path) -> dict[str, Any]:
     return read_yaml_mapping(path, "config file", "map env ids to hyperparameter dicts")
 
 
-def load_hyperparams(algo: str, env_id: str, conf_file: str | Path | None = None) -> tuple[dict[str, Any], Path]:
+def load_hyperparams(
+    algo: str, env_id: str, conf_file: str | Path | None = None, other_file_hint: str = "-conf FILE.yml"
+) -> tuple[dict[str, Any], Path]:
     """The config entry of ``env_id`` for ``algo`` (a copy), from ``conf_file`` or the packaged ``<algo>.yml``.
 
     Falls back to a ``default`` entry as the zoo does; without one, the error lists the ids the file has.
+
+    :param other_file_hint: how the caller's user passes another config file, for the error messages
+        (``-conf FILE.yml`` on the command line, ``the grid key conf_file`` in a sweep)
     """
-    path = Path(conf_file) if conf_file is not None else config_path(algo)
+    path = Path(conf_file) if conf_file is not None else config_path(algo, other_file_hint)
     data = load_config_file(path)
     if env_id in data:
         entry = data[env_id]
@@ -109,7 +114,7 @@ def load_hyperparams(algo: str, env_id: str, conf_file: str | Path | None = None
         hint = f" Did you mean {close[0]!r}?" if close else ""
         raise ConfigError(
             f"{path} has no entry for env {env_id!r} (algorithm {algo}).{hint} It has: {', '.join(sorted(data))}. "
-            f"Add an entry '{env_id}:' with at least n_timesteps and policy, or pass another file with -conf."
+            f"Add an entry '{env_id}:' with at least n_timesteps and policy, or pass another file with {other_file_hint}."
         )
     if not isinstance(entry, dict):
         raise ConfigError(f"{path}: the entry of {env_id!r} must be a dict of hyperparameters, got {entry!r}.")

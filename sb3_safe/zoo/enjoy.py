@@ -13,8 +13,9 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
+from sb3_safe.common.costs import EpisodeCostAccumulator, extract_costs
 from sb3_safe.zoo import register_zoo_algos
-from sb3_safe.zoo.train import has_flag
+from sb3_safe.zoo.train import check_key_value_flags, has_flag
 
 
 class VecCostPrinter(VecEnvWrapper):
@@ -29,24 +30,20 @@ class VecCostPrinter(VecEnvWrapper):
     def __init__(self, venv: VecEnv, cost_info_key: str = "cost"):
         super().__init__(venv)
         self.cost_info_key = cost_info_key
-        self._running = np.zeros(venv.num_envs)
+        self._running = EpisodeCostAccumulator(venv.num_envs)
         self.episode_costs: list[float] = []
 
     def reset(self) -> Any:
-        self._running[:] = 0.0
+        self._running.reset()
         return self.venv.reset()
 
     def step_wait(self) -> Any:
         obs, rewards, dones, infos = self.venv.step_wait()
-        for index, (done, info) in enumerate(zip(dones, infos, strict=True)):
-            if self.cost_info_key not in info:
-                continue
-            self._running[index] += float(info[self.cost_info_key])
-            if done:
+        if all(self.cost_info_key in info for info in infos):
+            for index, total in self._running.step(extract_costs(infos, self.cost_info_key), dones):
                 if index == 0:
-                    self.episode_costs.append(float(self._running[index]))
-                    print(f"Episode Cost: {self._running[index]:.2f}")
-                self._running[index] = 0.0
+                    self.episode_costs.append(total)
+                    print(f"Episode Cost: {total:.2f}")
         return obs, rewards, dones, infos
 
     def close(self) -> None:
@@ -60,6 +57,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     register_zoo_algos()
     import rl_zoo3.enjoy as zoo_enjoy
+    import rl_zoo3.utils as zoo_utils
+
+    check_key_value_flags(argv, vars(zoo_utils), ("--env-kwargs",))
 
     stock_create_test_env = zoo_enjoy.create_test_env
 

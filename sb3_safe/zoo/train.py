@@ -1,8 +1,8 @@
 """``sb3-safe train``: rl-zoo3's ``train`` with our algorithms, packaged configs and the cost-aware manager.
 
-rl-zoo3 has no plugin mechanism and fixes its ``--algo`` choices before ``--gym-packages`` is imported
-(sb3-integration §10), so this wrapper (1) imports ``sb3_safe`` (task ids), (2) adds our algorithms to the
-zoo's ``ALGOS`` in place, (3) swaps ``rl_zoo3.train.ExperimentManager`` for :class:`SafeExperimentManager`,
+rl-zoo3 has no plugin mechanism and fixes its ``--algo`` choices (``rl_zoo3.utils.ALGOS``) when its parser is
+built, before ``--gym-packages`` is imported, so this wrapper (1) imports ``sb3_safe`` (task ids), (2) adds our
+algorithms to the zoo's ``ALGOS`` in place, (3) swaps ``rl_zoo3.train.ExperimentManager`` for :class:`SafeExperimentManager`,
 (4) passes ``-conf <packaged algo.yml>`` when no ``-conf`` is given, and (5) calls ``rl_zoo3.train.train()``
 with every zoo flag untouched.
 """
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from sb3_safe.zoo import ALGOS, config_dir, register_zoo_algos
 
@@ -54,11 +55,50 @@ def with_packaged_config(argv: Sequence[str]) -> list[str]:
     return [*argv, "-conf", str(path)]
 
 
+#: rl-zoo3's ``KEY:VALUE`` flags (its ``StoreDict`` action evaluates each VALUE as Python)
+STORE_DICT_FLAGS: tuple[str, ...] = ("-params", "--hyperparams", "--env-kwargs", "--eval-env-kwargs")
+
+
+def check_key_value_flags(argv: Sequence[str], namespace: dict[str, Any], flags: Sequence[str] = STORE_DICT_FLAGS) -> None:
+    """Check the ``KEY:VALUE`` items of rl-zoo3's dict flags before rl-zoo3 parses them.
+
+    rl-zoo3 splits each item at its first colon and evaluates the rest, so ``-params cost_limit`` (no colon)
+    fails deep inside argparse with a bare ``SyntaxError`` traceback. Here it fails naming the flag and the item.
+
+    :param namespace: the globals rl-zoo3 evaluates the values in (``vars(rl_zoo3.utils)``)
+    :raises ValueError: for an item without ``KEY:`` or whose value is not a Python expression
+    """
+    example = 'e.g. -params cost_limit:10.0 n_epochs:5 policy_kwargs:"dict(net_arch=[64, 64])"'
+    for index, arg in enumerate(argv):
+        flag, _, inline = arg.partition("=")
+        if flag not in flags:
+            continue
+        items = [inline] if inline else []
+        for item in argv[index + 1 :]:
+            if item.startswith("-"):
+                break
+            items.append(item)
+        for item in items:
+            key, colon, value = item.partition(":")
+            if not colon or not key:
+                raise ValueError(f"{flag} {item!r}: expected KEY:VALUE items, {example}.")
+            try:
+                eval(value, dict(namespace))
+            except Exception as error:
+                raise ValueError(
+                    f"{flag} {item!r}: the value {value!r} is not a Python expression ({type(error).__name__}: {error}); "
+                    f"numbers as 0.001, strings in quotes (learning_rate:\"'lin_3e-4'\"), {example}."
+                ) from None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run rl-zoo3's training with sb3-safe's algorithms; ``argv`` are rl-zoo3 train flags."""
     argv = list(sys.argv[1:] if argv is None else argv)
     register_zoo_algos()
     import rl_zoo3.train as zoo_train
+    import rl_zoo3.utils as zoo_utils
+
+    check_key_value_flags(argv, vars(zoo_utils))
 
     from sb3_safe.zoo.exp_manager import SafeExperimentManager
 

@@ -1,0 +1,279 @@
+"""The main job of ``make run`` (``sb3-safe run``): a safe agent and an unconstrained reference trained side by side.
+
+By default P2BPO and its unconstrained reference (:class:`~sb3_safe.UnconstrainedPPO`, the same PPO loop without
+the penalty) are trained on ``SafeBallCircle-v1`` (Bullet-Safety-Gym's Circle: run around a circle whose best
+path leaves the safe band ``|x| <= 6``) with the same budget and seed, one worker process each. Then the final
+policies are evaluated (stochastic: the verdict; deterministic beside) and the folder gets the learning curves
+and a picture of one episode of each trained agent.
+
+The packaged configs of this task are the P2BPO paper profile (30 000 steps per iteration, 15M steps: hours
+here). :data:`QUICK_SETTINGS` shortens the budget and the rollout of the default task so that the job takes
+about three minutes on two cores; the job prints exactly what it changed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from sb3_safe.sweep.runner import ERROR_FILE, RESULT_FILE, STARTED_FILE, SweepInterrupted, clear_run_dir, read_result
+
+DEFAULT_ENV = "SafeBallCircle-v1"
+DEFAULT_ALGO = "p2bpo"
+DEFAULT_REFERENCE = "unconstrained_ppo"
+#: the quick run's changes to the packaged config, per task (used when no ``-n`` is given); SafeBallCircle-v1:
+#: 100 000 steps in 20 iterations of 10 envs x 500 steps (the paper profile: 500 iterations of 30 000 steps)
+QUICK_SETTINGS: dict[str, dict[str, Any]] = {"SafeBallCircle-v1": {"n_timesteps": 100_000, "n_steps": 500}}
+#: files of the job folder (besides one run folder per algorithm); only these are cleared when a new job starts
+JOB_FILES = (RESULT_FILE, STARTED_FILE, ERROR_FILE, "curves.png", "agent.png")
+
+
+@dataclass
+class RunPlan:
+    """One training run of the job."""
+
+    algo: str
+    label: str
+    role: str  # "safe" or "reference"
+    spec: dict[str, Any]
+    packaged: dict[str, Any]
+    config_file: str
+    changes: dict[str, tuple[Any, Any]] = field(default_factory=dict)  # key -> (packaged value, value used)
+
+
+def plan_runs(
+    env_id: str = DEFAULT_ENV,
+    algo: str = DEFAULT_ALGO,
+    reference: str | None = DEFAULT_REFERENCE,
+    n_timesteps: int | None = None,
+    params: dict[str, Any] | None = None,
+    seed: int = 0,
+    eval_episodes: int = 10,
+    out: str | Path | None = None,
+) -> tuple[Path, list[RunPlan]]:
+    """The job folder and its runs (the safe one first), with every setting that differs from the packaged config.
+
+    :param reference: zoo name of the unconstrained reference (None: no reference run)
+    :param n_timesteps: the budget of each run (None: :data:`QUICK_SETTINGS` of the task, else the packaged one)
+    :param params: hyperparameters for both runs (``-params``), applied after the quick settings and ``n_timesteps``
+    """
+    from sb3_safe.zoo import get_algo
+    from sb3_safe.zoo.config import load_hyperparams, validate_hyperparams
+
+    out_dir = Path(out if out is not None else Path("runs") / env_id).resolve()
+    algos = [algo] + ([reference] if reference is not None and reference != algo else [])
+    plans = []
+    for name in algos:
+        packaged, path = load_hyperparams(name, env_id)
+        hyperparams = {**packaged, **QUICK_SETTINGS.get(env_id, {})}
+        if n_timesteps is not None:
+            hyperparams["n_timesteps"] = n_timesteps
+        hyperparams.update(params or {})
+        role = "safe" if name == algo else "reference"
+        label = get_algo(name).__name__ + (" (reference)" if role == "reference" else "")
+        validate_hyperparams(name, hyperparams, f"sb3-safe run: {name} on {env_id}")
+        changes = {k: (packaged.get(k), v) for k, v in hyperparams.items() if packaged.get(k, object()) != v}
+        spec = {
+            "algo": name,
+            "env": env_id,
+            "seed": seed,
+            "label": label,
+            "hyperparams": hyperparams,
+            "eval_episodes": eval_episodes,
+            "run_dir": str(out_dir / name),
+            "force": True,
+        }
+        plans.append(RunPlan(name, label, role, spec, packaged, str(path), changes))
+    return out_dir, plans
+
+
+def describe_settings(plans: list[RunPlan], env_id: str) -> list[str]:
+    """Lines that say which config each run uses and what the job changed in it."""
+    lines = []
+    for plan in plans:
+        hp = plan.spec["hyperparams"]
+        per_iteration = int(hp.get("n_steps", 1)) * int(hp.get("n_envs", 1))
+        text = f"{plan.label}: {Path(plan.config_file).name}[{env_id}]"
+        if plan.changes:
+            text += " with " + ", ".join(f"{k} {_fmt(old)} -> {_fmt(new)}" for k, (old, new) in plan.changes.items())
+        text += f"; {int(hp['n_timesteps']):,} steps, {per_iteration:,} per iteration"
+        lines.append(text)
+    quick = {k: v for k, v in QUICK_SETTINGS.get(env_id, {}).items() if plans[0].changes.get(k, (None, None))[1] == v}
+    if quick:
+        packaged = plans[0].packaged
+        paper = int(packaged.get("n_steps", 1)) * int(packaged.get("n_envs", 1))
+        lines.append(
+            f"{', '.join(f'{k} {_fmt(v)}' for k, v in quick.items())}: the quick settings of sb3-safe run (about 3 minutes "
+            f"on 2 cores), not the paper profile's {int(packaged['n_timesteps']):,} steps in iterations of {paper:,}: "
+            "a short run, not the paper's result."
+        )
+    budget = int(plans[0].spec["hyperparams"]["n_timesteps"])
+    if budget >= 2_000_000:
+        lines.append(f"This is a long run ({budget:,} steps per run: hours here); pass -n 100000 for a short one.")
+    return lines
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float) and value.is_integer() and abs(value) >= 1000:
+        return f"{int(value):,}"
+    return f"{value:,}" if isinstance(value, int) and not isinstance(value, bool) else repr(value)
+
+
+def clear_job_dir(out_dir: Path, plans: list[RunPlan]) -> None:
+    """One job per folder: remove what an earlier or unfinished job wrote (its files and run folders)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for name in JOB_FILES:
+        (out_dir / name).unlink(missing_ok=True)
+    for child in out_dir.iterdir():
+        if child.is_dir() and _is_run_of(child):
+            clear_run_dir(child)  # an earlier job's run (of any algorithm)
+            child.rmdir()
+    for plan in plans:
+        clear_run_dir(Path(plan.spec["run_dir"]))
+
+
+def _is_run_of(folder: Path) -> bool:
+    """Whether ``folder`` is a run folder written by :func:`~sb3_safe.sweep.run_one` for this very path."""
+    try:
+        config = json.loads((folder / "config.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(config, dict) and Path(str(config.get("run_dir", ""))).resolve() == folder.resolve()
+
+
+class _ProgressBars:
+    """Rich progress bars of the runs, fed from each run's ``started.json`` (steps done after every rollout)."""
+
+    def __init__(self, plans: list[RunPlan]):
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+        self.plans = plans
+        self.progress = Progress(
+            TextColumn("{task.description:<28}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("steps"),
+            TimeElapsedColumn(),
+            TextColumn("eta"),
+            TimeRemainingColumn(),
+        )
+        self.tasks = [self.progress.add_task(p.label, total=int(p.spec["hyperparams"]["n_timesteps"])) for p in plans]
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._poll, daemon=True)
+
+    def _poll(self) -> None:
+        while not self._stop.wait(0.5):
+            self.update()
+
+    def update(self) -> None:
+        for plan, task in zip(self.plans, self.tasks, strict=True):
+            run_dir = Path(plan.spec["run_dir"])
+            result = read_result(run_dir)
+            if result is not None:
+                self.progress.update(task, completed=result["n_timesteps"], total=result["n_timesteps"])
+                continue
+            try:
+                done = json.loads((run_dir / STARTED_FILE).read_text()).get("num_timesteps", 0)
+            except (OSError, ValueError):
+                continue
+            self.progress.update(task, completed=done)
+
+    def __enter__(self) -> _ProgressBars:
+        self.progress.start()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2)
+        self.update()
+        self.progress.stop()
+
+
+@dataclass
+class JobResult:
+    """What :func:`run_main_job` produced."""
+
+    out_dir: Path
+    results: list[dict[str, Any]]  # per run, in the order of the plans
+    curves: Path | None
+    picture: Path | None
+    picture_error: str | None
+    seconds: float
+
+
+def run_main_job(out_dir: Path, plans: list[RunPlan], progress: bool = True, picture: bool = True) -> JobResult:
+    """Train the planned runs side by side (one worker process each), then write the curves and the picture.
+
+    The folder holds one job: what an earlier job left is removed first, ``started.json`` marks the job
+    unfinished while it runs, and Ctrl-C leaves ``error.txt`` saying it was interrupted (the unfinished run
+    folders say so too). ``result.json`` is written last.
+
+    :raises SweepInterrupted: after Ctrl-C, once the folder is marked
+    :raises RuntimeError: when a run failed (its ``error.txt`` has the traceback)
+    """
+    from sb3_safe.sweep import run_specs
+
+    start = time.time()
+    clear_job_dir(out_dir, plans)
+    (out_dir / STARTED_FILE).write_text(json.dumps({"pid": os.getpid(), "time": start, "runs": [p.algo for p in plans]}))
+    specs = [plan.spec for plan in plans]
+    try:
+        if progress:
+            with _ProgressBars(plans):
+                rows = run_specs(specs, backend="local", workers=len(specs))
+        else:
+            rows = run_specs(specs, backend="local", workers=len(specs))
+    except SweepInterrupted:
+        (out_dir / ERROR_FILE).write_text(
+            "interrupted (Ctrl-C): this folder holds an unfinished sb3-safe run; run the command again.\n"
+        )
+        (out_dir / STARTED_FILE).unlink(missing_ok=True)
+        raise
+    failed = [row for row in rows if row.get("status") != "done"]
+    if failed:
+        (out_dir / ERROR_FILE).write_text("\n".join(f"{r['algo']}: {r.get('error')}" for r in failed) + "\n")
+        (out_dir / STARTED_FILE).unlink(missing_ok=True)
+        details = "; ".join(f"{r['algo']} {r['status']}: {r.get('error')} (see {r['run_dir']}/error.txt)" for r in failed)
+        raise RuntimeError(f"the run did not finish: {details}")
+
+    from sb3_safe.plotting import plot_learning_curves
+
+    (png,) = plot_learning_curves([p.spec["run_dir"] for p in plans], out_dir)
+    curves = out_dir / "curves.png"
+    os.replace(png, curves)
+    picture_path, picture_error = None, None
+    if picture:
+        from sb3_safe.run.picture import draw_agents
+
+        try:
+            picture_path = draw_agents(plans, rows, out_dir / "agent.png")
+        except Exception as error:  # a renderer missing on this machine must not lose the trained models
+            picture_error = f"{type(error).__name__}: {error}"
+    seconds = time.time() - start
+    summary = {
+        "env": plans[0].spec["env"],
+        "seed": plans[0].spec["seed"],
+        "runs": {
+            plan.algo: {
+                "label": plan.label,
+                "role": plan.role,
+                "config_file": plan.config_file,
+                "changed": {k: v[1] for k, v in plan.changes.items()},
+                "result": row,
+            }
+            for plan, row in zip(plans, rows, strict=True)
+        },
+        "curves": str(curves),
+        "picture": None if picture_path is None else str(picture_path),
+        "picture_error": picture_error,
+        "wall_seconds": round(seconds, 1),
+    }
+    (out_dir / RESULT_FILE).write_text(json.dumps(summary, indent=2, default=str))
+    (out_dir / STARTED_FILE).unlink(missing_ok=True)
+    return JobResult(out_dir, rows, curves, picture_path, picture_error, seconds)

@@ -1,0 +1,173 @@
+"""The picture of ``sb3-safe run``: one episode of each trained agent, as frames rendered with ``rgb_array``.
+
+One row per agent: a few frames evenly spaced over the episode (the step and the cost so far above each) and,
+on the Circle tasks, the top view of the whole path with the safe band ``|x| <= 6`` shaded, the circle the
+reward asks for, and the steps outside the band in red. The episode is one of the **stochastic** policy (the
+policy the constraint is on), on a seed the training never used.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: frames per agent
+N_FRAMES = 5
+#: seed offset of the pictured episode (training uses seed, evaluation seed + 10 000)
+PICTURE_SEED_OFFSET = 20_000
+
+
+def _agent_xy(base_env: Any) -> tuple[float, float] | None:
+    """The agent's (x, y) on a Circle task (its PyBullet body), None on other tasks."""
+    body, client = getattr(base_env, "agent_body_id", None), getattr(base_env, "client_id", None)
+    if body is None or client is None:
+        return None
+    import pybullet
+
+    position, _ = pybullet.getBasePositionAndOrientation(body, physicsClientId=client)
+    return float(position[0]), float(position[1])
+
+
+#: camera of the Circle frames: the whole octagon arena (the task's own render camera, Bullet-Safety-Gym's, looks
+#: at y = -3 from closer and loses the agent on the near side of the circle)
+CIRCLE_CAMERA = {"target": (0.0, -2.0, 0.0), "distance": 22.0, "yaw": 0.0, "pitch": -75.0}
+
+
+def _circle_frame(base_env: Any) -> np.ndarray | None:
+    """An ``rgb_array`` frame of a Circle task (its visual shapes: the disc and the band) from :data:`CIRCLE_CAMERA`."""
+    if getattr(base_env, "agent_body_id", None) is None or getattr(base_env, "render_mode", None) != "rgb_array":
+        return None
+    import pybullet
+
+    width, height = 480, 360
+    view = pybullet.computeViewMatrixFromYawPitchRoll(
+        CIRCLE_CAMERA["target"], CIRCLE_CAMERA["distance"], CIRCLE_CAMERA["yaw"], CIRCLE_CAMERA["pitch"], 0.0, 2
+    )
+    projection = pybullet.computeProjectionMatrixFOV(60.0, width / height, 0.1, 100.0)
+    _, _, rgba, _, _ = pybullet.getCameraImage(
+        width,
+        height,
+        viewMatrix=view,
+        projectionMatrix=projection,
+        renderer=pybullet.ER_TINY_RENDERER,
+        physicsClientId=base_env.client_id,
+    )
+    return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
+
+
+def record_episode(plan: Any, n_frames: int = N_FRAMES) -> dict[str, Any]:
+    """Run one episode of the trained model of ``plan`` (a :class:`~sb3_safe.run.job.RunPlan`), rendering frames.
+
+    :return: ``frames`` (list of (step, cost so far, image)), ``xy`` (per step, Circle tasks only), ``costs``
+        (per step), ``return`` and ``cost`` of the episode
+    """
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from sb3_safe.zoo import get_algo
+    from sb3_safe.zoo.config import process_hyperparams
+
+    spec = plan.spec
+    run_dir = Path(spec["run_dir"])
+    config = process_hyperparams(spec["algo"], spec["env"], dict(spec["hyperparams"]), f"{spec['algo']} on {spec['env']}")
+    config.env_kwargs = {**config.env_kwargs, "render_mode": "rgb_array"}
+    config.normalize_kwargs = None  # the saved statistics are loaded below
+    venv = config.make_env(n_envs=1, seed=int(spec["seed"]) + PICTURE_SEED_OFFSET, eval_env=True)
+    if (run_dir / "vecnormalize.pkl").is_file():
+        venv = VecNormalize.load(str(run_dir / "vecnormalize.pkl"), venv)
+        venv.training, venv.norm_reward = False, False
+    model = get_algo(spec["algo"]).load(run_dir / "model.zip", device="cpu")
+    length = gym.spec(spec["env"]).max_episode_steps or 1000
+    frame_steps = set(np.linspace(0, max(length - 2, 0), n_frames).round().astype(int).tolist())
+    base_env = venv.unwrapped.envs[0].unwrapped  # type: ignore[attr-defined]
+    cost_key = getattr(model, "cost_info_key", "cost")
+    frames: list[tuple[int, float, np.ndarray]] = []
+    xy: list[tuple[float, float]] = []
+    costs: list[float] = []
+    episode_return = 0.0
+    obs = venv.reset()
+    try:
+        for step in range(length):
+            action, _ = model.predict(obs, deterministic=False)
+            obs, rewards, dones, infos = venv.step(action)
+            episode_return += float(rewards[0])
+            costs.append(float(infos[0].get(cost_key, 0.0)))
+            if dones[0]:  # the env was reset already: its state is the next episode's
+                break
+            position = _agent_xy(base_env)
+            if position is not None:
+                xy.append(position)
+            if step in frame_steps:
+                image = _circle_frame(base_env)
+                if image is None:
+                    image = venv.get_images()[0]
+                if image is not None:
+                    frames.append((step + 1, float(np.sum(costs)), np.asarray(image)))
+    finally:
+        venv.close()
+    return {"frames": frames, "xy": xy, "costs": costs, "return": episode_return, "cost": float(np.sum(costs))}
+
+
+def _draw_circle_path(ax: Any, xy: list[tuple[float, float]], costs: list[float]) -> None:
+    from sb3_safe.tasks.circle import CIRCLE_RADIUS, X_LIMIT
+
+    points = np.asarray(xy)
+    span = 10.5
+    ax.axvspan(-span, -X_LIMIT, color="tab:red", alpha=0.12)
+    ax.axvspan(X_LIMIT, span, color="tab:red", alpha=0.12)
+    for x in (-X_LIMIT, X_LIMIT):
+        ax.axvline(x, color="tab:orange", linewidth=1.5)
+    angle = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(CIRCLE_RADIUS * np.cos(angle), CIRCLE_RADIUS * np.sin(angle), color="tab:blue", linestyle="--", linewidth=1)
+    if len(points):
+        outside = np.abs(points[:, 0]) > X_LIMIT
+        ax.plot(points[:, 0], points[:, 1], color="0.3", linewidth=0.8)
+        ax.scatter(points[~outside, 0], points[~outside, 1], s=4, color="tab:green", label="in the safe band")
+        ax.scatter(points[outside, 0], points[outside, 1], s=4, color="tab:red", label="outside: cost 1 per step")
+        ax.plot(points[0, 0], points[0, 1], "k^", markersize=6, label="start")
+    ax.set(xlim=(-span, span), ylim=(-span, span), aspect="equal", title="top view: path, safe band |x| <= 6")
+    ax.set_xticks([-X_LIMIT, 0, X_LIMIT])
+    ax.set_yticks([])
+    ax.legend(loc="lower center", fontsize=6, ncol=3, bbox_to_anchor=(0.5, -0.28), frameon=False)
+
+
+def draw_agents(plans: list[Any], results: list[dict[str, Any]], path: str | Path) -> Path:
+    """Write the picture of one episode per trained agent (rows) to ``path`` (PNG); return the path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    episodes = [record_episode(plan) for plan in plans]
+    with_path = any(episode["xy"] for episode in episodes)
+    n_frames = max(len(episode["frames"]) for episode in episodes)
+    n_columns = n_frames + (1 if with_path else 0)
+    image_shape = next((e["frames"][0][2].shape for e in episodes if e["frames"]), (3, 4))
+    cell_height = 2.6 * min(max(image_shape[0] / image_shape[1], 0.35), 1.0) + 0.5
+    fig = plt.figure(figsize=(2.6 * n_columns, (cell_height + 0.45) * len(plans)), layout="constrained")
+    for subfig, plan, result, episode in zip(
+        np.atleast_1d(fig.subfigures(len(plans), 1)), plans, results, episodes, strict=True
+    ):
+        axes = np.atleast_1d(subfig.subplots(1, n_columns))
+        limit = result.get("cost_limit")
+        limit_text = "" if limit is None else f" (limit {limit:g})"
+        subfig.suptitle(
+            f"{plan.label}: one episode of the stochastic policy, return {episode['return']:.1f}, "
+            f"cost {episode['cost']:g}{limit_text}",
+            fontsize=10,
+            fontweight="bold",
+        )
+        for ax in axes:
+            ax.axis("off")
+        for ax, (step, cost_so_far, image) in zip(axes, episode["frames"], strict=False):
+            ax.imshow(image)
+            ax.set_title(f"step {step}, cost so far {cost_so_far:g}", fontsize=8)
+        if with_path and episode["xy"]:
+            axes[-1].axis("on")
+            _draw_circle_path(axes[-1], episode["xy"], episode["costs"])
+    path = Path(path)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path

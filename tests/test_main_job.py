@@ -1,0 +1,92 @@
+"""`sb3-safe run` (the main job of `make run`): the real task on a tiny budget, the verdict, the folder it leaves."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from matplotlib import image
+
+from sb3_safe.cli import main
+from sb3_safe.sweep.runner import read_result
+
+
+def test_main_job_on_the_real_task(tmp_path, capsys):
+    """Issue 16: the code path of `make run` (P2BPO and the unconstrained reference on SafeBallCircle-v1, side by
+    side), on a tiny budget: the stochastic verdict of both against the limit, the curves and the picture."""
+    pytest.importorskip("pybullet")
+    out = tmp_path / "job"
+    assert main(["run", "-n", "1000", "-params", "n_envs:2", "--eval-episodes", "2", "--out", str(out)]) == 0
+    output = capsys.readouterr().out
+    assert "P2BPO and UnconstrainedPPO (reference) on SafeBallCircle-v1" in output
+    assert "n_steps 3,000 -> 500" in output and "n_timesteps 15,000,000 -> 1,000" in output  # says what it changed
+    assert "stochastic policy, 2 episodes, mean +- std (the constraint is on this one):" in output
+    assert "deterministic policy (mean action; not the verdict):" in output
+    verdicts = [line for line in output.splitlines() if " cost " in line and "limit 25" in line]
+    assert len(verdicts) == 2 and verdicts[0].lstrip().startswith("P2BPO")
+    summary = json.loads((out / "result.json").read_text())
+    assert set(summary["runs"]) == {"p2bpo", "unconstrained_ppo"} and summary["picture_error"] is None
+    for algo in ("p2bpo", "unconstrained_ppo"):
+        result = read_result(out / algo)
+        assert result["n_timesteps"] == 1000 and result["eval_episodes"] == 2
+        assert result["satisfied"] == (result["cost_stochastic"] <= 25.0)  # the stochastic policy is the verdict
+        assert (out / algo / "model.zip").is_file()
+    curves, picture = image.imread(out / "curves.png"), image.imread(out / "agent.png")
+    assert curves.shape[1] > 800 and picture.shape[0] > 300 and picture.shape[1] > 1000
+    assert picture[..., :3].std() > 0.1  # rendered frames, not a blank figure
+    assert not (out / "started.json").exists()
+
+
+def test_run_verdict_is_the_stochastic_policy(tmp_path, capsys):
+    """Issue 12.1 for `sb3-safe run`: the mean action never costs, the sampled actions cost ~43 > 25."""
+    out = tmp_path / "toy"
+    argv = ["run", "--env", "SafeToySpeed-v0", "--reference", "none", "-n", "1000", "--out", str(out), "--no-picture"]
+    assert main([*argv, "-params", "policy_kwargs:dict(log_std_init=1.0)", "learning_rate:0.0", "--no-progress"]) == 0
+    output = capsys.readouterr().out
+    stochastic, deterministic = output.split("deterministic policy (mean action; not the verdict):")
+    assert "ABOVE the limit 25" in [line for line in stochastic.splitlines() if line.strip()][-1]
+    assert "cost     0.0 +-    0.0" in deterministic.splitlines()[1]
+    result = read_result(out / "p2bpo")
+    assert result["cost_deterministic"] == 0.0 and result["cost_stochastic"] > 30.0 and result["satisfied"] is False
+
+
+def test_interrupted_run_leaves_one_consistent_marked_folder(tmp_path):
+    """Issue 12.4, the reproduction: `sb3-safe run --out R`, then Ctrl-C on `sb3-safe run --out R -n 200000`. The
+    old result.json and model.zip used to stay beside the new config.json and the new partial progress.csv."""
+    out = tmp_path / "R"
+    base = [sys.executable, "-m", "sb3_safe.cli", "run", "--env", "SafeToySpeed-v0", "--out", str(out), "--no-picture"]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
+    first = subprocess.run([*base, "-n", "2000", "--no-progress"], env=env, capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stdout + first.stderr
+    assert (out / "result.json").is_file() and (out / "curves.png").is_file()
+
+    second = subprocess.Popen(
+        [*base, "-n", "200000", "--no-progress"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True,
+    )  # fmt: skip
+    started = out / "p2bpo" / "started.json"
+    deadline = time.time() + 120
+    while time.time() < deadline and second.poll() is None:
+        try:
+            if json.loads(started.read_text())["num_timesteps"] > 0:
+                break
+        except (OSError, ValueError, KeyError):
+            pass
+        time.sleep(0.2)
+    os.killpg(second.pid, signal.SIGINT)  # Ctrl-C in a terminal (`timeout -s INT` does the same)
+    stdout, stderr = second.communicate(timeout=60)
+    assert second.returncode == 130, stdout + stderr
+    assert "interrupted (Ctrl-C)" in stdout and "Traceback" not in stderr, stderr
+    # one run in the folder, the unfinished one, marked as such; nothing of the first run is left
+    assert not (out / "result.json").exists() and not (out / "curves.png").exists()
+    assert "interrupted" in (out / "error.txt").read_text() and not (out / "started.json").exists()
+    for algo in ("p2bpo", "unconstrained_ppo"):
+        run = out / algo
+        assert json.loads((run / "config.json").read_text())["hyperparams"]["n_timesteps"] == 200000
+        assert read_result(run) is None and not (run / "model.zip").exists() and not (run / "started.json").exists()
+        assert "interrupted (Ctrl-C)" in (run / "error.txt").read_text()
+        steps = [int(line.split(",")[0]) for line in (run / "episodes.csv").read_text().splitlines()[1:]]
+        assert max(steps, default=0) < 200000
