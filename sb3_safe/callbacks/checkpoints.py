@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib
 import json
 import os
+import re
 import time
 import warnings
 from collections.abc import Callable
@@ -105,11 +106,17 @@ class EvenCheckpointCallback(CheckpointCallback):
     skipped indices are recorded in its sidecar as ``aliases`` (with a warning).
 
     Resuming (``learn(..., reset_num_timesteps=False)`` on a loaded model): indices whose sidecar already exists
-    in ``save_path`` are kept and not rewritten; boundaries use the ``total_timesteps`` given here.
+    in ``save_path`` are kept and not rewritten; boundaries use the ``total_timesteps`` given here. A run that
+    starts from 0 steps refuses a ``save_path`` that already holds checkpoints with this ``name_prefix`` (another
+    run's, which it would overwrite one by one): it raises ``FileExistsError`` naming the folder.
+
+    Where the files go: ``save_path`` if given; under ``sb3-safe train`` (rl-zoo3) the run's log folder
+    (``logs/<algo>/<env>_<n>/``, next to the final model, where ``sb3-safe select`` finds them), under
+    ``sb3-safe sweep`` / ``run`` / ``benchmark`` the run folder; otherwise ``./checkpoints``.
 
     :param total_timesteps: the run's budget ``T``; default: the ``total_timesteps`` of each ``learn`` call
     :param n_checkpoints: number of checkpoints (20 in the paper)
-    :param save_path: folder for the files (created if needed)
+    :param save_path: folder for the files (created if needed); None: see above
     :param name_prefix: file name prefix
     :param unit: ``"timesteps"`` or ``"episodes"`` (boundaries in finished training episodes, needs
         ``total_episodes``; the reference baseline/static cadence)
@@ -125,7 +132,7 @@ class EvenCheckpointCallback(CheckpointCallback):
         self,
         total_timesteps: int | None = None,
         n_checkpoints: int = 20,
-        save_path: str = "checkpoints",
+        save_path: str | None = None,
         name_prefix: str = "model",
         unit: Literal["timesteps", "episodes"] = "timesteps",
         total_episodes: int | None = None,
@@ -178,7 +185,29 @@ class EvenCheckpointCallback(CheckpointCallback):
         }[kind]
         return os.path.join(self.save_path, name)
 
+    #: the folder used when no ``save_path`` was given and no runner (zoo, sweep) set one
+    default_save_path = "checkpoints"
+
     # -- SB3 hooks -------------------------------------------------------------------------------------------------
+    def _init_callback(self) -> None:
+        if self.save_path is None:
+            self.save_path = self.default_save_path
+        super()._init_callback()
+
+    def _refuse_other_runs_checkpoints(self) -> None:
+        """A run starting from 0 steps must not overwrite the checkpoints of another run in ``save_path``."""
+        assert self.save_path is not None
+        pattern = re.compile(rf"{re.escape(self.name_prefix)}_(\d{{2,}})\.json")
+        names = os.listdir(self.save_path) if os.path.isdir(self.save_path) else []
+        existing = sorted(int(m.group(1)) for m in map(pattern.fullmatch, names) if m is not None)
+        if existing:
+            raise FileExistsError(
+                f"EvenCheckpointCallback: {os.path.abspath(self.save_path)} already holds checkpoints of another run "
+                f"({self.name_prefix}_{existing[0]:02d}.json, ...), which this new run would overwrite. Pass another "
+                "save_path (under sb3-safe train, sweep and run each run gets its own folder), or delete them; to "
+                "continue that run, load its model and call learn(..., reset_num_timesteps=False)."
+            )
+
     def _on_training_start(self) -> None:
         if self.unit == "timesteps":
             if self._total_timesteps_arg is None:
@@ -200,6 +229,8 @@ class EvenCheckpointCallback(CheckpointCallback):
         self.saved, self.aliases = {}, {}
         if self.model.num_timesteps > 0:
             self._load_existing()
+        else:
+            self._refuse_other_runs_checkpoints()
 
     def _load_existing(self) -> None:
         """On resume, keep the checkpoints already in ``save_path`` and the episode counter of the latest one."""

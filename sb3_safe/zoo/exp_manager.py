@@ -1,6 +1,6 @@
 """``SafeExperimentManager``: rl-zoo3's ExperimentManager with cost-aware evaluation and optimisation.
 
-What changes against the stock manager (sb3-integration §10):
+What changes against the stock manager:
 
 - every config entry (YAML plus ``-params``) is validated against the zoo's keys and the algorithm's
   constructor, so a typo'd key or a wrong type fails naming the key, and a missing env entry lists the ids
@@ -9,7 +9,8 @@ What changes against the stock manager (sb3-integration §10):
   ``clip_range_cost_vf`` and ``std_schedule``;
 - the stock ``EvalCallback`` (best model by reward) is replaced by :class:`SafeEvalCallback` (feasible best
   model, costs in ``evaluations.npz``), whenever the env reports a cost;
-- ``progress.csv`` is written into the run folder (the curves of ``sb3-safe plot``);
+- ``progress.csv`` is written into the run folder (the curves of ``sb3-safe plot``), and so are the checkpoints
+  of an ``EvenCheckpointCallback`` given without a ``save_path`` (where ``sb3-safe select`` looks for them);
 - the optuna objective scores a trial by ``mean_reward − objective_cost_coef · max(0, mean_cost − cost_limit)``
   instead of the reward alone.
 """
@@ -28,7 +29,7 @@ from rl_zoo3.utils import ALGOS, get_callback_list
 from stable_baselines3.common.utils import ConstantSchedule
 from stable_baselines3.common.callbacks import EvalCallback
 
-from sb3_safe.common.callbacks import ProgressCSVCallback, SafeEvalCallback
+from sb3_safe.callbacks import EvenCheckpointCallback, ProgressCSVCallback, SafeEvalCallback
 from sb3_safe.common.on_policy_algorithm import SafeOnPolicyAlgorithm
 from sb3_safe.common.schedules import parse_linear_schedule
 from sb3_safe.zoo.config import SCHEDULE_KEYS, ConfigError, load_config_file, validate_hyperparams
@@ -121,6 +122,9 @@ class SafeExperimentManager(ExperimentManager):
 
     def create_callbacks(self) -> None:
         super().create_callbacks()
+        for callback in self.callbacks:
+            if isinstance(callback, EvenCheckpointCallback) and callback.save_path is None:
+                callback.save_path = self.save_path  # the run's log folder, beside the final model (sb3-safe select)
         if not self.optimize_hyperparameters:
             self.callbacks.append(ProgressCSVCallback(self.save_path))
         for index, callback in enumerate(self.callbacks):
@@ -168,6 +172,10 @@ class SafeExperimentManager(ExperimentManager):
             verbose=0,
         )
         callbacks = [*get_callback_list({"callback": self.specified_callbacks}), eval_callback]
+        for callback in callbacks:  # a trial's checkpoints go to its own folder (none without an optimisation log)
+            if isinstance(callback, EvenCheckpointCallback) and callback.save_path is None:
+                callback.save_path = path
+        callbacks = [c for c in callbacks if not (isinstance(c, EvenCheckpointCallback) and c.save_path is None)]
         try:
             model.learn(self.n_timesteps, callback=callbacks)
         except (AssertionError, ValueError) as error:

@@ -1,8 +1,9 @@
 # rl-zoo3 hyperparameters of PPO (Stable-Baselines3), the unconstrained baseline on the sb3-safe task ids.
 # Used by `sb3-safe train --algo ppo --env <id>` for these ids (other ids keep rl-zoo3's own ppo.yml).
 # The baseline ignores the cost; SafeEvalCallback still measures it (eval/mean_cost) on cost tasks.
-# Sources: toy ids tuned here (seconds); other cost tasks: shared values of algorithms.md §1.8 (SB3's PPO on the same budget as the safe algorithms);
-# Marathon* ids (no cost): the dynamic episode-limit curriculum of curricula.md §5.3 (DynamicLimitCurriculum,
+# Sources: toy ids tuned here (seconds); other cost tasks: the shared PPO values of OmniSafe (docs/algorithms/profiles.rst,
+# "OmniSafe's defaults"), SB3's PPO on the same budget as the safe algorithms;
+# Marathon* ids (no cost): the dynamic episode-limit curriculum of docs/marathon.rst (DynamicLimitCurriculum,
 # reference schedule (160, 125) ... (5, 4000), N x L = 20 000) on the MutableStepLimit ids.
 
 # --- toy tasks
@@ -102,7 +103,7 @@ MarathonHopper-v4: &marathon
   n_timesteps: 10000000.0  # choose the budget of your study
   policy: 'MlpPolicy'
   n_envs: 8
-  n_steps: 2500  # 8 x 2500 = 20 000 steps per update = N x L of the schedule (curricula.md §2)
+  n_steps: 2500  # 8 x 2500 = 20 000 steps per update = N x L of every state of the schedule (docs/marathon.rst)
   batch_size: 64
   n_epochs: 10
   gamma: 0.99
@@ -111,6 +112,8 @@ MarathonHopper-v4: &marathon
   normalize: "dict(norm_obs=True, norm_reward=False)"
   callback:
     - sb3_safe.callbacks.DynamicLimitCurriculum
+    # 20 checkpoints evenly over the run, into the run's folder logs/<algo>/<env>_<n>/: `sb3-safe select` picks one
+    - sb3_safe.callbacks.EvenCheckpointCallback
 
 MarathonHopper-v5:
   <<: *marathon

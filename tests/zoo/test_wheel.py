@@ -14,7 +14,7 @@ import pytest
 if importlib.util.find_spec("rl_zoo3") is None:
     pytest.skip("rl-zoo3 is not installed (pip install 'sb3-safe[zoo]')", allow_module_level=True)
 
-from .helpers import REPO
+from tests.zoo.helpers import REPO
 
 
 def _setuptools_builds_wheels() -> bool:

@@ -19,7 +19,7 @@ if importlib.util.find_spec("rl_zoo3") is None:
 
 from sb3_safe.wrappers.step_limit import MARATHON_ENTRY_POINT
 from sb3_safe.zoo import ALGOS, safe_algos
-from .helpers import cli
+from tests.zoo.helpers import cli
 
 ENV = "SafeToySpeed-v0"
 MARATHON_ENV = "MarathonToy-v0"
@@ -100,6 +100,14 @@ def _run_zoo_commands(folder):
     commands["bad type"] = ["train", "--algo", "ppo_lag", "--env", ENV, "-f", "bad_logs", "-params", "n_steps:'many'"]
     commands["bad env"] = ["train", "--algo", "ppo_lag", "--env", "CartPole-v1", "-f", "bad_logs"]
     commands["bad algo"] = ["train", "--algo", "ppo_lagg", "--env", ENV]
+    bad_params = ["train", "--algo", "ppo_lag", "--env", ENV, "-f", "bad_logs", "-params"]
+    commands["params without colon"] = [*bad_params, "cost_limit"]
+    commands["params not python"] = [*bad_params, "learning_rate:lin_3e-4"]
+    # the README's marathon example: the packaged config (curriculum + EvenCheckpointCallback), shrunk, then `select`
+    # exactly as the README writes it
+    small = ["-n", "1024", "-params", "n_envs:2", "n_steps:256", "batch_size:64", "n_epochs:1"]
+    commands["marathon train"] = ["train", "--algo", "ppo", "--env", "MarathonHopper-v5", "-f", "logs", *small]
+    commands["marathon select"] = ["select", "logs/ppo/MarathonHopper-v5_1", "--env", "Hopper-v5"]
     commands["optimize"] = [
         "train",
         "--algo",
@@ -127,7 +135,7 @@ def _run_zoo_commands(folder):
         "-params",
         "n_envs:2",
     ]
-    results = cli(*commands.values(), cwd=folder, timeout=400)
+    results = cli(*commands.values(), cwd=folder, timeout=600)
     return folder, dict(zip(commands, results, strict=True))
 
 
@@ -185,6 +193,26 @@ def test_bad_inputs_fail_with_a_clear_message(zoo):
     assert code == 1 and "has no entry for env 'CartPole-v1'" in output and "SafeToySpeed-v0" in output
     code, output = results["bad algo"]
     assert code == 2 and "invalid choice: 'ppo_lagg'" in output
+    # issue 12.6: rl-zoo3 evaluates each -params value; without a colon it raised a bare SyntaxError traceback
+    code, output = results["params without colon"]
+    assert code == 1 and "-params 'cost_limit': expected KEY:VALUE items" in output and "Traceback" not in output
+    code, output = results["params not python"]
+    assert code == 1 and "the value 'lin_3e-4' is not a Python expression" in output and "Traceback" not in output
+
+
+def test_readme_marathon_example_selects_from_the_run_folder(zoo):
+    """Issue 12.3: the checkpoints land in the run folder logs/ppo/MarathonHopper-v5_1 (not ./checkpoints, where the
+    next run overwrote them), so the README's `sb3-safe select logs/ppo/MarathonHopper-v5_1 --env Hopper-v5` works."""
+    folder, results = zoo
+    code, output = results["marathon train"]
+    assert code == 0, output[-4000:]
+    run = folder / "logs" / "ppo" / "MarathonHopper-v5_1"
+    assert (run / "model_20.json").is_file() and (run / "model_20_1024_steps.zip").is_file()
+    assert not (folder / "checkpoints").exists()
+    code, output = results["marathon select"]
+    assert code == 0, output[-4000:]
+    assert "MarathonHopper-v5_1 [dynamic]: Last=k20" in output
+    assert (run / "selection" / "selection.json").is_file()
 
 
 def test_optimize_scores_with_cost(zoo):
