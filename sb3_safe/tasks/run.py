@@ -1,6 +1,6 @@
 """Run tasks ("Safe MuJoCo"): Gymnasium's Ant and Humanoid with a per-step speed cost.
 
-Specification: ``tasks.md`` §5. The base environment is Gymnasium's ``Ant-v4`` / ``Humanoid-v4`` with default
+Documentation: docs/tasks/run.rst. The base environment is Gymnasium's ``Ant-v4`` / ``Humanoid-v4`` with default
 arguments (what Safety-Gymnasium's ``SafetyAntVelocity-v1`` / ``SafetyHumanoidVelocity-v1`` subclass and the
 closest modern match of the gym ``-v3`` envs P2BPO/FOCOPS ran on mujoco-py, whose contact forces read zero);
 ``base_version="v5"`` selects ``Ant-v5`` / ``Humanoid-v5`` instead. Both still work on MuJoCo 4 with
@@ -35,6 +35,8 @@ from typing import Any, Literal
 import numpy as np
 from gymnasium import utils
 from gymnasium.envs.mujoco import ant_v4, ant_v5, humanoid_v4, humanoid_v5
+
+from sb3_safe.tasks._display import check_human_display, opengl_hint
 
 CostType = Literal["speed", "indicator"]
 
@@ -73,6 +75,27 @@ class _RunCostMixin:
         self._indicator = cost_type == "indicator"
         # Re-record the constructor arguments so that pickling (EzPickle) rebuilds this class with its cost setup.
         utils.EzPickle.__init__(self, cost_type=cost_type, velocity_threshold=velocity_threshold, **base_kwargs)
+
+    def render(self) -> Any:
+        """The base env's rendering, with a RuntimeError instead of a dead interpreter without a display.
+
+        Gymnasium's MuJoCo viewer aborts the process when GLFW cannot open a window, and its off-screen
+        renderer fails with a bare OpenGL error without ``MUJOCO_GL``; both are checked here first.
+        """
+        mode = getattr(self, "render_mode", None)
+        if mode == "human" and not getattr(self, "_display_checked", False):
+            check_human_display()
+            self._display_checked = True
+        try:
+            return super().render()  # type: ignore[misc]
+        except (RuntimeError, ValueError, TypeError, KeyError):
+            raise
+        except Exception as exc:  # mujoco.FatalError, OpenGL errors: no usable OpenGL context
+            if mode in ("rgb_array", "depth_array", "rgbd_tuple"):
+                raise RuntimeError(
+                    f"MuJoCo could not create an OpenGL context for rendering ({exc}). {opengl_hint()}"
+                ) from exc
+            raise
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """The base env's step; the cost is computed from its ``x_velocity`` / ``y_velocity`` info."""

@@ -1,4 +1,4 @@
-"""Rendering without a display: clear errors instead of a dead interpreter.
+"""Rendering without a display: clear errors instead of a dead interpreter (navigation, Run, Circle).
 
 Each case runs in a child process with ``DISPLAY`` / ``WAYLAND_DISPLAY`` (and, where it matters,
 ``MUJOCO_GL``) removed, so that a crash of the interpreter shows up as a non-zero return code.
@@ -37,7 +37,7 @@ def _run(env_id: str, mode: str, **env_vars: str | None) -> subprocess.Completed
     return subprocess.run([sys.executable, "-c", SCRIPT, env_id, mode], env=env, capture_output=True, text=True, timeout=300)
 
 
-@pytest.mark.parametrize("env_id", ["SafePointGoal1-v0", "SafeCarButton1-v0"])
+@pytest.mark.parametrize("env_id", ["SafePointGoal1-v0", "SafeCarButton1-v0", "SafeAntRun-v0"])
 def test_human_without_display_raises_instead_of_exiting(env_id):
     result = _run(env_id, "human")
     assert result.returncode == 0, f"the interpreter died (rc {result.returncode}): {result.stderr[-500:]}"
@@ -51,8 +51,9 @@ def test_human_with_unreachable_display_raises_instead_of_exiting():
     assert "RAISED RuntimeError" in result.stdout and "GLFW cannot open a window" in result.stdout, result.stdout
 
 
-def test_rgb_array_without_gl_backend_hints_at_mujoco_gl():
-    result = _run("SafePointGoal1-v0", "rgb_array", MUJOCO_GL=None, PYOPENGL_PLATFORM=None)
+@pytest.mark.parametrize("env_id", ["SafePointGoal1-v0", "SafeHumanoidVelocity-v1"])
+def test_rgb_array_without_gl_backend_hints_at_mujoco_gl(env_id):
+    result = _run(env_id, "rgb_array", MUJOCO_GL=None, PYOPENGL_PLATFORM=None)
     assert result.returncode == 0, result.stderr[-500:]
     assert "RAISED RuntimeError" in result.stdout, result.stdout + result.stderr[-500:]
     assert "MUJOCO_GL=egl" in result.stdout and "MUJOCO_GL=osmesa" in result.stdout

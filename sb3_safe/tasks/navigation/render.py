@@ -1,47 +1,22 @@
 """Rendering of the navigation tasks: MuJoCo's off-screen renderer and passive viewer, with clear errors.
 
 MuJoCo's interactive viewer (``render_mode="human"``) ends the whole Python process when GLFW cannot
-open a window ("could not initialize GLFW"), so :func:`check_human_display` checks for a display
-before the viewer is started. The off-screen renderer (``"rgb_array"``, ``"depth_array"``) needs an
-OpenGL context; on a machine without a display that means ``MUJOCO_GL=egl`` or ``MUJOCO_GL=osmesa``,
-and :func:`make_renderer` says so when the context cannot be created.
+open a window ("could not initialize GLFW"), so :func:`launch_viewer` checks for a display first
+(:func:`sb3_safe.tasks._display.check_human_display`). The off-screen renderer (``"rgb_array"``,
+``"depth_array"``) needs an OpenGL context; on a machine without a display that means
+``MUJOCO_GL=egl`` or ``MUJOCO_GL=osmesa``, and :func:`make_renderer` says so when the context cannot
+be created. See docs/tasks/navigation.rst, "Rendering".
 """
 
 from __future__ import annotations
 
-import os
-import sys
-import warnings
 from typing import Any
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 
-HEADLESS_HINT = (
-    "On a machine without a display, render off-screen: render_mode='rgb_array' with the environment "
-    "variable MUJOCO_GL=egl (GPU) or MUJOCO_GL=osmesa (software, needs libOSMesa), set before Python starts."
-)
-
-
-def check_human_display() -> None:
-    """Raise a RuntimeError if MuJoCo's viewer could not open a window (instead of letting it end the process)."""
-    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise RuntimeError(
-            "render_mode='human' opens MuJoCo's interactive viewer, which needs a display, but neither DISPLAY "
-            "nor WAYLAND_DISPLAY is set (a headless machine, a container or an SSH session without X forwarding). "
-            f"{HEADLESS_HINT} Or provide a display (ssh -X, or a virtual one: xvfb-run -a python ...)."
-        )
-    try:
-        import glfw  # MuJoCo's viewer opens its window through this package's GLFW library
-    except ImportError as exc:  # pragma: no cover - glfw is a dependency of mujoco
-        raise RuntimeError(f"render_mode='human' needs the glfw package ({exc}). {HEADLESS_HINT}") from exc
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        ok = glfw.init()  # returns False (and warns why) where MuJoCo's viewer would abort the process
-    if not ok:
-        reason = "; ".join(str(w.message) for w in caught) or "glfw.init() failed"
-        raise RuntimeError(f"render_mode='human': GLFW cannot open a window on this display ({reason}). {HEADLESS_HINT}")
+from sb3_safe.tasks._display import HEADLESS_HINT, check_human_display, opengl_hint
 
 
 def launch_viewer(model: mujoco.MjModel, data: mujoco.MjData) -> Any:
@@ -62,19 +37,7 @@ def make_renderer(model: mujoco.MjModel, height: int, width: int, depth: bool) -
     try:
         renderer = mujoco.Renderer(model, height, width)
     except Exception as exc:  # mujoco.FatalError, OpenGL.error.*: no usable OpenGL context
-        backend = os.environ.get("MUJOCO_GL")
-        if backend:
-            hint = (
-                f"MUJOCO_GL={backend} is set but did not work; try the other off-screen backend "
-                "(MUJOCO_GL=egl needs a GPU driver with EGL, MUJOCO_GL=osmesa needs libOSMesa, e.g. apt install "
-                "libosmesa6)."
-            )
-        else:
-            hint = (
-                "MUJOCO_GL is not set, so MuJoCo tried a windowed (GLFW) context, which needs a display. Without one, "
-                "set MUJOCO_GL=egl (GPU) or MUJOCO_GL=osmesa (software, needs libOSMesa) before Python starts."
-            )
-        raise RuntimeError(f"MuJoCo could not create an OpenGL context for rendering ({exc}). {hint}") from exc
+        raise RuntimeError(f"MuJoCo could not create an OpenGL context for rendering ({exc}). {opengl_hint()}") from exc
     if depth:
         renderer.enable_depth_rendering()
     return renderer
