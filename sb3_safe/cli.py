@@ -8,28 +8,12 @@ algorithms and packaged configs), ``sweep`` (grids on local processes or Ray), `
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
 
+from sb3_safe.common.argv import json_dict, positive_int
+
 # --- select (sb3_safe.selection) -------------------------------------------------------------------------------------
-
-
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
-    return value
-
-
-def _json_dict(text: str) -> dict:
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise argparse.ArgumentTypeError(f"not valid JSON: {error}") from None
-    if not isinstance(value, dict):
-        raise argparse.ArgumentTypeError("must be a JSON object, e.g. '{\"render_mode\": null}'")
-    return value
 
 
 def add_select_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -45,13 +29,13 @@ def add_select_parser(subparsers: argparse._SubParsersAction) -> argparse.Argume
     )
     parser.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="folders holding the checkpoints of one run each")
     parser.add_argument("--env", dest="env_id", default=None, help="gymnasium id to evaluate on (default: from sidecars)")
-    parser.add_argument("--n-seeds", type=_positive_int, default=10, help="evaluate on seeds 0..K-1 (default 10)")
+    parser.add_argument("--n-seeds", type=positive_int, default=10, help="evaluate on seeds 0..K-1 (default 10)")
     parser.add_argument("--seeds", type=int, nargs="+", default=None, help="explicit seed list (overrides --n-seeds)")
     parser.add_argument(
-        "--eval-limit", type=_positive_int, default=None, help="step limit of evaluation episodes (default: unlimited)"
+        "--eval-limit", type=positive_int, default=None, help="step limit of evaluation episodes (default: unlimited)"
     )
     parser.add_argument(
-        "--safety-cap", type=_positive_int, default=100_000, help="step cap of unlimited episodes (default 100000)"
+        "--safety-cap", type=positive_int, default=100_000, help="step cap of unlimited episodes (default 100000)"
     )
     parser.add_argument("--stochastic", action="store_true", help="sample actions instead of deterministic ones")
     parser.add_argument(
@@ -60,8 +44,8 @@ def add_select_parser(subparsers: argparse._SubParsersAction) -> argparse.Argume
         default="product_of_means",
         help="Distance = Steps x Speed (default, reference code) or the mean per-episode distance",
     )
-    parser.add_argument("--workers", type=_positive_int, default=1, help="evaluation processes (default 1)")
-    parser.add_argument("--env-kwargs", type=_json_dict, default=None, help="JSON object passed to gym.make")
+    parser.add_argument("--workers", type=positive_int, default=1, help="evaluation processes (default 1)")
+    parser.add_argument("--env-kwargs", type=json_dict, default=None, help="JSON object passed to gym.make")
     parser.add_argument("--method", default=None, help="method label for all runs (default: from sidecars)")
     parser.add_argument("--algo", default=None, help="algorithm class if sidecars lack it: PPO, A2C, TRPO or module:Class")
     parser.add_argument("--out", default=None, help="output folder (default RUN_DIR/selection, or <common parent>/selection)")
@@ -127,11 +111,13 @@ def add_zoo_parsers(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run_zoo(command: str, argv: Sequence[str]) -> int:
+    from sb3_safe.zoo.errors import run_reporting_errors
+
     if command == "train":
         from sb3_safe.zoo.train import main as zoo_main
     else:
         from sb3_safe.zoo.enjoy import main as zoo_main
-    return zoo_main(argv)
+    return run_reporting_errors(command, zoo_main, argv)
 
 
 def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -196,14 +182,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``sb3-safe``; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in ZOO_COMMANDS:
-        # rl-zoo3 parses these flags itself (every zoo flag works unchanged)
-        try:
-            return int(_run_zoo(argv[0], argv[1:]))
-        except (ImportError, FileNotFoundError, ValueError, AssertionError) as error:
-            # rl-zoo3 reports bad paths with assertions ("The logs/p3o folder was not found")
-            print(f"sb3-safe {argv[0]}: error: {error}", file=sys.stderr)
-            return 1
+    if argv and argv[0] in ZOO_COMMANDS:  # rl-zoo3 parses these flags itself (every zoo flag works unchanged)
+        return _run_zoo(argv[0], argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "handler", None) is None:

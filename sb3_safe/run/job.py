@@ -62,8 +62,9 @@ def plan_runs(
     :param n_timesteps: the budget of each run (None: :data:`QUICK_SETTINGS` of the task, else the packaged one)
     :param params: hyperparameters for both runs (``-params``), applied after the quick settings and ``n_timesteps``
     """
-    from sb3_safe.zoo import get_algo
-    from sb3_safe.zoo.config import load_hyperparams, validate_hyperparams
+    from sb3_safe.zoo.algos import get_algo
+    from sb3_safe.zoo.config_files import load_hyperparams
+    from sb3_safe.zoo.validation import validate_hyperparams
 
     out_dir = Path(out if out is not None else Path("runs") / env_id).resolve()
     algos = [algo] + ([reference] if reference is not None and reference != algo else [])

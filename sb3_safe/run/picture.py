@@ -66,8 +66,8 @@ def record_episode(plan: Any, n_frames: int = N_FRAMES) -> dict[str, Any]:
     import gymnasium as gym
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from sb3_safe.zoo import get_algo
-    from sb3_safe.zoo.config import process_hyperparams
+    from sb3_safe.zoo.algos import get_algo
+    from sb3_safe.zoo.run_config import process_hyperparams
 
     spec = plan.spec
     run_dir = Path(spec["run_dir"])

@@ -6,12 +6,7 @@ import argparse
 import os
 from typing import Any
 
-
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
-    return value
+from sb3_safe.common.argv import positive_int
 
 
 def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -35,9 +30,9 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         default="local",
         help="local worker processes (default), Ray, or serial (in this process, for debugging)",
     )
-    parser.add_argument("--workers", type=_positive_int, default=2, help="local worker processes (default 2)")
+    parser.add_argument("--workers", type=positive_int, default=2, help="local worker processes (default 2)")
     parser.add_argument("--address", default=None, help="Ray cluster address, e.g. auto (default: start a local Ray)")
-    parser.add_argument("--num-cpus", type=_positive_int, default=None, help="CPUs of a local Ray instance")
+    parser.add_argument("--num-cpus", type=positive_int, default=None, help="CPUs of a local Ray instance")
     parser.add_argument("--out", default=None, help="sweep folder (default: the grid's out, else sweeps/<grid name>)")
     parser.add_argument("--plot", action="store_true", help="also write the learning curves to <out>/plots/")
     parser.add_argument(

@@ -29,8 +29,10 @@ from typing import Any
 import gymnasium as gym
 
 import sb3_safe  # noqa: F401  (registers the task ids)
-from sb3_safe.zoo import get_algo
-from sb3_safe.zoo.config import ConfigError, load_hyperparams, read_yaml_mapping, validate_hyperparams
+from sb3_safe.zoo.algos import get_algo
+from sb3_safe.zoo.config_files import load_hyperparams, read_yaml_mapping
+from sb3_safe.zoo.errors import ConfigError
+from sb3_safe.zoo.validation import validate_hyperparams
 
 GRID_KEYS = (
     "algos",
@@ -146,7 +148,7 @@ class SweepSpec:
 
         :return: the number of combinations built
         """
-        from sb3_safe.zoo.config import build_model, process_hyperparams
+        from sb3_safe.zoo.run_config import build_model, process_hyperparams
 
         count = 0
         for algo in self.algos:

@@ -1,96 +1,22 @@
-"""rl-zoo3 glue: our algorithms under zoo names, the packaged YAML configs, and the cost-aware experiment manager.
+"""rl-zoo3 glue: our algorithms under zoo names, the packaged YAML configs, validation, and runs built without the zoo.
 
-Importing this package does not import rl_zoo3 (nor ray or optuna): :func:`register_zoo_algos` does, when a
-zoo command runs. ``ALGOS`` is built from what ``sb3_safe`` exports, so a new algorithm appears here as soon
-as the top-level package exports it under the class name listed in ``SAFE_ALGO_CLASS_NAMES``.
+Modules: :mod:`~sb3_safe.zoo.algos` (zoo names, registration with rl-zoo3), :mod:`~sb3_safe.zoo.config_files`
+(the packaged ``zoo_configs/<algo>.yml``, reading YAML), :mod:`~sb3_safe.zoo.validation` (checking an entry),
+:mod:`~sb3_safe.zoo.run_config` (envs and model of an entry without rl-zoo3), :mod:`~sb3_safe.zoo.train`,
+:mod:`~sb3_safe.zoo.enjoy` and :mod:`~sb3_safe.zoo.exp_manager` (the ``train``/``enjoy`` commands on rl-zoo3).
+Importing this package does not import rl_zoo3 (nor ray or optuna).
 """
 
-from __future__ import annotations
-
-from importlib import resources
-from pathlib import Path
-from typing import Any
-
-import sb3_safe
-
-#: zoo name -> class name exported by ``sb3_safe``
-SAFE_ALGO_CLASS_NAMES: dict[str, str] = {
-    "p2bpo": "P2BPO",
-    "ppo_lag": "PPOLag",
-    "cppo_pid": "CPPOPID",
-    "ipo": "IPO",
-    "p3o": "P3O",
-    "unconstrained_ppo": "UnconstrainedPPO",
-}
-#: the unconstrained baselines that rl-zoo3 already knows (their configs ship with sb3-safe too)
-BASELINE_ALGOS: tuple[str, ...] = ("ppo", "trpo")
-
-
-def safe_algos() -> dict[str, type[Any]]:
-    """The safe algorithms ``sb3_safe`` exports now, keyed by their zoo name."""
-    return {
-        name: getattr(sb3_safe, class_name)
-        for name, class_name in SAFE_ALGO_CLASS_NAMES.items()
-        if hasattr(sb3_safe, class_name)
-    }
-
-
-def baseline_algos() -> dict[str, type[Any]]:
-    """SB3's PPO and sb3-contrib's TRPO under their zoo names."""
-    from sb3_contrib import TRPO
-    from stable_baselines3 import PPO
-
-    return {"ppo": PPO, "trpo": TRPO}
-
-
-#: every algorithm sb3-safe runs (safe ones first), keyed by zoo name
-ALGOS: dict[str, type[Any]] = {**safe_algos(), **baseline_algos()}
-
-
-def get_algo(name: str) -> type[Any]:
-    """The class of zoo algorithm ``name``; a clear error lists the known names."""
-    try:
-        return ALGOS[name]
-    except KeyError:
-        known = ", ".join(ALGOS)
-        raise ValueError(f"unknown algorithm {name!r}: choose one of {known}.") from None
-
-
-def config_dir() -> Path:
-    """The folder of the packaged ``<algo>.yml`` configs (``sb3_safe/zoo_configs``; the repository's top-level
-    ``zoo_configs`` links to it)."""
-    return Path(str(resources.files("sb3_safe") / "zoo_configs"))
-
-
-def config_path(algo: str, other_file_hint: str = "-conf FILE.yml") -> Path:
-    """The packaged config of ``algo``; raises FileNotFoundError naming the file when it is missing.
-
-    :param other_file_hint: how the user passes their own file (``-conf FILE.yml``, ``the grid key conf_file``)
-    """
-    path = config_dir() / f"{algo}.yml"
-    if not path.is_file():
-        raise FileNotFoundError(
-            f"no packaged config for algorithm {algo!r} (looked for {path}); pass your own with {other_file_hint}."
-        )
-    return path
-
-
-def register_zoo_algos() -> dict[str, type[Any]]:
-    """Add our algorithms to ``rl_zoo3.ALGOS`` **in place** (train, enjoy and the experiment manager all hold
-    that one dict object), and our optuna samplers to the zoo's sampler tables. Returns the zoo's dict."""
-    try:
-        import rl_zoo3.hyperparams_opt as zoo_opt
-        from rl_zoo3.utils import ALGOS as ZOO_ALGOS
-    except ImportError as error:
-        raise ImportError(f"this command needs rl-zoo3 ({error}); install it with: pip install 'sb3-safe[zoo]'") from error
-    from sb3_safe.zoo.hyperparams_opt import SAFE_SAMPLERS, convert_safe_params
-
-    ZOO_ALGOS.update(safe_algos())
-    for name in safe_algos():
-        zoo_opt.HYPERPARAMS_SAMPLER[name] = SAFE_SAMPLERS[name]
-        zoo_opt.HYPERPARAMS_CONVERTER[name] = convert_safe_params
-    return ZOO_ALGOS
-
+from sb3_safe.zoo.algos import (
+    ALGOS,
+    BASELINE_ALGOS,
+    SAFE_ALGO_CLASS_NAMES,
+    baseline_algos,
+    get_algo,
+    register_zoo_algos,
+    safe_algos,
+)
+from sb3_safe.zoo.config_files import config_dir, config_path
 
 __all__ = [
     "ALGOS",

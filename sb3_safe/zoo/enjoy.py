@@ -13,9 +13,11 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
+from sb3_safe.common.argv import has_flag
 from sb3_safe.common.costs import EpisodeCostAccumulator, extract_costs
-from sb3_safe.zoo import register_zoo_algos
-from sb3_safe.zoo.train import check_key_value_flags, has_flag
+from sb3_safe.zoo.algos import register_zoo_algos
+from sb3_safe.zoo.errors import run_reporting_errors
+from sb3_safe.zoo.train import check_key_value_flags
 
 
 class VecCostPrinter(VecEnvWrapper):
@@ -79,7 +81,5 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    from sb3_safe.cli import main as cli_main
-
-    sys.exit(cli_main(["enjoy", *sys.argv[1:]]))
+if __name__ == "__main__":  # python -m sb3_safe.zoo.enjoy, the same as sb3-safe enjoy
+    sys.exit(run_reporting_errors("enjoy", main, sys.argv[1:]))

@@ -32,7 +32,9 @@ from stable_baselines3.common.callbacks import EvalCallback
 from sb3_safe.callbacks import EvenCheckpointCallback, ProgressCSVCallback, SafeEvalCallback
 from sb3_safe.common.on_policy_algorithm import SafeOnPolicyAlgorithm
 from sb3_safe.common.schedules import parse_linear_schedule
-from sb3_safe.zoo.config import SCHEDULE_KEYS, ConfigError, load_config_file, validate_hyperparams
+from sb3_safe.zoo.config_files import load_config_file
+from sb3_safe.zoo.errors import ConfigError
+from sb3_safe.zoo.validation import SCHEDULE_KEYS, validate_hyperparams
 
 
 class SafeTrialEvalCallback(SafeEvalCallback):

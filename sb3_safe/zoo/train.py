@@ -13,24 +13,10 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from sb3_safe.zoo import ALGOS, config_dir, register_zoo_algos
-
-
-def _flag_value(argv: Sequence[str], *names: str) -> str | None:
-    """The value of the last ``--name VALUE`` or ``--name=VALUE`` in ``argv``."""
-    value = None
-    for index, arg in enumerate(argv):
-        for name in names:
-            if arg == name and index + 1 < len(argv):
-                value = argv[index + 1]
-            elif arg.startswith(name + "="):
-                value = arg.split("=", 1)[1]
-    return value
-
-
-def has_flag(argv: Sequence[str], *names: str) -> bool:
-    """Whether any of ``names`` is given (as ``--name value`` or ``--name=value``)."""
-    return any(arg in names or arg.split("=", 1)[0] in names for arg in argv)
+from sb3_safe.common.argv import flag_value, has_flag
+from sb3_safe.zoo.algos import ALGOS, register_zoo_algos
+from sb3_safe.zoo.config_files import config_dir, load_config_file
+from sb3_safe.zoo.errors import run_reporting_errors
 
 
 def with_packaged_config(argv: Sequence[str]) -> list[str]:
@@ -42,14 +28,12 @@ def with_packaged_config(argv: Sequence[str]) -> list[str]:
     argv = list(argv)
     if has_flag(argv, "-conf", "--conf-file") or has_flag(argv, "-h", "--help"):
         return argv
-    algo = _flag_value(argv, "--algo") or "ppo"
+    algo = flag_value(argv, "--algo") or "ppo"
     path = config_dir() / f"{algo}.yml"
     if algo not in ALGOS or not path.is_file():
         return argv
     if algo in ("ppo", "trpo"):
-        from sb3_safe.zoo.config import load_config_file
-
-        env_id = _flag_value(argv, "--env") or "CartPole-v1"
+        env_id = flag_value(argv, "--env") or "CartPole-v1"
         if env_id not in load_config_file(path):
             return argv
     return [*argv, "-conf", str(path)]
@@ -112,7 +96,5 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    from sb3_safe.cli import main as cli_main
-
-    sys.exit(cli_main(["train", *sys.argv[1:]]))
+if __name__ == "__main__":  # python -m sb3_safe.zoo.train, the same as sb3-safe train
+    sys.exit(run_reporting_errors("train", main, sys.argv[1:]))

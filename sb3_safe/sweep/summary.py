@@ -1,0 +1,79 @@
+"""The sweep's tables: ``summary.csv`` (one row per run) and ``summary_aggregated.csv`` (mean ± std over seeds)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+#: one row per run; ``*_stochastic`` is the final policy evaluated with sampled actions (the constraint's verdict,
+#: ``satisfied``), ``*_deterministic`` with its mean action, ``train_*`` the last training window
+SUMMARY_COLUMNS = [
+    "algo",
+    "env",
+    "override",
+    "seed",
+    "status",
+    "return_stochastic",
+    "return_stochastic_std",
+    "cost_stochastic",
+    "cost_stochastic_std",
+    "return_deterministic",
+    "cost_deterministic",
+    "cost_limit",
+    "satisfied",
+    "train_return",
+    "train_cost",
+    "train_violation",
+    "n_timesteps",
+    "train_seconds",
+    "steps_per_second",
+    "error",
+    "run_dir",
+]
+AGGREGATED_COLUMNS = [
+    "algo",
+    "env",
+    "override",
+    "n_seeds",
+    "return_stochastic_mean",
+    "return_stochastic_std",
+    "cost_stochastic_mean",
+    "cost_stochastic_std",
+    "cost_deterministic_mean",
+    "cost_limit",
+    "satisfied_fraction",
+]
+
+
+def write_summaries(rows: list[dict[str, Any]], out_dir: str | Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Write ``summary.csv`` (per run) and ``summary_aggregated.csv`` (mean ± std over seeds, stochastic
+    evaluation; ``satisfied_fraction``: seeds whose stochastic cost is within the limit); return both."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    per_run = pd.DataFrame([{k: row.get(k) for k in SUMMARY_COLUMNS} for row in rows], columns=SUMMARY_COLUMNS)
+    per_run["override"] = per_run["override"].fillna("")
+    per_run.to_csv(out_dir / "summary.csv", index=False)
+    done = per_run[per_run["status"] == "done"].copy()
+    groups = []
+    for (algo, env, override), frame in done.groupby(["algo", "env", "override"], sort=False):
+        satisfied = frame["satisfied"].dropna().astype(float)
+        groups.append(
+            {
+                "algo": algo,
+                "env": env,
+                "override": override,
+                "n_seeds": len(frame),
+                "return_stochastic_mean": frame["return_stochastic"].mean(),
+                "return_stochastic_std": frame["return_stochastic"].std(ddof=0),
+                "cost_stochastic_mean": frame["cost_stochastic"].mean(),
+                "cost_stochastic_std": frame["cost_stochastic"].std(ddof=0),
+                "cost_deterministic_mean": frame["cost_deterministic"].mean(),
+                "cost_limit": frame["cost_limit"].iloc[0],
+                "satisfied_fraction": satisfied.mean() if len(satisfied) else float("nan"),
+            }
+        )
+    aggregated = pd.DataFrame(groups, columns=AGGREGATED_COLUMNS)
+    aggregated.to_csv(out_dir / "summary_aggregated.csv", index=False)
+    return per_run, aggregated
