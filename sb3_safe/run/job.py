@@ -26,9 +26,11 @@ from sb3_safe.sweep.runner import ERROR_FILE, RESULT_FILE, STARTED_FILE, SweepIn
 DEFAULT_ENV = "SafeBallCircle-v1"
 DEFAULT_ALGO = "p2bpo"
 DEFAULT_REFERENCE = "unconstrained_ppo"
-#: the quick run's changes to the packaged config, per task (used when no ``-n`` is given); SafeBallCircle-v1:
-#: 100 000 steps in 20 iterations of 10 envs x 500 steps (the paper profile: 500 iterations of 30 000 steps)
-QUICK_SETTINGS: dict[str, dict[str, Any]] = {"SafeBallCircle-v1": {"n_timesteps": 100_000, "n_steps": 500}}
+#: the quick run's changes to the packaged config, per task (``-n`` and ``-params`` override them); SafeBallCircle-v1:
+#: 100 000 steps in 25 iterations of 10 envs x 400 steps (the paper profile: 500 iterations of 30 000 steps). A
+#: ``critic_batch_size`` of the config is scaled with the rollout, so that an epoch keeps its number of minibatches
+#: (the paper profile's 16).
+QUICK_SETTINGS: dict[str, dict[str, Any]] = {"SafeBallCircle-v1": {"n_timesteps": 100_000, "n_steps": 400}}
 #: files of the job folder (besides one run folder per algorithm); only these are cleared when a new job starts
 JOB_FILES = (RESULT_FILE, STARTED_FILE, ERROR_FILE, "curves.png", "agent.png")
 
@@ -75,6 +77,8 @@ def plan_runs(
         if n_timesteps is not None:
             hyperparams["n_timesteps"] = n_timesteps
         hyperparams.update(params or {})
+        if "critic_batch_size" not in (params or {}):
+            _keep_critic_minibatches(packaged, hyperparams)
         role = "safe" if name == algo else "reference"
         label = get_algo(name).__name__ + (" (reference)" if role == "reference" else "")
         validate_hyperparams(name, hyperparams, f"sb3-safe run: {name} on {env_id}")
@@ -93,12 +97,26 @@ def plan_runs(
     return out_dir, plans
 
 
+def _rollout(hyperparams: dict[str, Any]) -> int:
+    return int(hyperparams.get("n_steps", 1)) * int(hyperparams.get("n_envs", 1))
+
+
+def _keep_critic_minibatches(packaged: dict[str, Any], hyperparams: dict[str, Any]) -> None:
+    """Scale ``critic_batch_size`` with the rollout, so that a critic epoch keeps its number of minibatches."""
+    size = packaged.get("critic_batch_size")
+    if not isinstance(size, int) or _rollout(packaged) % size or _rollout(hyperparams) == _rollout(packaged):
+        return
+    minibatches = _rollout(packaged) // size
+    if _rollout(hyperparams) % minibatches == 0:
+        hyperparams["critic_batch_size"] = _rollout(hyperparams) // minibatches
+
+
 def describe_settings(plans: list[RunPlan], env_id: str) -> list[str]:
     """Lines that say which config each run uses and what the job changed in it."""
     lines = []
     for plan in plans:
         hp = plan.spec["hyperparams"]
-        per_iteration = int(hp.get("n_steps", 1)) * int(hp.get("n_envs", 1))
+        per_iteration = _rollout(hp)
         text = f"{plan.label}: {Path(plan.config_file).name}[{env_id}]"
         if plan.changes:
             text += " with " + ", ".join(f"{k} {_fmt(old)} -> {_fmt(new)}" for k, (old, new) in plan.changes.items())
@@ -107,7 +125,7 @@ def describe_settings(plans: list[RunPlan], env_id: str) -> list[str]:
     quick = {k: v for k, v in QUICK_SETTINGS.get(env_id, {}).items() if plans[0].changes.get(k, (None, None))[1] == v}
     if quick:
         packaged = plans[0].packaged
-        paper = int(packaged.get("n_steps", 1)) * int(packaged.get("n_envs", 1))
+        paper = _rollout(packaged)
         lines.append(
             f"{', '.join(f'{k} {_fmt(v)}' for k, v in quick.items())}: the quick settings of sb3-safe run (about 3 minutes "
             f"on 2 cores), not the paper profile's {int(packaged['n_timesteps']):,} steps in iterations of {paper:,}: "
