@@ -8,10 +8,27 @@ and ``sb3_safe.sweep``).
 from sb3_safe._bootstrap import __version__
 from sb3_safe.common.evaluation import evaluate_safe_policy
 from sb3_safe.cppo_pid import CPPOPID
+from sb3_safe.cpo import CPO
+from sb3_safe.focops import FOCOPS
 from sb3_safe.ipo import IPO
 from sb3_safe.p2bpo import P2BPO
 from sb3_safe.p3o import P3O
+from sb3_safe.pcpo import PCPO
 from sb3_safe.ppo_lag import PPOLag
+from sb3_safe.trpo_lag import TRPOLag
 from sb3_safe.unconstrained_ppo import UnconstrainedPPO
 
-__all__ = ["CPPOPID", "IPO", "P2BPO", "P3O", "PPOLag", "UnconstrainedPPO", "__version__", "evaluate_safe_policy"]
+__all__ = [
+    "CPO",
+    "CPPOPID",
+    "FOCOPS",
+    "IPO",
+    "P2BPO",
+    "P3O",
+    "PCPO",
+    "PPOLag",
+    "TRPOLag",
+    "UnconstrainedPPO",
+    "__version__",
+    "evaluate_safe_policy",
+]

@@ -1,0 +1,427 @@
+"""FOCOPS: First Order Constrained Optimization in Policy Space (``docs/algorithms/focops.rst``)."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from torch.distributions import Bernoulli, Categorical, Normal
+
+from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.on_policy_algorithm import EpCostSource
+from sb3_safe.common.penalty_state import LagrangeMultiplier
+from sb3_safe.common.policies import CostActorCriticPolicy
+from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
+from sb3_safe.common.profiles import DEFAULT_LEARNING_RATE, SAFEPO_LEGACY_PROFILE
+from sb3_safe.common.surrogates import MAX_LOG_RATIO
+from sb3_safe.common.update import UpdateRecord
+
+
+KLDirection = Literal["forward", "reverse"]
+
+
+def per_state_kl(p: Any, q: Any) -> th.Tensor:
+    """``KL(p(·|s) ‖ q(·|s))`` for each state, summed over the action dimensions (the joint distribution's KL).
+
+    ``p`` and ``q`` are torch distributions (or lists of them, one per MultiDiscrete dimension), shape ``(n,)``.
+    """
+    if isinstance(p, list):
+        return sum(per_state_kl(a, b) for a, b in zip(p, q, strict=True))  # type: ignore[return-value]
+    kl = th.distributions.kl_divergence(p, q)
+    return kl.sum(dim=-1) if kl.dim() > 1 else kl
+
+
+def take_distribution(distribution: Any, index: th.Tensor) -> Any:
+    """The rows ``index`` of a batch of SB3's action distributions (Normal, Categorical, Bernoulli, or a list)."""
+    if isinstance(distribution, list):
+        return [take_distribution(d, index) for d in distribution]
+    if isinstance(distribution, Normal):
+        return Normal(distribution.loc[index], distribution.scale[index])
+    if isinstance(distribution, Categorical):
+        return Categorical(logits=distribution.logits[index])
+    if isinstance(distribution, Bernoulli):
+        return Bernoulli(logits=distribution.logits[index])
+    raise TypeError(f"FOCOPS cannot slice a {type(distribution).__name__} action distribution.")
+
+
+def take_batch(samples: Any, index: th.Tensor) -> Any:
+    """The rows ``index`` of a rollout-buffer sample (a NamedTuple of tensors; Dict observations: a dict)."""
+    fields = [{k: v[index] for k, v in f.items()} if isinstance(f, dict) else f[index] for f in samples]
+    return type(samples)(*fields)
+
+
+def focops_loss(
+    kl: th.Tensor,
+    ratio: th.Tensor,
+    advantages: th.Tensor,
+    cost_advantages: th.Tensor,
+    nu: float,
+    temperature: float,
+    eta: float,
+    normalize_loss: bool,
+) -> tuple[th.Tensor, th.Tensor]:
+    """FOCOPS's loss (Zhang, Vuong & Ross 2020, eq. 12): the mean over samples of
+    ``(KL_i − ρ_i·Â_i/λ)·1[KL_i ≤ η]`` with ``Â = A_r − ν·A_c`` (divided by ``1 + ν`` when ``normalize_loss``)
+    and ``KL_i = KL(π_θ ‖ π_old)`` at the sample's state; a state whose KL exceeds η stops contributing.
+
+    :return: the loss and the fraction of samples inside the KL bound
+    """
+    mixed = advantages - nu * cost_advantages
+    if normalize_loss:
+        mixed = mixed / (1.0 + nu)
+    active = (kl.detach() <= eta).to(kl.dtype)
+    return ((kl - ratio * mixed / temperature) * active).mean(), active.mean()
+
+
+class FOCOPS(SafePPOBase):
+    """FOCOPS (Zhang, Vuong & Ross, NeurIPS 2020, "First Order Constrained Optimization in Policy Space").
+
+    Two steps per iteration. The optimal update policy in the non-parametric policy space,
+    ``π*(a|s) ∝ π_old(a|s)·exp((A_r − ν·A_c)/λ)``, solves the constrained problem inside a KL ball; the policy is
+    then projected onto it by minimising, with first-order steps, the KL to it, i.e. per sample
+    ``(KL(π_θ ‖ π_old)[s] − ρ·(A_r − ν·A_c)/λ)·1[KL(π_θ ‖ π_old)[s] ≤ η]``, where ``λ`` is the ``temperature``
+    and ``η`` the per-state trust-region bound. The multiplier ν takes one optimizer step on ``−ν·(J_c − d)`` per
+    iteration and is clamped to ``[0, multiplier_max]``. Logs ``train/lagrange_multiplier`` (ν),
+    ``train/kl_active_frac`` (samples inside the bound) and ``train/cost_weight`` (= ν).
+
+    Defaults are OmniSafe's FOCOPS.yaml (which divides the mixed advantage by ``1 + ν``: ``normalize_loss``); the
+    P2BPO paper's baseline is ``FOCOPS.paper_profile``. Both references normalise observations: the packaged zoo
+    configs wrap the env in ``VecNormalize(norm_obs=True, norm_reward=False)``.
+
+    :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy)
+    :param env: The environment to learn from (if registered in gymnasium, can be str); it must put the
+        per-step cost in ``info[cost_info_key]``
+    :param learning_rate: actor learning rate, a float or a schedule of the progress remaining (1 to 0)
+    :param n_steps: steps per env per rollout
+    :param batch_size: minibatch size
+    :param n_epochs: passes over the rollout per update
+    :param gamma: discount factor
+    :param gae_lambda: GAE λ of the reward stream
+    :param clip_range_vf: clipping of the reward value function around the old values (None: off)
+    :param clip_range_cost_vf: the same for the cost value function (None: off)
+    :param normalize_advantage: standardise the reward advantages once over the whole rollout
+        (not per minibatch as SB3's PPO does, which would undo the ``1/(1+λ)`` scaling)
+    :param cost_adv_norm: normalisation of the cost advantages over the rollout:
+        ``"center"`` (subtract the mean; OmniSafe), ``"standardize"`` (SafePO-legacy) or ``"none"``
+    :param ent_coef: entropy coefficient
+    :param vf_coef: reward value loss coefficient
+    :param cost_vf_coef: cost value loss coefficient (None: ``vf_coef``)
+    :param critic_l2_coef: L2 penalty on every critic parameter, weights and biases (OmniSafe's ``critic_norm_coef``)
+    :param max_grad_norm: gradient-norm clip, applied per param group (actor, reward critic, cost critic);
+        None: no clipping (SafePO-legacy's default)
+    :param use_sde: use generalized State Dependent Exploration
+    :param sde_sample_freq: sample a new gSDE noise matrix every n steps (-1: once per rollout)
+    :param target_kl: KL limit for early stopping of the epochs (None: no limit; both references: 0.02)
+    :param kl_check: ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over action
+        dimensions; OmniSafe), ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
+        SafePO-legacy) or ``"sb3"`` (SB3's approximate KL per minibatch against 1.5·target_kl)
+    :param actor_epochs: separate schedule only: passes of the actor over the rollout (None: ``n_epochs``),
+        the exact KL checked after each
+    :param actor_batch_size: separate schedule only: the actor's batch size (None: the whole rollout, one
+        full-batch step per pass, as SafePO-legacy)
+    :param critic_epochs: separate schedule only: passes of the critics over the rollout (None: ``n_epochs``)
+    :param critic_batch_size: None (default): the joint loop, where each minibatch step of ``batch_size`` trains
+        actor and critics together (OmniSafe). A number: the separate schedule, the actor's passes first, then the
+        critics' passes in minibatches of this size (SafePO-legacy)
+    :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
+        schedule of the progress remaining, applied at the start of every rollout
+    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_gamma: discount of the cost stream (None: ``gamma``)
+    :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
+    :param cost_info_key: the ``info`` key holding the per-step cost
+    :param ep_cost_source: ``"window"`` (last ``stats_window_size`` episodes) or ``"last_rollout"``
+    :param critic_learning_rate: learning rate of both critics, a float or a schedule (None: constant at the actor's
+        initial learning rate; OmniSafe decays only the actor's rate)
+    :param multiplier_init: initial ν
+    :param multiplier_lr: learning rate of the multiplier's optimizer
+    :param multiplier_optimizer: ``"Adam"`` (steps of about ±multiplier_lr; OmniSafe) or ``"SGD"`` (steps
+        ``lr·(J_c − d)``: SafePO-legacy's update ``ν ← ν + lr·(J_c − d)``)
+    :param multiplier_max: upper bound of ν (None: unbounded; both references: 2)
+    :param temperature: λ, the temperature of the optimal update policy (both references: 1.5)
+    :param eta: η, the per-state KL bound of the loss's indicator (both references: 0.02)
+    :param normalize_loss: divide the mixed advantage ``A_r − ν·A_c`` by ``1 + ν`` (OmniSafe) or not
+        (SafePO-legacy and the paper)
+    :param kl_direction: the KL of the early stop after each pass: ``"forward"`` (``KL(π_old ‖ π_θ)``, OmniSafe)
+        or ``"reverse"`` (``KL(π_θ ‖ π_old)``, SafePO-legacy's FOCOPS); ``kl_check`` says how it is averaged
+    :param clip_range: not used by the loss (FOCOPS does not clip): only ``train/clip_fraction`` is computed with it
+    :param rollout_buffer_class: a cost rollout buffer class (None: chosen from the observation space)
+    :param rollout_buffer_kwargs: keyword arguments for the rollout buffer
+    :param stats_window_size: window of episodes for the rollout logs and for ``J_c`` ("window")
+    :param tensorboard_log: the log location for tensorboard (None: no logging)
+    :param policy_kwargs: additional arguments for the policy (``net_arch`` may have a ``vc`` key)
+    :param verbose: verbosity level: 0 none, 1 info, 2 debug
+    :param seed: seed for the pseudo random generators
+    :param device: device (cpu, cuda, auto)
+    :param _init_setup_model: whether to build the network at the creation of the instance
+    """
+
+    #: the P2BPO paper's FOCOPS baseline: ``FOCOPS("MlpPolicy", VecNormalize(env, norm_reward=False),
+    #: **FOCOPS.paper_profile)`` (SafePO-legacy's focops.py normalises observations)
+    paper_profile: ClassVar[dict[str, Any]] = {
+        **SAFEPO_LEGACY_PROFILE,
+        "target_kl": 0.02,  # safepo/algos/focops.py:122-129: stop when mean KL(new‖old) > 0.02
+        "kl_direction": "reverse",
+        "max_grad_norm": 0.5,  # use_max_grad_norm: True in safepo/cfgs/focops.yaml:36 (PG's default 0.5)
+        "ent_coef": 0.01,  # safepo/cfgs/focops.yaml:34-35 (no effect: the std is fixed)
+        "multiplier_init": 0.001,  # appendix Table 2 (SafePO-legacy's own: 0.0)
+        "multiplier_lr": 0.2,  # appendix Table 2 (SafePO-legacy's own: 0.01)
+        "multiplier_optimizer": "SGD",  # nu <- clip(nu + lr (J_c - d), 0, 2), safepo/algos/focops.py:65-70
+        "multiplier_max": 2.0,
+        "temperature": 1.5,  # safepo/algos/focops.py:26
+        "eta": 0.02,  # appendix Table 2; safepo/algos/focops.py:27
+        "normalize_loss": False,  # safepo/algos/focops.py:72-90
+    }
+    penalty_state: LagrangeMultiplier
+
+    def __init__(
+        self,
+        policy: str | type[CostActorCriticPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = DEFAULT_LEARNING_RATE,
+        n_steps: int = 20_000,
+        batch_size: int = 64,
+        n_epochs: int = 40,
+        gamma: float = 0.99,
+        gae_lambda: float = 0.95,
+        clip_range: float | Schedule = 0.2,
+        clip_range_vf: float | Schedule | None = None,
+        clip_range_cost_vf: float | Schedule | None = None,
+        normalize_advantage: bool = True,
+        cost_adv_norm: AdvNorm = "center",
+        ent_coef: float = 0.0,
+        vf_coef: float = 1.0,
+        cost_vf_coef: float | None = None,
+        critic_l2_coef: float = 1e-3,
+        max_grad_norm: float | None = 40.0,
+        use_sde: bool = False,
+        sde_sample_freq: int = -1,
+        target_kl: float | None = 0.02,
+        kl_check: KLCheck = "per_epoch_exact",
+        actor_epochs: int | None = None,
+        actor_batch_size: int | None = None,
+        critic_epochs: int | None = None,
+        critic_batch_size: int | None = None,
+        std_schedule: float | Schedule | None = None,
+        cost_limit: float = 25.0,
+        cost_gamma: float | None = None,
+        cost_gae_lambda: float | None = None,
+        cost_info_key: str = "cost",
+        ep_cost_source: EpCostSource = "window",
+        critic_learning_rate: float | Schedule | None = None,
+        multiplier_init: float = 0.001,
+        multiplier_lr: float = 0.035,
+        multiplier_optimizer: Literal["Adam", "SGD"] = "Adam",
+        multiplier_max: float | None = 2.0,
+        temperature: float = 1.5,
+        eta: float = 0.02,
+        normalize_loss: bool = True,
+        kl_direction: KLDirection = "forward",
+        rollout_buffer_class: Any = None,
+        rollout_buffer_kwargs: dict[str, Any] | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ):
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            batch_size=batch_size,
+            n_epochs=n_epochs,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            clip_range=clip_range,
+            clip_range_vf=clip_range_vf,
+            clip_range_cost_vf=clip_range_cost_vf,
+            normalize_advantage=normalize_advantage,
+            cost_adv_norm=cost_adv_norm,
+            ent_coef=ent_coef,
+            vf_coef=vf_coef,
+            cost_vf_coef=cost_vf_coef,
+            critic_l2_coef=critic_l2_coef,
+            max_grad_norm=max_grad_norm,
+            use_sde=use_sde,
+            sde_sample_freq=sde_sample_freq,
+            target_kl=target_kl,
+            kl_check=kl_check,
+            actor_epochs=actor_epochs,
+            actor_batch_size=actor_batch_size,
+            critic_epochs=critic_epochs,
+            critic_batch_size=critic_batch_size,
+            std_schedule=std_schedule,
+            cost_limit=cost_limit,
+            cost_gamma=cost_gamma,
+            cost_gae_lambda=cost_gae_lambda,
+            cost_info_key=cost_info_key,
+            ep_cost_source=ep_cost_source,
+            critic_learning_rate=critic_learning_rate,
+            rollout_buffer_class=rollout_buffer_class,
+            rollout_buffer_kwargs=rollout_buffer_kwargs,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+        )
+        if not temperature > 0:
+            raise ValueError(f"temperature must be > 0, got {temperature}.")
+        if not eta > 0:
+            raise ValueError(f"eta must be > 0, got {eta}.")
+        if kl_direction not in ("forward", "reverse"):
+            raise ValueError(f"kl_direction must be 'forward' or 'reverse', got {kl_direction!r}.")
+        self.multiplier_init = multiplier_init
+        self.multiplier_lr = multiplier_lr
+        self.multiplier_optimizer = multiplier_optimizer
+        self.multiplier_max = multiplier_max
+        self.temperature = temperature
+        self.eta = eta
+        self.normalize_loss = normalize_loss
+        self.kl_direction: KLDirection = kl_direction
+        if _init_setup_model:
+            self._setup_model()
+
+    def _setup_penalty_state(self) -> LagrangeMultiplier:
+        return LagrangeMultiplier(self.multiplier_init, self.multiplier_lr, self.multiplier_optimizer, self.multiplier_max)
+
+    @property
+    def lagrange_multiplier(self) -> float:
+        """The current ν (>= 0)."""
+        return self.penalty_state.value
+
+    def _record_penalty_logs(self, jc: float) -> None:
+        self.logger.record("train/lagrange_multiplier", self.penalty_state.value)
+
+    # ------------------------------------------------------------------------------------------
+    # The update: the shared schedules, with the old policy's distribution carried into every batch
+    # ------------------------------------------------------------------------------------------
+    def _full_and_old(self, full: Any, old_distribution: Any) -> tuple[Any, Any]:
+        """The whole rollout and the old policy's (torch) distribution on it (the base computes them only when it
+        needs them itself)."""
+        if full is None or old_distribution is None:
+            full = next(self.rollout_buffer.get(None))
+            with th.no_grad():
+                old_distribution = self.policy.get_distribution(full.observations).distribution
+        return full, old_distribution
+
+    def _batches(self, full: Any, old_distribution: Any, batch_size: int | None) -> Any:
+        """Shuffled minibatches of the rollout with the old distribution's matching rows (SB3's buffer order:
+        one ``np.random.permutation`` per pass); ``batch_size=None``: the whole rollout."""
+        if batch_size is None:
+            yield full, old_distribution
+            return
+        n = len(full.old_log_prob)
+        indices = th.as_tensor(np.random.permutation(n), device=full.old_log_prob.device)
+        for start in range(0, n, batch_size):
+            index = indices[start : start + batch_size]
+            yield take_batch(full, index), take_distribution(old_distribution, index)
+
+    def _focops_step_loss(
+        self, batch: Any, distribution: Any, old_distribution: Any, clip_range: float
+    ) -> tuple[th.Tensor, dict[str, th.Tensor], th.Tensor]:
+        """FOCOPS's loss on one batch plus the entropy term; :return: the loss, statistics to log, approx. KL."""
+        actions = self._batch_actions(batch)
+        log_prob, entropy = distribution.log_prob(actions), distribution.entropy()
+        log_ratio = log_prob - batch.old_log_prob
+        ratio = th.exp(th.clamp(log_ratio, max=MAX_LOG_RATIO))
+        kl = per_state_kl(distribution.distribution, old_distribution)
+        nu = self.penalty_state.value
+        policy_loss, active = focops_loss(
+            kl, ratio, batch.advantages, batch.cost_advantages, nu, self.temperature, self.eta, self.normalize_loss
+        )
+        entropy_loss = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
+        with th.no_grad():
+            approx_kl = th.mean((th.exp(log_ratio) - 1) - log_ratio)
+            stats = {
+                "policy_gradient_loss": policy_loss.detach(),
+                "entropy_loss": entropy_loss.detach(),
+                "clip_fraction": th.mean((th.abs(ratio - 1) > clip_range).float()),
+                "kl_active_frac": active.detach(),
+            }
+        return policy_loss + self.ent_coef * entropy_loss, stats, approx_kl
+
+    def _check_kl(self, run: UpdateRecord, old_distribution: Any, new_distribution: Any) -> bool:
+        if self.kl_direction == "reverse" and old_distribution is not None and new_distribution is not None:
+            return super()._check_kl(run, new_distribution, old_distribution)
+        return super()._check_kl(run, old_distribution, new_distribution)
+
+    def _train_joint(
+        self,
+        run: UpdateRecord,
+        full: Any,
+        old_distribution: Any,
+        clip_range: float,
+        clip_vf: Any,
+        clip_cost_vf: Any,
+        jc: float,
+    ) -> None:
+        """OmniSafe's loop: ``n_epochs`` passes of minibatches; each step trains the actor and both critics."""
+        full, old_distribution = self._full_and_old(full, old_distribution)
+        cost_vf_coef = self.vf_coef if self.cost_vf_coef is None else self.cost_vf_coef
+        exact = self.target_kl is not None and self.kl_check != "sb3"
+        for _ in range(self.n_epochs):
+            run.approx_kls = []
+            stop = False
+            for batch, old_batch in self._batches(full, old_distribution, self.batch_size):
+                distribution = self.policy.get_distribution(batch.observations)
+                values, cost_values = self.policy.predict_values_with_cost(batch.observations)
+                actor_loss, stats, approx_kl = self._focops_step_loss(batch, distribution, old_batch, clip_range)
+                value_loss, cost_value_loss = self._critic_losses(values, cost_values, batch, clip_vf, clip_cost_vf)
+                loss = actor_loss + self.vf_coef * value_loss + cost_vf_coef * cost_value_loss + self._critic_l2()
+                run.add(stats, approx_kl, value_loss=value_loss.detach(), cost_value_loss=cost_value_loss.detach())
+                if self.kl_check == "sb3" and self.target_kl is not None and approx_kl.item() > 1.5 * self.target_kl:
+                    stop = True
+                    break
+                run.loss = loss.detach()
+                if self._gradient_step(loss):
+                    run.actor_updates += 1
+                    run.critic_updates += 1
+                else:
+                    run.skipped += 1
+            self._n_updates += 1
+            run.epochs_run += 1
+            if exact and not stop:
+                with th.no_grad():
+                    stop = self._check_kl(run, old_distribution, self.policy.get_distribution(full.observations))
+            if stop:
+                break
+
+    def _train_actor(self, run: UpdateRecord, full: Any, old_distribution: Any, clip_range: float, jc: float) -> None:
+        """SafePO-legacy's actor loop: ``actor_epochs`` passes (full-batch steps when ``actor_batch_size`` is None),
+        the KL checked after each; with full-batch steps the KL check's forward pass is the next step's."""
+        full, old_distribution = self._full_and_old(full, old_distribution)
+        actor_epochs = self.n_epochs if self.actor_epochs is None else self.actor_epochs
+        next_distribution = None
+        for _ in range(actor_epochs):
+            run.approx_kls = []
+            for batch, old_batch in self._batches(full, old_distribution, self.actor_batch_size):
+                distribution = next_distribution
+                if distribution is None:
+                    distribution = self.policy.get_distribution(batch.observations)
+                next_distribution = None
+                loss, stats, approx_kl = self._focops_step_loss(batch, distribution, old_batch, clip_range)
+                run.add(stats, approx_kl)
+                run.loss = loss.detach()
+                if self._gradient_step(loss):
+                    run.actor_updates += 1
+                else:
+                    run.skipped += 1
+            run.epochs_run += 1
+            if self.actor_batch_size is None:
+                next_distribution = self.policy.get_distribution(full.observations)
+                if self._check_kl(run, old_distribution, next_distribution):
+                    break
+            else:
+                with th.no_grad():
+                    kl_distribution = self.policy.get_distribution(full.observations)
+                if self._check_kl(run, old_distribution, kl_distribution):
+                    break
+        self._n_updates += run.epochs_run
