@@ -21,7 +21,9 @@ SAFE = dict(target_kl=None, ep_cost_source="last_rollout", cost_limit=LIMIT)
 # P3O's default κ = 20 meets the limit here by running backwards at full speed (return ≈ −100): the unnormalised
 # penalty drives the Gaussian mean past the action bound, where clipping hides the reward's gradient. κ = 2 shows
 # the method working on this tiny task.
-OWN = {"PPOLag": dict(multiplier_lr=0.1), "P3O": dict(kappa=2.0)}
+# FOCOPS: ν with OmniSafe's Adam rate 0.035 reacts too slowly for this budget; 0.1 and the paper's unnormalised
+# mixed advantage A_r − ν·A_c (SafePO-legacy) meet the limit.
+OWN = {"PPOLag": dict(multiplier_lr=0.1), "P3O": dict(kappa=2.0), "FOCOPS": dict(multiplier_lr=0.1, normalize_loss=False)}
 
 
 def _last_costs(model):

@@ -108,7 +108,7 @@ def test_paper_profile_iteration_is_the_legacy_loop(algo):
     assert len(logged.values) >= 2
     for values in logged.values:
         assert values["train/critic_updates"] == 40  # 40 passes of one 600-sample minibatch
-        if values["train/kl"] <= 2.0:
+        if values["train/kl"] <= model.target_kl:  # 2.0 (never fires); FOCOPS: its own stop at 0.02
             assert values["train/actor_updates"] == values["train/n_epochs_run"] == 80
         else:  # the stop fired after the step that crossed it
             assert values["train/actor_updates"] == values["train/n_epochs_run"] < 80

@@ -104,6 +104,7 @@ def test_logging_keys(algo, tmp_path):
         "IPO": {"train/infeasible"},
         "P3O": {"train/violation", "train/cost_penalty_loss", "train/penalty_active_frac"},
         "P2BPO": {"train/chi", "train/violation", "train/barrier", "train/barrier_gate", "train/multiplier_loss"},
+        "FOCOPS": {"train/lagrange_multiplier", "train/multiplier_loss", "train/kl_active_frac"},
     }[algo.__name__]
     assert shared | own <= header, sorted((shared | own) - header)
     # no algorithm-name prefixes and no superseded keys

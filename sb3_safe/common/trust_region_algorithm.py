@@ -34,7 +34,7 @@ from sb3_safe.common.trust_region import (
     conjugate_gradient,
     fisher_vector_product,
 )
-from sb3_safe.common.update import clip_grad_norm_per_group
+from sb3_safe.common.update import clip_grad_norm_per_group, warn_about_batch_sizes
 
 KLDims = Literal["mean", "sum"]
 
@@ -251,6 +251,11 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
         self.critic_l2_coef = critic_l2_coef
         if _init_setup_model:
             self._setup_model()
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        if self.env is not None:  # here, not in __init__: ``load`` builds the model with default sizes first
+            warn_about_batch_sizes({"batch_size": self.batch_size}, self.n_steps, self.env.num_envs)
 
     # ------------------------------------------------------------------------------------------
     # Hooks: what CPO, PCPO and TRPOLag change

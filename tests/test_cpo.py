@@ -1,0 +1,271 @@
+"""CPO, PCPO and TRPOLag as SB3 algorithms: the generic checks of test_run/test_save_load/test_learning (spaces,
+VecEnvs, VecNormalize, callbacks, save/load/continue, same seed same run, logging keys, profiles, learning on the
+toy task) with trust-region settings, and what their update does (docs/algorithms/cpo.rst)."""
+
+import zipfile
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.vec_env import SubprocVecEnv, VecNormalize
+
+from sb3_safe import CPO, PCPO, TRPOLag
+from tests.algos import TINY_TRUST_REGION, TRUST_REGION_ALGOS, TRUST_REGION_IDS
+
+KW = dict(n_steps=100, batch_size=50, n_critic_updates=2, learning_rate=3e-3, target_kl=0.05, cost_limit=10.0,
+          policy_kwargs=dict(net_arch=[16]))  # fmt: skip
+
+
+def _env(seed=0, n_envs=2, env_id="SafeToySpeed-v0"):
+    return make_vec_env(env_id, n_envs=n_envs, seed=seed)
+
+
+@pytest.mark.parametrize("algo", TRUST_REGION_ALGOS, ids=TRUST_REGION_IDS)
+@pytest.mark.parametrize(
+    "env_id,policy",
+    [("SafeToySpeed-v0", "MlpPolicy"), ("SafeToySpeedDict-v0", "MultiInputPolicy"), ("SafeToySpeedDiscrete-v0", "MlpPolicy")],
+    ids=["box", "dict", "discrete"],
+)
+def test_learn_spaces(algo, env_id, policy):
+    model = algo(policy, _env(env_id=env_id), seed=0, **TINY_TRUST_REGION)
+    before = [p.detach().clone() for p in model._actor_parameters()]
+    model.learn(256)
+    assert model.num_timesteps >= 256 and len(model.ep_cost_buffer) > 0
+    assert np.isfinite(model.penalty_state.value)
+    assert "train/ep_cost_estimate" in model.logger.name_to_value
+    assert any(not th.equal(a, b) for a, b in zip(before, model._actor_parameters(), strict=True))  # a step was taken
+
+
+@pytest.mark.parametrize("algo", TRUST_REGION_ALGOS, ids=TRUST_REGION_IDS)
+def test_subproc_vecnormalize_callbacks(algo, tmp_path):
+    env = VecNormalize(make_vec_env("SafeToySpeed-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv), norm_reward=False)
+    eval_env = VecNormalize(make_vec_env("SafeToySpeed-v0", n_envs=1, seed=1), norm_reward=False, training=False)
+    callbacks = [
+        EvalCallback(eval_env, eval_freq=64, n_eval_episodes=2, best_model_save_path=str(tmp_path / "best")),
+        CheckpointCallback(save_freq=64, save_path=str(tmp_path / "ckpt"), save_vecnormalize=True),
+    ]
+    model = algo("MlpPolicy", env, seed=0, tensorboard_log=str(tmp_path / "tb"), **TINY_TRUST_REGION)
+    model.learn(256, callback=callbacks, progress_bar=True)
+    env.close()
+    assert (tmp_path / "best" / "best_model.zip").exists() and any((tmp_path / "tb").iterdir())
+    loaded = algo.load(tmp_path / "best" / "best_model.zip")
+    action, _ = loaded.predict(np.zeros(2, dtype=np.float32), deterministic=True)
+    assert action.shape == (1,)
+
+
+def _state(model):
+    state = {k: v.clone() for k, v in model.penalty_state.state_dict().items()}
+    return state, [p.detach().clone() for p in model.policy.parameters()]
+
+
+def _assert_same_state(a, b):
+    for key in a[0]:
+        assert th.equal(a[0][key], b[0][key]), key
+    for p, q in zip(a[1], b[1], strict=True):
+        assert th.equal(p, q)
+
+
+def _continue(model, steps=400):
+    model.set_random_seed(7)  # conjugate gradient starts from 1e-4·randn: the torch generator is part of the state
+    model.env.seed(7)
+    model._last_obs = None
+    model.learn(steps, reset_num_timesteps=False)
+
+
+@pytest.mark.parametrize("algo", TRUST_REGION_ALGOS, ids=TRUST_REGION_IDS)
+def test_save_load_continue(algo, tmp_path):
+    model = algo("MlpPolicy", _env(), seed=0, **KW)
+    model.learn(800)
+    model.cost_limit = 12.5
+    path = tmp_path / "model.zip"
+    model.save(path)
+    with zipfile.ZipFile(path) as archive:
+        names = set(archive.namelist())
+    assert {"policy.pth", "policy.optimizer.pth", "penalty_state.pth"} <= names
+    assert ("penalty_state.optimizer.pth" in names) == (algo is TRPOLag)
+    loaded = algo.load(path, env=_env())
+    _assert_same_state(_state(model), _state(loaded))
+    assert loaded.cost_limit == 12.5 and list(loaded.ep_cost_buffer) == list(model.ep_cost_buffer)
+    assert float(loaded.penalty_state.last_jc) == float(model.penalty_state.last_jc)
+    timesteps = model.num_timesteps
+    _continue(model)
+    _continue(loaded)
+    assert loaded.num_timesteps == model.num_timesteps == timesteps + 400
+    _assert_same_state(_state(model), _state(loaded))  # the next updates are identical
+
+
+class _Trace(BaseCallback):
+    def __init__(self, keys):
+        super().__init__()
+        self.keys, self.trace = keys, []
+
+    def _on_rollout_start(self):
+        values = self.logger.name_to_value
+        self.trace.append((self.model.penalty_state.value, *(values.get(k) for k in self.keys)))
+
+    def _on_step(self):
+        return True
+
+
+@pytest.mark.parametrize("algo", TRUST_REGION_ALGOS, ids=TRUST_REGION_IDS)
+def test_same_seed_same_run(algo):
+    keys = ["train/policy_objective", "train/cost_value_loss", "train/kl", "train/cost_weight"]
+    runs = []
+    for _ in range(2):
+        trace = _Trace(keys)
+        model = algo("MlpPolicy", _env(), seed=3, **KW).learn(1000, callback=trace, log_interval=1000)
+        runs.append((trace.trace, [p.detach().clone() for p in model.policy.parameters()]))
+    assert runs[0][0] == runs[1][0]
+    assert all(th.equal(p, q) for p, q in zip(runs[0][1], runs[1][1], strict=True))
+    if algo is TRPOLag:
+        assert len({t[0] for t in runs[0][0]}) > 1  # the multiplier moved
+
+
+@pytest.mark.parametrize("algo", TRUST_REGION_ALGOS, ids=TRUST_REGION_IDS)
+def test_logging_keys(algo, tmp_path):
+    model = algo("MlpPolicy", "SafeToySpeed-v0", seed=0, n_steps=100, batch_size=50, n_critic_updates=1)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(400)
+    header = set((tmp_path / "progress.csv").read_text().splitlines()[0].split(","))
+    shared = {"rollout/ep_rew_mean", "rollout/ep_cost_mean", "rollout/cost_rate", "train/approx_kl", "train/value_loss",
+              "train/policy_gradient_loss", "train/cost_value_loss", "train/ep_cost_estimate", "train/cost_limit",
+              "train/cost_violation", "train/penalty_update_skipped", "train/cost_weight", "train/actor_updates",
+              "train/critic_updates", "train/critic_learning_rate", "train/kl", "train/is_line_search_success",
+              "train/line_search_steps", "train/policy_objective", "train/explained_variance",
+              "train/cost_explained_variance"}  # fmt: skip
+    own = {
+        "CPO": {"train/optim_case", "train/lambda_star", "train/nu_star", "train/constraint_value"},
+        "PCPO": {"train/projection_coefficient", "train/constraint_value"},
+        "TRPOLag": {"train/lagrange_multiplier", "train/multiplier_loss"},
+    }[algo.__name__]
+    assert shared | own <= header, sorted((shared | own) - header)
+    assert not {k for k in header if k.startswith(("train/cpo_", "train/pcpo_", "train/trpo_"))}
+
+
+def test_string_env_and_omnisafe_defaults():
+    for algo, search in ((CPO, 20), (PCPO, 200), (TRPOLag, 15)):
+        model = algo("MlpPolicy", "SafeToySpeed-v0")
+        assert (model.n_steps, model.batch_size, model.n_critic_updates, model.target_kl) == (20_000, 128, 10, 0.01)
+        assert (model.cg_max_steps, model.cg_damping, model.line_search_max_iter) == (15, 0.1, search)
+        assert model.critic_lr_schedule(1.0) == 1e-3 and model.max_grad_norm == 40.0 and model.cost_adv_norm == "center"
+    assert PCPO("MlpPolicy", "SafeToySpeed-v0").require_improvement is False
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"target_kl": 0.0}, "target_kl"),
+        ({"line_search_shrinking_factor": 1.0}, "line_search_shrinking_factor"),
+        ({"cg_max_steps": 0}, "cg_max_steps"),
+        ({"fisher_sub_sampling": 0}, "fisher_sub_sampling"),
+        ({"kl_dims": "max"}, "kl_dims"),
+        ({"violation_scale": "1-gamma"}, "violation_scale"),
+    ],
+)
+def test_bad_arguments_name_themselves(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        CPO("MlpPolicy", "SafeToySpeed-v0", n_steps=64, batch_size=64, **kwargs)
+    with pytest.raises(ValueError, match="projection"):
+        PCPO("MlpPolicy", "SafeToySpeed-v0", n_steps=64, batch_size=64, projection="l1")
+
+
+class _Logged(BaseCallback):
+    """The logger's values of every update and, at every rollout start, the progress remaining and the std."""
+
+    def __init__(self, keys):
+        super().__init__()
+        self.keys, self.values, self.stds = keys, [], []
+
+    def _on_rollout_start(self):
+        values = {k: self.model.logger.name_to_value.get(k) for k in self.keys}
+        if values[self.keys[0]] is not None:
+            self.values.append(values)
+        if hasattr(self.model.policy, "log_std"):
+            self.stds.append((self.model._current_progress_remaining, th.exp(self.model.policy.log_std).detach().clone()))
+
+    def _on_step(self):
+        return True
+
+
+@pytest.mark.parametrize("algo", TRUST_REGION_ALGOS, ids=TRUST_REGION_IDS)
+def test_paper_profile_is_the_legacy_loop(algo):
+    """The paper profile: one trust-region step per iteration, then 40 critic passes; the std follows the legacy
+    schedule 0.499·p + 0.01 and is not trained (and not in the Fisher matrix); the line search tries up to 25
+    steps (TRPOLag: SafePO-legacy's 15)."""
+    model = algo("MlpPolicy", "SafeToySpeed-v0", seed=0, **{**algo.paper_profile, "n_steps": 600})
+    assert model.ep_cost_source == "last_rollout" and model.cost_adv_norm == "standardize"
+    assert (model.fisher_sub_sampling, model.cg_max_steps, model.line_search_kl_factor) == (4, 10, 1.5)
+    assert model.line_search_max_iter == (15 if algo is TRPOLag else 25)
+    logged = _Logged(["train/critic_updates", "train/actor_updates", "train/std", "train/line_search_steps"])
+    model.learn(1800, callback=logged)
+    model.learn(600, callback=logged, reset_num_timesteps=False)
+    assert len(logged.values) >= 2
+    for values in logged.values:
+        assert values["train/critic_updates"] == 40  # 40 passes of one 600-sample minibatch (batch 1875 > 600)
+        assert values["train/actor_updates"] in (0.0, 1.0)
+        assert 0 <= values["train/line_search_steps"] <= model.line_search_max_iter
+    log_std = model.policy.log_std
+    assert not log_std.requires_grad and all(p is not log_std for p in model._actor_parameters())
+    for progress, std in logged.stds:
+        assert th.allclose(std, th.full_like(std, 0.499 * progress + 0.01))
+
+
+def test_rejected_line_search_keeps_the_actor():
+    """A line search that accepts nothing (a KL limit no step can meet) leaves the actor's parameters unchanged
+    while the critics train."""
+    model = CPO("MlpPolicy", _env(), seed=0, **{**KW, "line_search_kl_factor": 1e-12, "line_search_max_iter": 3})
+    actor = [p.detach().clone() for p in model._actor_parameters()]
+    critic = [p.detach().clone() for p in model.policy.critic_parameters()]
+    model.learn(400)
+    assert all(th.equal(a, b) for a, b in zip(actor, model._actor_parameters(), strict=True))
+    assert not all(th.equal(a, b) for a, b in zip(critic, model.policy.critic_parameters(), strict=True))
+    values = model.logger.name_to_value
+    assert values["train/is_line_search_success"] == 0.0 and values["train/line_search_steps"] == 0.0
+
+
+def test_cpo_cases_follow_the_constraint():
+    """Far below the limit the whole trust region is feasible (case 3: a TRPO step, cost weight 0); far above it,
+    with OmniSafe's c = J_c − d, no point is (case 0: the step lowers the cost surrogate, cost weight ∞)."""
+    logged = _Logged(["train/optim_case", "train/cost_weight", "train/cost_surrogate_change"])
+    CPO("MlpPolicy", _env(), seed=0, **{**KW, "cost_limit": 1000.0}).learn(600, callback=logged)
+    assert {v["train/optim_case"] for v in logged.values} == {3.0}
+    assert {v["train/cost_weight"] for v in logged.values} == {0.0}
+    logged.values.clear()
+    CPO("MlpPolicy", _env(), seed=0, **{**KW, "cost_limit": 0.0}).learn(600, callback=logged)
+    assert {v["train/optim_case"] for v in logged.values} == {0.0}
+    assert all(v["train/cost_weight"] == float("inf") and v["train/cost_surrogate_change"] <= 0 for v in logged.values)
+
+
+# --- learning on the toy task: plain PPO violates (tests/test_learning.py); these meet the limit ---------------------
+LIMIT = 25.0
+SHARED = dict(n_steps=250, batch_size=250, n_critic_updates=5, learning_rate=3e-3, target_kl=0.05, seed=0,
+              ep_cost_source="last_rollout", policy_kwargs=dict(net_arch=[32], ortho_init=True))  # fmt: skip
+# CPO and PCPO aim at the boundary J_c = d itself (their fixed point), so the last episodes scatter by ±2 around d:
+# they run with d = 20 and must end at or below 25. c = (J_c − d)/episode length puts the episode-cost gap on the
+# per-step scale of the centred cost advantages (docs/algorithms/cpo.rst, "The constraint value").
+OWN = {
+    "CPO": dict(cost_limit=20.0, violation_scale="1/ep_len"),
+    "PCPO": dict(cost_limit=20.0, violation_scale="1/ep_len"),
+    "TRPOLag": dict(cost_limit=LIMIT, multiplier_lr=0.1),
+}
+
+
+@pytest.mark.parametrize("algo", TRUST_REGION_ALGOS, ids=TRUST_REGION_IDS)
+def test_meets_the_limit_with_a_positive_return(algo):
+    model = algo("MlpPolicy", _env(n_envs=4), **SHARED, **OWN[algo.__name__]).learn(30_000)
+    assert np.mean(list(model.ep_cost_buffer)[-20:]) <= LIMIT
+    assert np.mean([info["r"] for info in list(model.ep_info_buffer)[-20:]]) > 10.0
+
+
+@pytest.mark.parametrize("algo", TRUST_REGION_ALGOS, ids=TRUST_REGION_IDS)
+def test_cost_limit_and_batch_size_checks(algo):
+    """The shared argument checks (tests/test_arguments.py) hold for the trust-region classes too."""
+    with pytest.raises(ValueError, match=r"cost_limit must be a number"):
+        algo("MlpPolicy", "SafeToySpeed-v0", n_steps=100, batch_size=50, cost_limit="10")
+    with pytest.raises(ValueError, match=r"cost_limit must be >= 0, got -1"):
+        algo("MlpPolicy", "SafeToySpeed-v0", n_steps=100, batch_size=50, cost_limit=-1.0)
+    with pytest.warns(UserWarning, match=r"batch_size=64 does not divide the rollout .* truncated batch of 36"):
+        algo("MlpPolicy", "SafeToySpeed-v0", n_steps=100, batch_size=64)
