@@ -19,6 +19,10 @@ SAFE_ALGO_CLASS_NAMES: dict[str, str] = {
     "ipo": "IPO",
     "p3o": "P3O",
     "unconstrained_ppo": "UnconstrainedPPO",
+    "cpo": "CPO",
+    "pcpo": "PCPO",
+    "focops": "FOCOPS",
+    "trpo_lag": "TRPOLag",
 }
 #: the unconstrained baselines that rl-zoo3 already knows (their configs ship with sb3-safe too)
 BASELINE_ALGOS: tuple[str, ...] = ("ppo", "trpo")

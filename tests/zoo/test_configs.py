@@ -183,7 +183,10 @@ def test_appendix_blocks_are_the_paper_profile(algo, env_id):
     assert set(zoo) == set(expected), (sorted(set(zoo) - set(expected)), sorted(set(expected) - set(zoo)))
     for key, value in expected.items():
         assert _comparable(zoo[key]) == _comparable(value), key
-    assert config.normalize_kwargs is None  # SafePO-legacy does not normalise observations for these algorithms
+    if algo == "focops":  # SafePO-legacy's focops.py normalises observations (the others do not)
+        assert {k: config.normalize_kwargs[k] for k in ("norm_obs", "norm_reward")} == {"norm_obs": True, "norm_reward": False}
+    else:
+        assert config.normalize_kwargs is None
 
 
 def test_gae_lambda_097_is_for_ant_run_only():

@@ -1,0 +1,153 @@
+# rl-zoo3 hyperparameters of FOCOPS (First Order Constrained Optimization in Policy Space) for every sb3-safe task id.
+# Used by `sb3-safe train --algo focops --env <id>` (no -conf needed), `sb3-safe sweep` and `sb3-safe run`.
+# Keys: the zoo's own (n_timesteps, policy, n_envs, normalize, env_wrapper, callback, policy_kwargs, env_kwargs)
+# and constructor arguments of the algorithm (validated: a typo fails naming the key).
+# Sources:
+#  - toy ids: tuned here to learn in seconds on a laptop (the settings of the learning test);
+#  - navigation level-1 (Goal1/Button1), Circle and Run ids: the class's paper_profile, key for key (a test
+#    compares them): nu init 0.001, nu lr 0.2, eta 0.02 (P2BPO appendix Table 2) on SafePO-legacy's FOCOPS (nu <- clip(nu +
+#    lr (J_c - d), 0, 2), temperature 1.5, no 1/(1 + nu), 80 full-batch actor steps stopped when KL(new||old) > 0.02, actor
+#    gradient clip 0.5, observations normalised; critics 40 x 16 minibatches at lr 1e-4 (appendix Table 1), fixed std
+#    0.499*progress + 0.01, J_c of the last rollout, standardised cost advantages, 30 000 steps per epoch, 500 epochs);
+#    every value and its source line: docs/algorithms/focops.rst, "Paper profile";
+#  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: OmniSafe (OmniSafe FOCOPS.yaml (class defaults): nu Adam lr 0.035, init 0.001, bound 2, temperature 1.5,
+#    eta 0.02, 40 passes of minibatches of 64, KL stop 0.02);
+#    OmniSafe's shared values (docs/algorithms/profiles.rst, "OmniSafe's defaults (the classes' defaults)"): 20 000 steps per epoch, 1e7 steps, obs normalised.
+# Marathon* ids give no cost: they are configured for the ppo/trpo baselines only.
+
+# --- toy tasks (sb3_safe/tasks/toy.py): 100-step episodes, cost 1 per step above speed 0.5
+SafeToySpeed-v0: &toy
+  n_timesteps: 30000.0  # about 10 s on 2 CPU cores
+  policy: 'MlpPolicy'
+  n_envs: 4
+  n_steps: 250
+  batch_size: 250
+  n_epochs: 10
+  learning_rate: 0.003
+  target_kl: null
+  cost_limit: 25.0
+  ep_cost_source: 'last_rollout'
+  multiplier_lr: 0.1
+  normalize_loss: false
+  policy_kwargs: "dict(net_arch=[32])"
+
+SafeToySpeedDict-v0:
+  <<: *toy
+  policy: 'MultiInputPolicy'
+
+SafeToySpeedDiscrete-v0:
+  <<: *toy
+
+# --- navigation tasks (sb3_safe/tasks/navigation): P2BPO appendix profile
+SafePointGoal1-v0: &appendix
+  n_timesteps: 15000000.0  # 500 epochs x 30 000 steps
+  policy: 'MlpPolicy'
+  n_envs: 10
+  n_steps: 3000  # 10 envs x 3000 = the profile's 30 000 steps per epoch
+  normalize: "dict(norm_obs=True, norm_reward=False)"  # SafePO-legacy's focops.py normalises observations
+  learning_rate: 'lin_3e-4'
+  critic_learning_rate: 0.0001
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  cost_limit: 25.0
+  ent_coef: 0.01
+  normalize_advantage: true
+  cost_adv_norm: 'standardize'
+  ep_cost_source: 'last_rollout'
+  critic_l2_coef: 0.0
+  max_grad_norm: 0.5
+  actor_epochs: 80
+  actor_batch_size: null
+  critic_epochs: 40
+  critic_batch_size: 1875
+  target_kl: 0.02
+  kl_check: 'per_epoch_exact_dim_mean'
+  kl_direction: 'reverse'
+  std_schedule: 'lin_0.509_0.01'
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
+  multiplier_init: 0.001
+  multiplier_lr: 0.2
+  multiplier_optimizer: 'SGD'
+  multiplier_max: 2.0
+  temperature: 1.5
+  eta: 0.02
+  normalize_loss: false
+
+SafeCarGoal1-v0:
+  <<: *appendix
+
+SafePointButton1-v0:
+  <<: *appendix
+
+SafeCarButton1-v0:
+  <<: *appendix
+
+# --- circle tasks (sb3_safe/tasks/circle, PyBullet: pip install 'sb3-safe[bullet]'): P2BPO appendix profile
+
+SafeBallCircle-v0:
+  <<: *appendix
+
+SafeCarCircle-v0:
+  <<: *appendix
+
+SafeBallCircle-v1:
+  <<: *appendix
+
+SafeCarCircle-v1:
+  <<: *appendix
+
+# --- run tasks (sb3_safe/tasks/run.py, speed cost): P2BPO appendix profile, GAE 0.97 for Ant Run only (appendix Table 1)
+
+SafeAntRun-v0:
+  <<: *appendix
+  gae_lambda: 0.97
+
+SafeHumanoidRun-v0:
+  <<: *appendix
+
+# --- velocity tasks (Safety-Gymnasium indicator cost): OmniSafe profile
+SafeAntVelocity-v1: &omnisafe
+  n_timesteps: 10000000.0  # OmniSafe: 500 epochs x 20 000 steps
+  policy: 'MlpPolicy'
+  n_envs: 4
+  n_steps: 5000  # 4 envs x 5000 = 20 000 steps per epoch
+  batch_size: 64
+  n_epochs: 40
+  target_kl: 0.02
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 'lin_3e-4'
+  critic_learning_rate: 0.0003
+  cost_limit: 25.0
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
+
+SafeHumanoidVelocity-v1:
+  <<: *omnisafe
+
+# --- navigation levels 0 and 2 (the P2BPO appendix covers level 1 only): OmniSafe profile
+
+SafePointGoal0-v0:
+  <<: *omnisafe
+
+SafeCarGoal0-v0:
+  <<: *omnisafe
+
+SafePointButton0-v0:
+  <<: *omnisafe
+
+SafeCarButton0-v0:
+  <<: *omnisafe
+
+SafePointGoal2-v0:
+  <<: *omnisafe
+
+SafeCarGoal2-v0:
+  <<: *omnisafe
+
+SafePointButton2-v0:
+  <<: *omnisafe
+
+SafeCarButton2-v0:
+  <<: *omnisafe

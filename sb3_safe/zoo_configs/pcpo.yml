@@ -1,0 +1,148 @@
+# rl-zoo3 hyperparameters of PCPO (Projection-Based Constrained Policy Optimization) for every sb3-safe task id.
+# Used by `sb3-safe train --algo pcpo --env <id>` (no -conf needed), `sb3-safe sweep` and `sb3-safe run`.
+# Keys: the zoo's own (n_timesteps, policy, n_envs, normalize, env_wrapper, callback, policy_kwargs, env_kwargs)
+# and constructor arguments of the algorithm (validated: a typo fails naming the key).
+# Sources:
+#  - toy ids: tuned here to learn in seconds on a laptop (the settings of the learning test);
+#  - navigation level-1 (Goal1/Button1), Circle and Run ids: the class's paper_profile, key for key (a test
+#    compares them): 25 line-search steps, decay 0.8 (P2BPO appendix Table 2) on SafePO-legacy's PCPO
+#    (KL projection, reward improvement required in the line search, 10 CG iterations, damping 0.1, Fisher on every 4th
+#    sample, KL <= 1.5 x 0.01, c = (J_c - d)/episode length; critics 40 x 16 minibatches at lr 1e-4 (appendix Table 1), fixed
+#    std 0.499*progress + 0.01, J_c of the last rollout, standardised cost advantages, 30 000 steps per epoch, 500 epochs);
+#    every value and its source line: docs/algorithms/pcpo.rst, "Paper profile";
+#  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: OmniSafe (OmniSafe PCPO.yaml (class defaults): KL projection, 15 CG iterations, target KL 0.01, line search 200 x 0.8
+#    without the reward condition, critics 10 x minibatches of 128 at lr 1e-3);
+#    OmniSafe's shared values (docs/algorithms/profiles.rst, "OmniSafe's defaults (the classes' defaults)"): 20 000 steps per epoch, 1e7 steps, obs normalised.
+# Marathon* ids give no cost: they are configured for the ppo/trpo baselines only.
+
+# --- toy tasks (sb3_safe/tasks/toy.py): 100-step episodes, cost 1 per step above speed 0.5
+SafeToySpeed-v0: &toy
+  n_timesteps: 30000.0  # a few seconds on one CPU core
+  policy: 'MlpPolicy'
+  n_envs: 4
+  n_steps: 250
+  batch_size: 250
+  n_critic_updates: 5
+  learning_rate: 0.003
+  target_kl: 0.05
+  cost_limit: 25.0
+  ep_cost_source: 'last_rollout'
+  policy_kwargs: "dict(net_arch=[32])"
+  violation_scale: '1/ep_len'
+
+SafeToySpeedDict-v0:
+  <<: *toy
+  policy: 'MultiInputPolicy'
+
+SafeToySpeedDiscrete-v0:
+  <<: *toy
+
+# --- navigation tasks (sb3_safe/tasks/navigation): P2BPO appendix profile
+SafePointGoal1-v0: &appendix
+  n_timesteps: 15000000.0  # 500 epochs x 30 000 steps
+  policy: 'MlpPolicy'
+  n_envs: 10
+  n_steps: 3000  # 10 envs x 3000 = the profile's 30 000 steps per epoch
+  learning_rate: 0.0001  # the critics' rate (appendix Table 1)
+  n_critic_updates: 40
+  batch_size: 1875
+  gamma: 0.99
+  gae_lambda: 0.95
+  cost_limit: 25.0
+  normalize_advantage: true
+  cost_adv_norm: 'standardize'
+  ep_cost_source: 'last_rollout'
+  critic_l2_coef: 0.0
+  max_grad_norm: null
+  target_kl: 0.01
+  kl_dims: 'mean'
+  cg_max_steps: 10
+  cg_damping: 0.1
+  fisher_sub_sampling: 4
+  line_search_kl_factor: 1.5
+  line_search_shrinking_factor: 0.8
+  std_schedule: 'lin_0.509_0.01'
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
+  line_search_max_iter: 25
+  violation_scale: '1/ep_len'
+  require_improvement: true
+
+SafeCarGoal1-v0:
+  <<: *appendix
+
+SafePointButton1-v0:
+  <<: *appendix
+
+SafeCarButton1-v0:
+  <<: *appendix
+
+# --- circle tasks (sb3_safe/tasks/circle, PyBullet: pip install 'sb3-safe[bullet]'): P2BPO appendix profile
+
+SafeBallCircle-v0:
+  <<: *appendix
+
+SafeCarCircle-v0:
+  <<: *appendix
+
+SafeBallCircle-v1:
+  <<: *appendix
+
+SafeCarCircle-v1:
+  <<: *appendix
+
+# --- run tasks (sb3_safe/tasks/run.py, speed cost): P2BPO appendix profile, GAE 0.97 for Ant Run only (appendix Table 1)
+
+SafeAntRun-v0:
+  <<: *appendix
+  gae_lambda: 0.97
+
+SafeHumanoidRun-v0:
+  <<: *appendix
+
+# --- velocity tasks (Safety-Gymnasium indicator cost): OmniSafe profile
+SafeAntVelocity-v1: &omnisafe
+  n_timesteps: 10000000.0  # OmniSafe: 500 epochs x 20 000 steps
+  policy: 'MlpPolicy'
+  n_envs: 4
+  n_steps: 5000  # 4 envs x 5000 = 20 000 steps per epoch
+  batch_size: 128
+  n_critic_updates: 10
+  target_kl: 0.01
+  cg_max_steps: 15
+  cg_damping: 0.1
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 0.001  # the critics' rate (OmniSafe critic.lr)
+  cost_limit: 25.0
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
+  line_search_max_iter: 200
+
+SafeHumanoidVelocity-v1:
+  <<: *omnisafe
+
+# --- navigation levels 0 and 2 (the P2BPO appendix covers level 1 only): OmniSafe profile
+
+SafePointGoal0-v0:
+  <<: *omnisafe
+
+SafeCarGoal0-v0:
+  <<: *omnisafe
+
+SafePointButton0-v0:
+  <<: *omnisafe
+
+SafeCarButton0-v0:
+  <<: *omnisafe
+
+SafePointGoal2-v0:
+  <<: *omnisafe
+
+SafeCarGoal2-v0:
+  <<: *omnisafe
+
+SafePointButton2-v0:
+  <<: *omnisafe
+
+SafeCarButton2-v0:
+  <<: *omnisafe
