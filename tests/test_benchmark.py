@@ -30,7 +30,9 @@ def test_packaged_suites_validate():
     """Both packaged suites name real envs and algorithms, and every run's config validates."""
     assert {"paper", "omnisafe"} <= set(packaged_suites())
     paper = BenchmarkSuite.load("paper")
-    assert [c.label for c in paper.configs] == ["PPO", "PPOLag", "CPPOPID", "IPO", "P3O", "P2BPO-R1", "P2BPO-R2"]
+    assert [c.label for c in paper.configs] == [
+        "PPO", "PPOLag", "CPPOPID", "IPO", "P3O", "P2BPO-R1", "P2BPO-R2", "CPO", "PCPO", "FOCOPS"
+    ]  # fmt: skip
     assert {"SafeBallCircle-v1", "SafePointGoal1-v0", "SafeAntRun-v0"} <= set(paper.envs) and len(paper.envs) == 7
     r2 = next(c for c in paper.configs if c.label == "P2BPO-R2")
     assert paper.run_hyperparams(r2, "SafePointGoal1-v0")["barrier_form"] == "chi_outside"

@@ -1,6 +1,6 @@
 description: >-
   The class defaults (OmniSafe's settings: 20 000 steps per epoch on one env, 40 or 10 passes of minibatches of 64,
-  exact-KL stop at 0.02, critics at a constant 3e-4 with L2 1e-3, observations normalised, J_c over the last 100
+  exact-KL stop at 0.02; CPO, PCPO, TRPOLag: one trust-region step of KL 0.01, critics 10 passes of 128; critics at a constant 3e-4 with L2 1e-3, observations normalised, J_c over the last 100
   episodes, cost limit 25) on the tasks of OmniSafe's published benchmark table, SafePointGoal1 and the
   Safety-Gymnasium velocity task of Ant; PPO is the unconstrained reference on the same loop (UnconstrainedPPO).
 envs: [SafePointGoal1-v0, SafeAntVelocity-v1]
@@ -20,3 +20,7 @@ configs:
   - {label: IPO, algo: ipo}
   - {label: P3O, algo: p3o}
   - {label: P2BPO, algo: p2bpo}
+  - {label: CPO, algo: cpo}
+  - {label: PCPO, algo: pcpo}
+  - {label: FOCOPS, algo: focops}
+  - {label: TRPOLag, algo: trpo_lag}
