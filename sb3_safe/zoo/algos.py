@@ -70,6 +70,7 @@ def register_zoo_algos() -> dict[str, type[Any]]:
 
     ZOO_ALGOS.update(safe_algos())
     for name in safe_algos():
-        zoo_opt.HYPERPARAMS_SAMPLER[name] = SAFE_SAMPLERS[name]
-        zoo_opt.HYPERPARAMS_CONVERTER[name] = convert_safe_params
+        if name in SAFE_SAMPLERS:  # an algorithm without a search space still trains; only -optimize needs one
+            zoo_opt.HYPERPARAMS_SAMPLER[name] = SAFE_SAMPLERS[name]
+            zoo_opt.HYPERPARAMS_CONVERTER[name] = convert_safe_params
     return ZOO_ALGOS
