@@ -12,7 +12,7 @@ This module reproduces those routines' results for arguments up to 2^24 in magni
 main path: a three-part Cody-Waite reduction by pi and an odd polynomial, every step a fused
 multiply-add), written from the routines' published algorithm and coefficients. Fused
 multiply-adds are evaluated exactly with an error-free product and ``math.fsum``, so the results do
-not depend on the machine. Larger arguments fall back to the C library (never needed here).
+not depend on the machine. Larger arguments fall back to the C library (never needed here); NaN and infinities give NaN.
 """
 
 from __future__ import annotations
@@ -80,8 +80,8 @@ def svml_cos(x: float) -> float:
     """``cos(x)`` rounded as NumPy 1.23's AVX-512 ``np.cos`` (float64)."""
     x = float(x)
     a = abs(x)
-    if not a < _MAIN_PATH_LIMIT:  # also NaN and inf
-        return math.cos(x)
+    if not a < _MAIN_PATH_LIMIT:
+        return math.cos(x) if math.isfinite(x) else math.nan
     if a < _COS_TINY:
         return 1.0
     # cos(x) = sin(x + pi/2): reduce by n + 1/2 half-turns, n = floor(|x| / pi).
@@ -103,7 +103,7 @@ def svml_sin(x: float) -> float:
     """``sin(x)`` rounded as NumPy 1.23's AVX-512 ``np.sin`` (float64)."""
     x = float(x)
     if not abs(x) < _MAIN_PATH_LIMIT:
-        return math.sin(x)
+        return math.sin(x) if math.isfinite(x) else math.nan
     if x == 0.0:
         return x
     # Nearest multiple of pi: x * (1/pi) rounded to an integer (one rounding, as a fused add of 1.5 * 2^52).
