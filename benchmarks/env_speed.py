@@ -24,6 +24,14 @@ target for the navigation tasks: ≤ 1.5, and ≥ 5000 env steps/s for SafePoint
     python benchmarks/env_speed.py                               # every case, markdown table
     python benchmarks/env_speed.py --ids SafePointGoal1-v0 --steps 500 --rounds 40 --core 0
     python benchmarks/env_speed.py --clock cpu --core 1          # CPU time: for a machine shared with other jobs
+    python benchmarks/env_speed.py --baseline ../old-checkout    # A/B: this checkout's envs against another's
+
+With ``--baseline DIR`` the script compares two versions of the tasks instead of env and raw physics: it
+copies ``DIR/sb3_safe/tasks`` into a temporary package ``sb3_safe_baseline.tasks`` (imports rewritten),
+builds every id from both (the baseline through the same registered spec, its entry point redirected),
+and times the two envs in alternating chunks within one process, with the same actions (the order of the
+two alternates from chunk to chunk). On a busy machine this is much steadier than timing two checkouts in
+separate processes: both see the same load, the same core and the same caches.
 
 To add a task family, append ``SpeedCase(env_id, raw_factory)`` entries to :data:`CASES`; a raw factory takes
 the made env and returns a :class:`RawPhysics` (``reset()``, ``step(action)`` and, for raw physics that share
@@ -33,12 +41,18 @@ simulator state with the env, ``enter()`` / ``leave()``; see :class:`MujocoRaw` 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib.util
 import os
+import re
+import shutil
+import sys
+import tempfile
 import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -289,6 +303,72 @@ def measure(case: SpeedCase, steps: int, rounds: int, seed: int = 0, clock: str 
     }
 
 
+BASELINE_PACKAGE = "sb3_safe_baseline"
+
+
+def load_baseline(checkout: str | Path) -> str:
+    """Make ``checkout``'s ``sb3_safe/tasks`` importable as ``sb3_safe_baseline.tasks``; returns the package name.
+
+    The tasks package only imports itself (``sb3_safe.tasks...``), so a copy with those imports rewritten runs
+    next to this checkout's in the same process.
+    """
+    source = Path(checkout) / "sb3_safe" / "tasks"
+    if not source.is_dir():
+        raise SystemExit(f"--baseline: {source} does not exist (give the root of an sb3-safe checkout)")
+    root = Path(tempfile.mkdtemp(prefix="env_speed_baseline_"))
+    package = root / BASELINE_PACKAGE
+    shutil.copytree(source, package / "tasks", ignore=shutil.ignore_patterns("__pycache__"))
+    (package / "__init__.py").write_text('"""A copy of another checkout\'s sb3_safe.tasks (benchmarks/env_speed.py)."""\n')
+    for path in package.rglob("*.py"):
+        path.write_text(re.sub(r"\bsb3_safe\.tasks\b", f"{BASELINE_PACKAGE}.tasks", path.read_text()))
+    sys.path.insert(0, str(root))
+    return BASELINE_PACKAGE
+
+
+def make_baseline_env(env_id: str, package: str = BASELINE_PACKAGE, **kwargs: Any) -> gym.Env:
+    """``env_id`` as the baseline builds it: the registered spec with its entry point in the baseline package."""
+    spec = gym.spec(env_id)
+    if not isinstance(spec.entry_point, str) or not spec.entry_point.startswith("sb3_safe.tasks"):
+        raise SystemExit(f"--baseline: {env_id} is not an sb3_safe.tasks env ({spec.entry_point!r})")
+    entry_point = spec.entry_point.replace("sb3_safe.tasks", f"{package}.tasks", 1)
+    return gym.make(dataclasses.replace(spec, entry_point=entry_point), **kwargs)
+
+
+def measure_against_baseline(case: SpeedCase, steps: int, rounds: int, seed: int = 0, clock: str = "wall") -> dict[str, float]:
+    """Steps/s of this checkout's env and the baseline's, timed in alternating chunks of ``steps`` steps."""
+    tick = CLOCKS[clock]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        envs = {
+            "this": gym.make(case.env_id, **case.make_kwargs),
+            "baseline": make_baseline_env(case.env_id, **case.make_kwargs),
+        }
+    rng = np.random.default_rng(seed)
+    low, high = envs["this"].action_space.low, envs["this"].action_space.high
+    warm = rng.uniform(low, high, (200, len(low)))
+    for env in envs.values():
+        env.reset(seed=seed)
+        _time_env(env, warm, tick)
+        env.reset(seed=seed)
+    times: dict[str, list[float]] = {"this": [], "baseline": []}
+    for k in range(rounds):
+        actions = rng.uniform(low, high, (steps, len(low)))
+        for name in ("this", "baseline") if k % 2 == 0 else ("baseline", "this"):
+            times[name].append(_time_env(envs[name], actions, tick)[0])
+    for env in envs.values():
+        env.close()
+    n = steps * rounds
+    ratios = np.array(times["this"]) / np.array(times["baseline"])
+    return {
+        "this_sps": n / sum(times["this"]),
+        "baseline_sps": n / sum(times["baseline"]),
+        "ratio": sum(times["this"]) / sum(times["baseline"]),
+        "ratio_median": float(np.median(ratios)),
+        "ratio_q1": float(np.quantile(ratios, 0.25)),
+        "ratio_q3": float(np.quantile(ratios, 0.75)),
+    }
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--ids", nargs="*", default=None, help="subset of env ids (default: every case)")
@@ -296,6 +376,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--rounds", type=int, default=20, help="alternating chunks per side")
     parser.add_argument("--core", type=int, default=None, help="pin the process to this CPU core")
     parser.add_argument("--clock", choices=sorted(CLOCKS), default="wall", help="wall time or this process's CPU time")
+    parser.add_argument("--baseline", default=None, help="root of another sb3-safe checkout to compare the envs against")
     args = parser.parse_args(argv)
     if args.core is not None and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {args.core})
@@ -308,6 +389,21 @@ def main(argv: list[str] | None = None) -> None:
             "The Circle ids need PyBullet: `pip install sb3-safe[bullet]`, or pass --ids without them "
             f"(e.g. --ids {' '.join(NAVIGATION_IDS + RUN_IDS)})"
         )
+    if args.baseline is not None:
+        load_baseline(args.baseline)
+        print(
+            "| id | env steps/s | baseline env steps/s | time per step, this / baseline "
+            "| per-chunk ratio: median | quartiles |"
+        )
+        print("|---|---:|---:|---:|---:|---:|")
+        for case in cases:
+            r = measure_against_baseline(case, args.steps, args.rounds, clock=args.clock)
+            print(
+                f"| {case.env_id} | {r['this_sps']:,.0f} | {r['baseline_sps']:,.0f} | {r['ratio']:.3f} "
+                f"| {r['ratio_median']:.3f} | {r['ratio_q1']:.3f}–{r['ratio_q3']:.3f} |",
+                flush=True,
+            )
+        return
     print("| id | env steps/s | raw physics steps/s | env / raw time per step | per-chunk ratio, quartiles |")
     print("|---|---:|---:|---:|---:|")
     for case in cases:
