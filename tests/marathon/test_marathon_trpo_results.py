@@ -1,6 +1,7 @@
 """The committed TRPO marathon results (benchmarks/results/marathon_hopper_trpo): the table is recomputed from the
 committed per-run evaluation files, and the runs meet the budget of the benchmark (issue 15). No training."""
 
+import functools
 import json
 import os
 
@@ -32,6 +33,7 @@ def complete_runs():
     ]
 
 
+@functools.cache
 def recomputed():
     episodes = pd.concat(
         [pd.read_csv(os.path.join(RESULTS, "selection", n, "episodes.csv")) for n in complete_runs()], ignore_index=True
