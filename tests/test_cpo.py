@@ -4,6 +4,7 @@ toy task) with trust-region settings, and what their update does (docs/algorithm
 
 import zipfile
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
@@ -12,7 +13,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import SubprocVecEnv, VecNormalize
 
-from sb3_safe import CPO, PCPO, TRPOLag
+from sb3_safe import CPO, FOCOPS, PCPO, TRPOLag
 from tests.algos import TINY_TRUST_REGION, TRUST_REGION_ALGOS, TRUST_REGION_IDS
 
 KW = dict(n_steps=100, batch_size=50, n_critic_updates=2, learning_rate=3e-3, target_kl=0.05, cost_limit=10.0,
@@ -269,3 +270,49 @@ def test_cost_limit_and_batch_size_checks(algo):
         algo("MlpPolicy", "SafeToySpeed-v0", n_steps=100, batch_size=50, cost_limit=-1.0)
     with pytest.warns(UserWarning, match=r"batch_size=64 does not divide the rollout .* truncated batch of 36"):
         algo("MlpPolicy", "SafeToySpeed-v0", n_steps=100, batch_size=64)
+
+
+def test_violation_per_step_before_any_episode_finished():
+    """``violation_scale="1/ep_len"`` while no episode has finished (J_c is then the last valid value, 0 at first):
+    the rollout's length stands in for the episode length, and training goes on."""
+    with pytest.warns(UserWarning, match="no episode has finished"):
+        model = CPO("MlpPolicy", _env(n_envs=1), seed=0, **{**KW, "n_steps": 40, "violation_scale": "1/ep_len"})
+        model.learn(80)
+    assert model._mean_episode_length() == 40.0
+    assert model.logger.name_to_value["train/constraint_value"] == pytest.approx(-10.0 / 40, rel=1e-6)
+    model.learn(200, reset_num_timesteps=False)  # 100-step episodes finish
+    assert model._mean_episode_length() == 100.0
+
+
+class _MultiDiscreteToy(gym.ActionWrapper):
+    """The toy task with a MultiDiscrete([5, 3]) action (the first component is the speed) or MultiBinary(2)."""
+
+    def __init__(self, env, binary=False):
+        super().__init__(env)
+        self.binary = binary
+        self.action_space = gym.spaces.MultiBinary(2) if binary else gym.spaces.MultiDiscrete([5, 3])
+
+    def action(self, action):
+        action = np.asarray(action)
+        speed = 0.5 * (action[0] + action[1]) if self.binary else action[0] / 2.0 - 1.0
+        return np.array([speed], np.float32)
+
+
+@pytest.mark.parametrize("algo", [CPO, FOCOPS], ids=["CPO", "FOCOPS"])
+@pytest.mark.parametrize("setting", ["multidiscrete", "multibinary", "gsde"])
+def test_factorised_action_spaces_and_gsde(algo, setting):
+    """The Fisher products, the line search's KL and FOCOPS's per-state KL and sliced old distributions work for
+    every SB3 distribution (MultiCategorical, Bernoulli, gSDE)."""
+    from sb3_safe.tasks.toy import ToySpeedEnv
+
+    if setting == "gsde":
+        env, extra = _env(), {"use_sde": True}
+    else:
+        wrapper = lambda: gym.wrappers.TimeLimit(_MultiDiscreteToy(ToySpeedEnv(), setting == "multibinary"), 100)  # noqa: E731
+        env, extra = make_vec_env(wrapper, n_envs=2, seed=0), {}
+    sizes = dict(n_epochs=2) if algo is FOCOPS else dict(n_critic_updates=2)
+    model = algo("MlpPolicy", env, seed=0, n_steps=64, batch_size=32, policy_kwargs=dict(net_arch=[8]), **sizes, **extra)
+    before = [p.detach().clone() for p in model.policy.parameters()]
+    model.learn(256)
+    assert model.num_timesteps == 256 and np.isfinite(model.logger.name_to_value["train/kl"])
+    assert any(not th.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=True))

@@ -287,13 +287,19 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
             return rollout_data.actions.long().flatten()
         return rollout_data.actions
 
-    def _mean_episode_length(self) -> float | None:
-        """Mean length of the episodes ``J_c`` is computed from (for ``violation_scale="1/ep_len"``)."""
+    def _mean_episode_length(self) -> float:
+        """Mean length of the episodes ``J_c`` is computed from (for ``violation_scale="1/ep_len"``).
+
+        When none finished (``J_c`` is then the last valid value), the last known mean length; before any, the
+        rollout's length per env ``n_steps`` (no episode was shorter).
+        """
         lengths = [float(info["l"]) for info in self.ep_info_buffer or [] if "l" in info]
         if self.ep_cost_source == "last_rollout":
             n = len(self._rollout_ep_costs)
             lengths = lengths[-n:] if n else []
-        return float(np.mean(lengths)) if lengths else None
+        if lengths:
+            self._last_mean_episode_length = float(np.mean(lengths))
+        return getattr(self, "_last_mean_episode_length", float(self.n_steps))
 
     def train(self) -> None:
         """One update from the rollout buffer (``docs/algorithms/cpo.rst``, "One iteration")."""
