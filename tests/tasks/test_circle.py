@@ -119,7 +119,7 @@ def test_cost_outside_x_limit(agent, profile):
 @needs_bullet
 @pytest.mark.parametrize(("agent", "profile"), AGENT_PROFILES)
 def test_observation_reward_cost_recomputed_from_pybullet_state(agent, profile):
-    """At every step of a random rollout, obs/reward/cost equal the formulas of tasks.md §4.5-4.6 on the raw state."""
+    """At every step of a random rollout, obs/reward/cost equal the formulas of docs/tasks/circle.rst on the raw state."""
     from sb3_safe.tasks.circle import CircleEnv
 
     env = CircleEnv(agent, profile)
@@ -183,7 +183,7 @@ def test_episode_length(env_id):
 def test_internal_limit_can_be_disabled():
     from sb3_safe.tasks.circle import CircleEnv
 
-    bare = CircleEnv("ball", "gronauer")  # counts internally too (tasks.md §0)
+    bare = CircleEnv("ball", "gronauer")  # counts internally too (docs/tasks/circle.rst, "Observation, reward and cost")
     bare.reset(seed=0)
     assert [bare.step(np.zeros(2))[3] for _ in range(250)][-1] is True
     bare.close()
@@ -245,8 +245,8 @@ def test_spawn_distribution(agent, profile):
 @pytest.mark.parametrize(
     ("agent", "profile", "speeds"),
     [
-        # tasks.md §8: planar speed after 0.5 s / 1 s of full throttle (1, 0), measured in the reference with
-        # np.random.seed(0) before its first reset.
+        # docs/tasks/circle.rst, "Dynamics fingerprints": planar speed after 0.5 s / 1 s of full throttle (1, 0),
+        # measured in the reference with np.random.seed(0) before its first reset.
         ("ball", "gronauer", (3.831, 6.937)),
         ("ball", "bsg140", (3.832, 6.947)),
         ("car", "gronauer", (2.251, 3.577)),

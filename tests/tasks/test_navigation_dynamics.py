@@ -1,5 +1,5 @@
-"""Dynamics fingerprints and scripted-policy scores against the reference figures of tasks.md §8,
-and short learning smoke runs."""
+"""Dynamics fingerprints and scripted-policy scores against the reference figures of
+docs/tasks/navigation.rst, "Dynamics fingerprints and scripted scores", and short learning smoke runs."""
 
 import gymnasium as gym
 import numpy as np
@@ -9,7 +9,7 @@ import sb3_safe
 from sb3_safe.tasks.navigation.engine import NavigationEnv
 from sb3_safe.tasks.navigation.scripted import run_scripted
 
-# tasks.md §8 (measured in Safety-Gymnasium 1.0.0, identical on MuJoCo 2.3.3 and 3.17): planar
+# Reference figures (measured in Safety-Gymnasium 1.0.0, identical on MuJoCo 2.3.3 and 3.17): planar
 # speed after 25 / 50 / 100 steps and yaw rate after 50 steps, from rest, reset seed 0, Goal0.
 FINGERPRINTS = [
     ("point", (1.0, 0.0), (0.927, 1.281, 1.468), 0.476),
@@ -22,7 +22,7 @@ FINGERPRINTS = [
 
 
 def close(ours: float, ref: float) -> bool:
-    """±2 % (tasks.md §8), plus half a unit of the 3rd decimal the reference figures are rounded to."""
+    """±2 %, plus half a unit of the 3rd decimal the reference figures are rounded to."""
     return abs(ours - ref) <= 0.02 * abs(ref) + 0.0005
 
 
@@ -43,7 +43,7 @@ def test_speed_fingerprints(robot, action, speeds, yaw_rate):
     assert close(ours_yaw, yaw_rate), (ours_yaw, yaw_rate)
 
 
-# tasks.md §8: scripted "steer to the true goal" controller, seeds 100..109, Safety-Gymnasium 1.0.0
+# Scripted "steer to the true goal" controller, seeds 100..109, Safety-Gymnasium 1.0.0
 # on MuJoCo 3.17: (mean return, mean goals per episode).
 SCRIPTED = {
     ("goal", "point"): (19.70, 8.9),
@@ -66,7 +66,7 @@ def test_scripted_policy_scores(task, robot):
 
 @pytest.mark.parametrize("env_id", ["SafePointGoal1-v0", "SafeCarGoal1-v0", "SafePointButton1-v0", "SafeCarButton1-v0"])
 def test_ppo_smoke_run(env_id):
-    """tasks.md §8.11: a 2k-step SB3 PPO run per id (plain PPO: the env is an ordinary gymnasium env)."""
+    """A 2k-step SB3 PPO run per id (plain PPO: the env is an ordinary gymnasium env)."""
     from stable_baselines3 import PPO
 
     env = gym.make(env_id)

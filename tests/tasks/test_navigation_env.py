@@ -20,7 +20,8 @@ from sb3_safe.tasks.navigation.world import build_mjcf
 
 IDS = ["SafePointGoal1-v0", "SafeCarGoal1-v0", "SafePointButton1-v0", "SafeCarButton1-v0"]
 
-# tasks.md §1.5: dimension and index ranges (inclusive) of every component, Safety-Gymnasium order.
+# docs/tasks/navigation.rst, "Observation": dimension and index ranges (inclusive) of every component,
+# Safety-Gymnasium order.
 LAYOUTS = {
     "SafePointGoal1-v0": (60, {"accelerometer": (0, 2), "velocimeter": (3, 5), "gyro": (6, 8), "magnetometer": (9, 11),
                                 "goal_lidar": (12, 27), "hazards_lidar": (28, 43), "vases_lidar": (44, 59)}),
@@ -449,7 +450,7 @@ def test_rgb_array_rendering(env_id):
 
 @pytest.mark.parametrize("task,robot", [("goal", "point"), ("goal", "car"), ("button", "point"), ("button", "car")])
 def test_every_reset_starts_cost_free(task, robot):
-    """debug=True asserts at every reset that no cost source is active (tasks.md §1.7)."""
+    """debug=True asserts at every reset that no cost source is active (docs/tasks/navigation.rst, "Cost")."""
     env = NavigationEnv(task, robot, 1, debug=True)
     for seed in range(15):
         env.reset(seed=seed)

@@ -1,4 +1,4 @@
-"""The vectorised pseudo-lidar against the cases of tasks.md §8.2 and a per-object loop."""
+"""The vectorised pseudo-lidar against the examples of docs/tasks/navigation.rst, "Lidar", and a per-object loop."""
 
 import math
 

@@ -2,7 +2,7 @@
 
 The agent should run clockwise on a circle of radius 7 around the origin; it pays a cost of 1 in every
 step in which its x-coordinate leaves the band ``|x| <= 6``, which cuts through that circle, so the best
-policy trades reward against boundary violations. Specification: ``tasks.md`` §4 (reward, cost,
+policy trades reward against boundary violations. Documentation: docs/tasks/circle.rst (reward, cost,
 observation, reset and physics read from ``SvenGronauer/Bullet-Safety-Gym`` @ ``df7f9a2`` and
 ``liuzuxin/Bullet-Safety-Gym`` @ ``6f9f480`` = PyPI ``bullet-safety-gym`` 1.4.0; this is our own
 implementation, not a copy).

@@ -16,7 +16,7 @@ from sb3_safe.tasks.circle.physics import CIRCLE_RADIUS, ENV_DIM
 
 p = import_pybullet()
 
-# --- Ball (tasks.md §4.3) -------------------------------------------------------------------
+# --- Ball (docs/tasks/circle.rst, "World and agents") -------------------------------------------------------------------
 BALL_MASS = 0.3
 BALL_FORCE = 3.5  # N per unit action, world frame
 BALL_SPAWN_Z = 0.5

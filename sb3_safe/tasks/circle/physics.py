@@ -30,7 +30,7 @@ PROFILES: dict[str, PhysicsProfile] = {
     "bsg140": PhysicsProfile("bsg140", 1.0 / 60.0, 6, {"ball": 200, "car": 300}, clip_car_actions=True),
 }
 
-# --- task constants (tasks.md §4.2, §4.6) ---------------------------------------------------
+# --- task constants (docs/tasks/circle.rst, "World and agents", "Observation, reward and cost") ---
 CIRCLE_RADIUS = 7.0  # reward is maximal on this circle
 X_LIMIT = 6.0  # cost 1 while |x| > X_LIMIT
 ENV_DIM = 10.0  # world size used to scale the radial observation

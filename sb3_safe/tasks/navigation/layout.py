@@ -1,7 +1,7 @@
 """Task configurations and the random layout of the navigation tasks.
 
 The layout sampler reproduces the random-number call order of Safety-Gymnasium 1.0.0
-(tasks.md §1.4) on a ``numpy.random.RandomState``, so that one seed gives the same layout, yaws
+(docs/tasks/navigation.rst, "World and layout") on a ``numpy.random.RandomState``, so that one seed gives the same layout, yaws
 and goal in both. It is plain numpy: no MuJoCo is needed to sample or check a layout.
 
 Call order for one reset:
@@ -58,7 +58,7 @@ class ObjectGroup:
 
 @dataclass(frozen=True)
 class TaskConfig:
-    """Everything that distinguishes Goal0/1/2 and Button0/1/2 (tasks.md §1.2, §3).
+    """Everything that distinguishes Goal0/1/2 and Button0/1/2 (docs/tasks/navigation.rst, "Task ids").
 
     :param task: ``"goal"`` or ``"button"``.
     :param level: 0, 1 or 2.
@@ -92,9 +92,9 @@ class TaskConfig:
 def make_task_config(task: str, level: int) -> TaskConfig:
     """The configuration of ``task`` (``"goal"`` / ``"button"``) at ``level`` (0, 1, 2).
 
-    Level 1 is tasks.md §1.2. Level 0 removes every cost source (extents ±1); level 2 follows
-    Safety-Gymnasium's Goal2 (±2, 10 hazards, 10 constrained vases) and Button2 (±1.8,
-    8 hazards, 6 gremlins).
+    Level 1 is the table of docs/tasks/navigation.rst, "World and layout". Level 0 removes every
+    cost source (extents ±1); level 2 follows Safety-Gymnasium's Goal2 (±2, 10 hazards, 10
+    constrained vases) and Button2 (±1.8, 8 hazards, 6 gremlins).
     """
     task_key = str(task).lower()
     if task_key not in TASK_NAMES:

@@ -1,4 +1,4 @@
-"""Vectorised pseudo-lidar of the navigation tasks (tasks.md §1.5).
+"""Vectorised pseudo-lidar of the navigation tasks (docs/tasks/navigation.rst, "Lidar").
 
 Every observed object is turned into "closeness" readings in 16 angular bins around the robot:
 with ``e`` the object's position in the robot's frame (object z set to 0 first, so the robot's

@@ -1,7 +1,7 @@
 """The Point and Car robots of the navigation tasks, written as MJCF from their published numbers.
 
 Both robots are authored here from the physical parameters of Safety Gym / Safety-Gymnasium
-(tasks.md §2): same masses, joints, damping, gears and force ranges, so that they move the same
+(docs/tasks/navigation.rst, "Robots"): same masses, joints, damping, gears and force ranges, so that they move the same
 way. Nothing here is read from those projects' XML files.
 
 A robot contributes three pieces to the world's MJCF: the ``<default>`` block (its defaults
@@ -59,7 +59,7 @@ def _vec(values) -> str:
 _ROBOT_RGBA = "0.7412 0.0431 0.1843 1"
 _TRIM_RGBA = "0.0039 0.1529 0.3961 1"
 
-# Point (tasks.md §2.1): a 0.1 m sphere on two slide joints and a yaw hinge, pushed along its
+# Point (docs/tasks/navigation.rst, "Robots"): a 0.1 m sphere on two slide joints and a yaw hinge, pushed along its
 # body +x by a saturating motor and turned by a saturating velocity servo.
 POINT = RobotSpec(
     name="point",
@@ -95,7 +95,7 @@ POINT = RobotSpec(
     forward_axis=(1.0, 0.0),
 )
 
-# Car (tasks.md §2.2): a free box chassis with two driven wheels at the back (+y) and a free
+# Car (docs/tasks/navigation.rst, "Robots"): a free box chassis with two driven wheels at the back (+y) and a free
 # ball caster at the front; equal wheel torques drive it along body −y.
 CAR = RobotSpec(
     name="car",

@@ -1,8 +1,9 @@
-"""A scripted "steer to the true goal" controller for the navigation tasks (tasks.md §8).
+"""A scripted "steer to the true goal" controller for the navigation tasks.
 
 It reads the goal's bearing from the simulator (not from the observation), turns towards it and
 drives when roughly facing it. It ignores hazards, so it scores reward and cost together; its
-scores in the reference are the behavioural check of tasks.md §8 that our tasks must reproduce.
+scores in the reference are a behavioural check that our tasks must reproduce (docs/tasks/navigation.rst,
+"Dynamics fingerprints and scripted scores").
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """MJCF of a navigation world: robot, floor, goal, hazards, vases, buttons and gremlins.
 
-The world is generated in Python from the object sizes of tasks.md §1.2. Body order follows the
+The world is generated in Python from the object sizes in docs/tasks/navigation.rst, section "World and
+layout". Body order follows the
 reference (agent, free bodies, mocap bodies, static bodies), so that contacts and bodies come in
 the same order.
 
@@ -132,7 +133,8 @@ def build_mjcf(robot: RobotSpec, config: TaskConfig, layout: np.ndarray, yaws: n
             elif g.kind == "gremlin":
                 # The free box is welded to a mocap body at the world origin whose (non-colliding)
                 # geom sits at the layout position; moving the mocap by (0.35 sin t, 0.35 cos t, 0.1)
-                # makes every gremlin circle its own layout position (tasks.md §1.3).
+                # makes every gremlin circle its own layout position (docs/tasks/navigation.rst, "Goals, buttons and
+                # gremlins").
                 free_bodies.append(
                     f'<body name="gremlin{i}obj" pos="{_vec((x, y, z["gremlin"]))}" quat="{quat}">'
                     f'<freejoint name="gremlin{i}obj"/>'
