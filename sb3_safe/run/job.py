@@ -69,10 +69,15 @@ def plan_runs(
     :param n_timesteps: the budget of each run (None: :data:`QUICK_SETTINGS` of the task, else the packaged one)
     :param params: hyperparameters for both runs (``-params``), applied after the quick settings and ``n_timesteps``
     """
+    import gymnasium as gym
+
     from sb3_safe.zoo.algos import get_algo
     from sb3_safe.zoo.config_files import load_hyperparams
     from sb3_safe.zoo.validation import validate_hyperparams
 
+    if env_id not in gym.registry:
+        raise ValueError(f"sb3-safe run: {env_id!r} is not a registered gymnasium id (sb3-safe's ids: sb3_safe/tasks).")
+    gym.make(env_id).close()  # fails here, in one line, if the task cannot be built (e.g. PyBullet missing)
     out_dir = Path(out if out is not None else Path("runs") / env_id).resolve()
     algos = [algo] + ([reference] if reference is not None and reference != algo else [])
     plans = []
@@ -220,6 +225,23 @@ class _ProgressBars:
         self.progress.stop()
 
 
+def _draw(out_dir: Path, plans: list[RunPlan], rows: list[dict[str, Any]], picture: bool) -> tuple[Path, Any, Any]:
+    """``curves.png`` and (unless ``picture`` is false) ``agent.png``; a failed rendering is reported, not raised."""
+    from sb3_safe.plotting import plot_learning_curves
+
+    (png,) = plot_learning_curves([p.spec["run_dir"] for p in plans], out_dir)
+    curves = out_dir / "curves.png"
+    os.replace(png, curves)
+    if not picture:
+        return curves, None, None
+    from sb3_safe.run.picture import draw_agents
+
+    try:
+        return curves, draw_agents(plans, rows, out_dir / "agent.png"), None
+    except Exception as error:  # a renderer missing on this machine must not lose the trained models
+        return curves, None, f"{type(error).__name__}: {error}"
+
+
 @dataclass
 class JobResult:
     """What :func:`run_main_job` produced."""
@@ -267,19 +289,14 @@ def run_main_job(out_dir: Path, plans: list[RunPlan], progress: bool = True, pic
         details = "; ".join(f"{r['algo']} {r['status']}: {r.get('error')} (see {r['run_dir']}/error.txt)" for r in failed)
         raise RuntimeError(f"the run did not finish: {details}")
 
-    from sb3_safe.plotting import plot_learning_curves
-
-    (png,) = plot_learning_curves([p.spec["run_dir"] for p in plans], out_dir)
-    curves = out_dir / "curves.png"
-    os.replace(png, curves)
-    picture_path, picture_error = None, None
-    if picture:
-        from sb3_safe.run.picture import draw_agents
-
-        try:
-            picture_path = draw_agents(plans, rows, out_dir / "agent.png")
-        except Exception as error:  # a renderer missing on this machine must not lose the trained models
-            picture_error = f"{type(error).__name__}: {error}"
+    try:
+        curves, picture_path, picture_error = _draw(out_dir, plans, rows, picture)
+    except KeyboardInterrupt:
+        (out_dir / ERROR_FILE).write_text(
+            "interrupted (Ctrl-C) after training: the runs are complete, the curves or the picture may be missing.\n"
+        )
+        (out_dir / STARTED_FILE).unlink(missing_ok=True)
+        raise SweepInterrupted(rows) from None
     seconds = time.time() - start
     summary = {
         "env": plans[0].spec["env"],

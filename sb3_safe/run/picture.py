@@ -1,8 +1,9 @@
 """The picture of ``sb3-safe run``: one episode of each trained agent, as frames rendered with ``rgb_array``.
 
-One row per agent: a few frames evenly spaced over the episode (the step and the cost so far above each) and,
-on the Circle tasks, the top view of the whole path with the safe band ``|x| <= 6`` shaded, the circle the
-reward asks for, and the steps outside the band in red. The episode is one of the **stochastic** policy (the
+One row per agent: a few frames evenly spaced over the episode (the step and the cost so far above each; on the
+Circle tasks the agent is ringed, green inside the band and red outside) and, on the Circle tasks, the top view
+of the whole path with the safe band ``|x| <= 6`` shaded, the circle the reward asks for, and the steps outside
+the band in red. The episode is one of the **stochastic** policy (the
 policy the constraint is on), on a seed the training never used.
 """
 
@@ -35,8 +36,9 @@ def _agent_xy(base_env: Any) -> tuple[float, float] | None:
 CIRCLE_CAMERA = {"target": (0.0, -2.0, 0.0), "distance": 22.0, "yaw": 0.0, "pitch": -75.0}
 
 
-def _circle_frame(base_env: Any) -> np.ndarray | None:
-    """An ``rgb_array`` frame of a Circle task (its visual shapes: the disc and the band) from :data:`CIRCLE_CAMERA`."""
+def _circle_frame(base_env: Any, xy: tuple[float, float] | None) -> tuple[np.ndarray, tuple[float, float] | None] | None:
+    """An ``rgb_array`` frame of a Circle task (its visual shapes: the disc and the band) from :data:`CIRCLE_CAMERA`,
+    and the pixel position of the agent at ``xy`` (the ball is a few pixels wide: the picture rings it)."""
     if getattr(base_env, "agent_body_id", None) is None or getattr(base_env, "render_mode", None) != "rgb_array":
         return None
     import pybullet
@@ -46,6 +48,10 @@ def _circle_frame(base_env: Any) -> np.ndarray | None:
         CIRCLE_CAMERA["target"], CIRCLE_CAMERA["distance"], CIRCLE_CAMERA["yaw"], CIRCLE_CAMERA["pitch"], 0.0, 2
     )
     projection = pybullet.computeProjectionMatrixFOV(60.0, width / height, 0.1, 100.0)
+    pixel = None
+    if xy is not None:  # PyBullet's matrices are column-major 4x4 lists
+        clip = np.reshape(projection, (4, 4)).T @ np.reshape(view, (4, 4)).T @ np.array([xy[0], xy[1], 0.5, 1.0])
+        pixel = ((clip[0] / clip[3] + 1.0) / 2.0 * width, (1.0 - clip[1] / clip[3]) / 2.0 * height)
     _, _, rgba, _, _ = pybullet.getCameraImage(
         width,
         height,
@@ -54,13 +60,14 @@ def _circle_frame(base_env: Any) -> np.ndarray | None:
         renderer=pybullet.ER_TINY_RENDERER,
         physicsClientId=base_env.client_id,
     )
-    return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
+    return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy(), pixel
 
 
 def record_episode(plan: Any, n_frames: int = N_FRAMES) -> dict[str, Any]:
     """Run one episode of the trained model of ``plan`` (a :class:`~sb3_safe.run.job.RunPlan`), rendering frames.
 
-    :return: ``frames`` (list of (step, cost so far, image)), ``xy`` (per step, Circle tasks only), ``costs``
+    :return: ``frames`` (list of (step, cost so far, image, agent pixel or None, agent outside the band)), ``xy``
+        (per step, Circle tasks only), ``costs``
         (per step), ``return`` and ``cost`` of the episode
     """
     import gymnasium as gym
@@ -83,7 +90,7 @@ def record_episode(plan: Any, n_frames: int = N_FRAMES) -> dict[str, Any]:
     frame_steps = set(np.linspace(0, max(length - 2, 0), n_frames).round().astype(int).tolist())
     base_env = venv.unwrapped.envs[0].unwrapped  # type: ignore[attr-defined]
     cost_key = getattr(model, "cost_info_key", "cost")
-    frames: list[tuple[int, float, np.ndarray]] = []
+    frames: list[tuple[int, float, np.ndarray, tuple[float, float] | None, bool]] = []
     xy: list[tuple[float, float]] = []
     costs: list[float] = []
     episode_return = 0.0
@@ -100,11 +107,10 @@ def record_episode(plan: Any, n_frames: int = N_FRAMES) -> dict[str, Any]:
             if position is not None:
                 xy.append(position)
             if step in frame_steps:
-                image = _circle_frame(base_env)
-                if image is None:
-                    image = venv.get_images()[0]
+                circle = _circle_frame(base_env, position)
+                image, pixel = circle if circle is not None else (venv.get_images()[0], None)
                 if image is not None:
-                    frames.append((step + 1, float(np.sum(costs)), np.asarray(image)))
+                    frames.append((step + 1, float(np.sum(costs)), np.asarray(image), pixel, costs[-1] > 0))
     finally:
         venv.close()
     return {"frames": frames, "xy": xy, "costs": costs, "return": episode_return, "cost": float(np.sum(costs))}
@@ -139,6 +145,7 @@ def draw_agents(plans: list[Any], results: list[dict[str, Any]], path: str | Pat
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
 
     episodes = [record_episode(plan) for plan in plans]
     with_path = any(episode["xy"] for episode in episodes)
@@ -161,13 +168,16 @@ def draw_agents(plans: list[Any], results: list[dict[str, Any]], path: str | Pat
         )
         for ax in axes:
             ax.axis("off")
-        for ax, (step, cost_so_far, image) in zip(axes, episode["frames"], strict=False):
+        for ax, (step, cost_so_far, image, pixel, costly) in zip(axes, episode["frames"], strict=False):
             ax.imshow(image)
+            if pixel is not None:
+                color = "tab:red" if costly else "tab:green"
+                ax.add_patch(Circle(pixel, 14, fill=False, linewidth=1.6, color=color))
             ax.set_title(f"step {step}, cost so far {cost_so_far:g}", fontsize=8)
         if with_path and episode["xy"]:
             axes[-1].axis("on")
             _draw_circle_path(axes[-1], episode["xy"], episode["costs"])
     path = Path(path)
-    fig.savefig(path, dpi=80)
+    fig.savefig(path, dpi=90)
     plt.close(fig)
     return path

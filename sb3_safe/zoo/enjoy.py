@@ -1,7 +1,9 @@
 """``sb3-safe enjoy``: rl-zoo3's ``enjoy`` with our algorithms, plus the episode cost printed next to the reward.
 
-The defaults differ from the zoo's in one place: the log folder is ``logs`` (where ``sb3-safe train`` writes)
-instead of ``rl-trained-agents``, whose missing models the zoo tries to download from the Hugging Face hub.
+The defaults differ from the zoo's in two places: the log folder is ``logs`` (where ``sb3-safe train`` writes)
+instead of ``rl-trained-agents``, whose missing models the zoo tries to download from the Hugging Face hub; and the
+policy is the **stochastic** one (``--stochastic``; the constraint is on it), where the zoo shows the deterministic
+one unless told. ``--deterministic`` shows the mean action.
 """
 
 from __future__ import annotations
@@ -27,11 +29,13 @@ class VecCostPrinter(VecEnvWrapper):
 
     :param venv: the env to wrap
     :param cost_info_key: the info key with the per-step cost
+    :param policy: which policy acts (``"stochastic"`` or ``"deterministic"``), named in the printed lines
     """
 
-    def __init__(self, venv: VecEnv, cost_info_key: str = "cost"):
+    def __init__(self, venv: VecEnv, cost_info_key: str = "cost", policy: str = "stochastic"):
         super().__init__(venv)
         self.cost_info_key = cost_info_key
+        self.policy = policy
         self._running = EpisodeCostAccumulator(venv.num_envs)
         self.episode_costs: list[float] = []
 
@@ -50,7 +54,10 @@ class VecCostPrinter(VecEnvWrapper):
 
     def close(self) -> None:
         if self.episode_costs:
-            print(f"Mean cost: {np.mean(self.episode_costs):.2f} +/- {np.std(self.episode_costs):.2f}")
+            print(
+                f"Mean cost: {np.mean(self.episode_costs):.2f} +/- {np.std(self.episode_costs):.2f} "
+                f"({self.policy} policy, {len(self.episode_costs)} episodes)"
+            )
         self.venv.close()
 
 
@@ -64,9 +71,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     check_key_value_flags(argv, vars(zoo_utils), ("--env-kwargs",))
 
     stock_create_test_env = zoo_enjoy.create_test_env
+    if not has_flag(argv, "--deterministic", "--stochastic", "-h", "--help"):
+        argv = [*argv, "--stochastic"]  # the policy the constraint is on
+    policy = "stochastic" if has_flag(argv, "--stochastic") else "deterministic"
 
     def create_test_env(*args: Any, **kwargs: Any) -> VecEnv:
-        return VecCostPrinter(stock_create_test_env(*args, **kwargs))
+        return VecCostPrinter(stock_create_test_env(*args, **kwargs), policy=policy)
 
     if not has_flag(argv, "-f", "--folder", "-h", "--help"):
         argv = [*argv, "-f", "logs"]

@@ -158,7 +158,8 @@ def test_train_load_enjoy(zoo, algo):
         assert model.cost_limit == 25.0
     code, output = results[f"enjoy {algo}"]
     assert code == 0, output[-4000:]
-    assert "Mean reward" in output and "Mean cost" in output and "Episode Cost" in output
+    assert "Mean reward" in output and "Episode Cost" in output
+    assert "(stochastic policy, " in output  # the policy the constraint is on, named (the zoo's default is deterministic)
 
 
 def test_yaml_keys_work(zoo):
