@@ -76,10 +76,12 @@ def plan_runs(
     from sb3_safe.zoo.validation import validate_hyperparams
 
     if env_id not in gym.registry:
-        raise ValueError(f"sb3-safe run: {env_id!r} is not a registered gymnasium id (sb3-safe's ids: sb3_safe/tasks).")
+        raise ValueError(f"{env_id!r} is not a registered gymnasium id (sb3-safe's ids: sb3_safe/tasks/registration.py).")
     gym.make(env_id).close()  # fails here, in one line, if the task cannot be built (e.g. PyBullet missing)
     out_dir = Path(out if out is not None else Path("runs") / env_id).resolve()
     algos = [algo] + ([reference] if reference is not None and reference != algo else [])
+    for name in algos:
+        get_algo(name)  # an unknown name fails listing the known ones
     plans = []
     for name in algos:
         packaged, path = load_hyperparams(name, env_id)
@@ -92,7 +94,7 @@ def plan_runs(
             _keep_critic_minibatches(packaged, hyperparams)
         role = "safe" if name == algo else "reference"
         label = get_algo(name).__name__ + (" (reference)" if role == "reference" else "")
-        validate_hyperparams(name, hyperparams, f"sb3-safe run: {name} on {env_id}")
+        validate_hyperparams(name, hyperparams, f"{name} on {env_id}")
         changes = {k: (packaged.get(k), v) for k, v in hyperparams.items() if packaged.get(k, object()) != v}
         spec = {
             "algo": name,
