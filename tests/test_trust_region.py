@@ -190,3 +190,15 @@ def test_constraint_value_scales():
         constraint_value(30.0, 25.0, "1/ep_len", None)
     with pytest.raises(ValueError, match="violation_scale"):
         constraint_value(30.0, 25.0, "1-gamma", None)
+
+
+def test_cpo_parallel_gradients_stop_on_the_cost_boundary():
+    """g ∥ b (A = q − r²/s = 0): only the cost constraint binds, the optimum d = −(c/s)·H⁻¹b lies inside the trust
+    region; the closed form's quotient (x − ν*p)/λ* is 0/0 there and is replaced by its limit."""
+    solution, *_ = _solve([1.0, 0.0], [1.0, 0.0], c=-0.1)
+    assert solution.case == 2 and solution.lambda_star == 0.0
+    assert solution.step.tolist() == pytest.approx([0.1, 0.0], abs=1e-6)
+    # a slightly negative A from conjugate gradient's inexact inverses is taken as 0, not a math error
+    x, p = th.tensor([1.0, 0.0], dtype=th.float64), th.tensor([1.0, 1e-9], dtype=th.float64)
+    solution = cpo_step(x, p, 1.0, 1.0, 1.0 - 1e-12, -0.1, DELTA, 1.0)
+    assert th.isfinite(solution.step).all() and solution.step.tolist() == pytest.approx([0.1, 0.0], abs=1e-6)

@@ -91,14 +91,16 @@ def cpo_case(b_squared_norm: float, c: float, q: float, r: float, s: float, targ
     return (1 if B >= 0 else 0), A, B
 
 
-def _dual_branches(A: float, B: float, q: float, r: float, s: float, c: float, target_kl: float) -> tuple[float, float]:
+def _dual_branches(A: float, B: float, q: float, r: float, s: float, c: float, target_kl: float) -> tuple[float, float, bool]:
     """λ* of cases 1 and 2: the better of the dual's two branches, each maximised on its own interval.
 
     With ``ν(λ) = (λc + r)₊/s``, the branch ``a`` (cost constraint active, ``λc + r > 0``) has the dual value
     ``f_a(λ) = −½(A/λ + Bλ) + rc/s`` and the branch ``b`` (inactive) ``f_b(λ) = −½(q/λ + 2δλ)``; each is concave
     in λ > 0 with its maximum at ``√(A/B)`` resp. ``√(q/2δ)``, so the constrained maximiser is that point clipped
-    to the branch's interval. :return: ``(λ*, ν*)``
+    to the branch's interval. ``A ≥ 0`` holds for exact inverses (Cauchy-Schwarz); a slightly negative ``A`` from
+    conjugate gradient is taken as 0. :return: ``(λ*, ν*, whether branch a won)``
     """
+    A = max(A, 0.0)
 
     def f_a(lam: float) -> float:
         return -0.5 * (A / (lam + EPS) + B * lam) + r * c / (s + EPS)
@@ -118,16 +120,16 @@ def _dual_branches(A: float, B: float, q: float, r: float, s: float, c: float, t
     lam_a = math.sqrt(A / B) if B > 0 else math.inf
     lam_b = math.sqrt(q / (2.0 * target_kl))
     candidates = []
-    for lam, (low, high), f in ((lam_a, interval_a, f_a), (lam_b, interval_b, f_b)):
+    for branch_a, lam, (low, high), f in ((True, lam_a, interval_a, f_a), (False, lam_b, interval_b, f_b)):
         if low <= high:  # a non-empty interval
             lam = min(max(lam, low), high)
             if math.isfinite(lam):
-                candidates.append((f(lam), lam))
+                candidates.append((f(lam), branch_a, lam))
     if not candidates:  # cannot happen for s > 0; keep the TRPO multiplier
-        candidates.append((0.0, lam_b))
-    lam_star = max(candidates)[1]
+        candidates.append((0.0, False, lam_b))
+    _, branch_a, lam_star = max(candidates)
     nu_star = max(lam_star * c + r, 0.0) / (s + EPS)
-    return lam_star, nu_star
+    return lam_star, nu_star, branch_a
 
 
 def cpo_step(
@@ -139,6 +141,7 @@ def cpo_step(
     surrogate, so ``r`` has the opposite sign: ``ν* = (λ*c + r)₊/s`` and the active branch is ``λc + r > 0``.
     ``docs/algorithms/cpo.rst``, "The dual solution" derives it and gives the worked numbers of the tests.
     """
+    q = max(q, 0.0)
     case, A, B = cpo_case(b_squared_norm, c, q, r, s, target_kl)
     if case in (3, 4):
         lam_star = math.sqrt(q / (2.0 * target_kl))
@@ -146,7 +149,11 @@ def cpo_step(
     if case == 0:
         nu_star = math.sqrt(2.0 * target_kl / (s + EPS))
         return CPOSolution(-nu_star * p, case, 0.0, nu_star, A, B)
-    lam_star, nu_star = _dual_branches(A, B, q, r, s, c, target_kl)
+    lam_star, nu_star, branch_a = _dual_branches(A, B, q, r, s, c, target_kl)
+    if branch_a and A <= 1e-8 * q:
+        # g and b parallel in the H-metric: only the cost constraint binds (λ* = 0) and the optimum is the limit of
+        # (x − ν*p)/λ* as λ* → 0, the point −(c/s)·p on the cost boundary (the quotient itself is 0/0 here)
+        return CPOSolution(-(c / (s + EPS)) * p, case, 0.0, r / (s + EPS), A, B)
     return CPOSolution((x - nu_star * p) / (lam_star + EPS), case, lam_star, nu_star, A, B)
 
 

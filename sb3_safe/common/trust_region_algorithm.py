@@ -368,7 +368,7 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
             with th.no_grad():
                 for param, old in zip(params, theta_old, strict=True):
                     n = param.numel()
-                    param.copy_(old + fraction * step[start : start + n].view_as(param))
+                    param.copy_(old + fraction * step[start : start + n].view_as(param) if fraction else old)
                     start += n
 
         def evaluate(fraction: float) -> LineSearchPoint:
@@ -385,17 +385,17 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
                 )
             return LineSearchPoint(float(last["reward"]) - reward_before, float(last["cost"]) - cost_before, float(last["kl"]))
 
-        fraction, iteration, _ = backtracking_line_search(
-            evaluate,
-            self.line_search_max_iter,
-            self.line_search_shrinking_factor,
-            self.line_search_kl_factor * self.target_kl,
-            rule.require_improvement,
-            rule.cost_change_limit,
-        )
+        fraction, iteration = 0.0, 0
+        if th.isfinite(step).all():  # a non-finite step (e.g. from non-finite advantages) is not tried
+            fraction, iteration, _ = backtracking_line_search(
+                evaluate,
+                self.line_search_max_iter,
+                self.line_search_shrinking_factor,
+                self.line_search_kl_factor * self.target_kl,
+                rule.require_improvement,
+                rule.cost_change_limit,
+            )
         accepted = iteration > 0
-        if not accepted:
-            set_parameters(0.0)  # no step met the conditions: back to the old parameters
         if accepted:
             logs.update(
                 policy_objective=float(last["reward"]),
@@ -404,6 +404,7 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
                 cost_surrogate_change=float(last["cost"]) - cost_before,
             )
         else:
+            set_parameters(0.0)  # no step met the conditions: back to the old parameters
             logs.update(policy_objective=reward_before, kl=0.0, approx_kl=0.0, cost_surrogate_change=0.0)
         logs.update(
             is_line_search_success=float(accepted),
