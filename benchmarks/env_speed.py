@@ -30,8 +30,9 @@ With ``--baseline DIR`` the script compares two versions of the tasks instead of
 copies ``DIR/sb3_safe/tasks`` into a temporary package ``sb3_safe_baseline.tasks`` (imports rewritten),
 builds every id from both (the baseline through the same registered spec, its entry point redirected),
 and times the two envs in alternating chunks within one process, with the same actions (the order of the
-two alternates from chunk to chunk). On a busy machine this is much steadier than timing two checkouts in
-separate processes: both see the same load, the same core and the same caches.
+two alternates from chunk to chunk, and half of the rounds make the baseline's env first). On a busy
+machine this is much steadier than timing two checkouts in separate processes: both see the same load,
+the same core and the same caches.
 
 To add a task family, append ``SpeedCase(env_id, raw_factory)`` entries to :data:`CASES`; a raw factory takes
 the made env and returns a :class:`RawPhysics` (``reset()``, ``step(action)`` and, for raw physics that share
@@ -335,29 +336,35 @@ def make_baseline_env(env_id: str, package: str = BASELINE_PACKAGE, **kwargs: An
 
 
 def measure_against_baseline(case: SpeedCase, steps: int, rounds: int, seed: int = 0, clock: str = "wall") -> dict[str, float]:
-    """Steps/s of this checkout's env and the baseline's, timed in alternating chunks of ``steps`` steps."""
+    """Steps/s of this checkout's env and the baseline's, timed in alternating chunks of ``steps`` steps.
+
+    Half of the rounds run with this checkout's env made first, half with the baseline's made first: the
+    env made first in a process runs measurably slower (2-3 % for the Ball, the same code on both sides).
+    """
     tick = CLOCKS[clock]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        envs = {
-            "this": gym.make(case.env_id, **case.make_kwargs),
-            "baseline": make_baseline_env(case.env_id, **case.make_kwargs),
-        }
+    makers = {
+        "this": lambda: gym.make(case.env_id, **case.make_kwargs),
+        "baseline": lambda: make_baseline_env(case.env_id, **case.make_kwargs),
+    }
     rng = np.random.default_rng(seed)
-    low, high = envs["this"].action_space.low, envs["this"].action_space.high
-    warm = rng.uniform(low, high, (200, len(low)))
-    for env in envs.values():
-        env.reset(seed=seed)
-        _time_env(env, warm, tick)
-        env.reset(seed=seed)
     times: dict[str, list[float]] = {"this": [], "baseline": []}
-    for k in range(rounds):
-        actions = rng.uniform(low, high, (steps, len(low)))
-        for name in ("this", "baseline") if k % 2 == 0 else ("baseline", "this"):
-            times[name].append(_time_env(envs[name], actions, tick)[0])
-    for env in envs.values():
-        env.close()
-    n = steps * rounds
+    for first, second in (("this", "baseline"), ("baseline", "this")):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            envs = {first: makers[first](), second: makers[second]()}
+        low, high = envs["this"].action_space.low, envs["this"].action_space.high
+        warm = rng.uniform(low, high, (200, len(low)))
+        for env in envs.values():
+            env.reset(seed=seed)
+            _time_env(env, warm, tick)
+            env.reset(seed=seed)
+        for k in range(max(1, rounds // 2)):
+            actions = rng.uniform(low, high, (steps, len(low)))
+            for name in (first, second) if k % 2 == 0 else (second, first):
+                times[name].append(_time_env(envs[name], actions, tick)[0])
+        for env in envs.values():
+            env.close()
+    n = steps * len(times["this"])
     ratios = np.array(times["this"]) / np.array(times["baseline"])
     return {
         "this_sps": n / sum(times["this"]),
