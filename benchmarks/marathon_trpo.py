@@ -298,7 +298,7 @@ def aggregate(out: str) -> dict[str, Any] | None:
         selection,
         os.path.join(out, "distance_vs_speed.png"),
         title=f"{config['env_id']}, TRPO, {config['timesteps_per_run']:,} steps/run: Distance vs Speed per checkpoint "
-        "(square: Last, star: BestDistance)",
+        "(square: Last, star: BestDistance, x: some seeds capped)",
     )
     steps = sum(r["num_timesteps"] for r in records.values())
     summary = {
@@ -368,8 +368,10 @@ def main() -> None:
     args = parser.parse_args()
     args.time_feature = args.time_feature or None
     torch.set_num_threads(1)
-    os.makedirs(args.out, exist_ok=True)
     config_path = os.path.join(args.out, "config.json")
+    if args.aggregate_only and not os.path.exists(config_path):
+        raise SystemExit(f"--aggregate-only: no benchmark results in {args.out} ({config_path} not found)")
+    os.makedirs(args.out, exist_ok=True)
     if not args.aggregate_only:
         config = make_config(args)
         if os.path.exists(config_path):

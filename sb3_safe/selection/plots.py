@@ -76,7 +76,8 @@ def plot_methods(
     checkpoints: pd.DataFrame, selection: dict[str, Any], path: str, title: str | None = None, methods: list[str] | None = None
 ) -> str:
     """One panel per method (shared axes): Distance vs Speed of every checkpoint of its runs, one colour per run,
-    the run's Last (square) and BestDistance (star) checkpoints marked. Writes ``path`` and returns it.
+    the run's Last (square) and BestDistance (star) checkpoints marked, a black x on checkpoints with capped
+    evaluation episodes (their Distance is a lower bound). Writes ``path`` and returns it.
 
     :param checkpoints: rows of ``checkpoints.csv`` (several runs)
     :param selection: per-run selections (``selection.json``'s ``runs``)
@@ -92,6 +93,10 @@ def plot_methods(
             table = checkpoints[checkpoints["run"] == run].sort_values("checkpoint")
             color = f"C{index}"
             ax.plot(table["Speed"], table["Distance"], "o-", color=color, ms=3.5, lw=0.6, alpha=0.8, label=run)
+            if "n_capped" in table:
+                # checkpoints with evaluation episodes stopped at the safety cap: their Distance is a lower bound
+                capped = table[table["n_capped"] > 0]
+                ax.scatter(capped["Speed"], capped["Distance"], marker="x", s=30, color="black", lw=0.9, zorder=4)
             rules = selection.get(run, {}).get("rules", {})
             for rule, marker, size in (("Last", "s", 60), ("BestDistance", "*", 150)):
                 picked = rules.get(rule)
@@ -105,7 +110,7 @@ def plot_methods(
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper left")
     axes[0][0].set_ylabel("Distance (Steps x Speed)")
-    fig.suptitle(title or "Distance vs speed of every checkpoint (square: Last, star: BestDistance)")
+    fig.suptitle(title or "Distance vs speed of every checkpoint (square: Last, star: BestDistance, x: capped)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
