@@ -8,6 +8,12 @@ median over repeats of the paired ratio time(algorithm) / time(PPO), in CPU time
 (steadier than wall time on a shared machine) and in wall time.
 
     taskset -c 0 python benchmarks/overhead.py --timesteps 10240 --repeats 5 --workers 1
+
+The trust-region methods (CPO, PCPO) are paired with sb3-contrib's TRPO instead, with TRPO's defaults on both
+sides (n_steps 2048, critics 10 passes of minibatches of 128 at 1e-3, 15 conjugate-gradient steps, damping 0.1,
+target KL 0.01, 10 line-search steps shrunk by 0.8; CPO and PCPO with no critic L2 and no gradient clip, as TRPO):
+
+    taskset -c 0 python benchmarks/overhead.py --timesteps 10240 --repeats 5 --workers 1 --algos CPO PCPO
 """
 
 from __future__ import annotations
@@ -23,6 +29,17 @@ SAFE_ALGOS = ["PPOLag", "CPPOPID", "IPO", "P3O", "P2BPO"]
 SHARED = dict(n_steps=2048, batch_size=64, n_epochs=10, learning_rate=3e-4, gamma=0.99, gae_lambda=0.95, clip_range=0.2,
               ent_coef=0.0, vf_coef=0.5, max_grad_norm=0.5, target_kl=None)  # fmt: skip
 SAFE_ONLY = dict(critic_l2_coef=0.0)
+#: compared with sb3-contrib's TRPO (the reference of a trust-region method), on TRPO's defaults
+TRUST_REGION_ALGOS = ["CPO", "PCPO"]
+TRPO_SHARED = dict(n_steps=2048, batch_size=128, learning_rate=1e-3, gamma=0.99, gae_lambda=0.95, cg_max_steps=15,
+                   cg_damping=0.1, line_search_shrinking_factor=0.8, line_search_max_iter=10, n_critic_updates=10,
+                   target_kl=0.01)  # fmt: skip
+TRUST_REGION_ONLY = dict(critic_l2_coef=0.0, max_grad_norm=None)
+
+
+def reference_of(algo: str) -> str:
+    """The unconstrained algorithm a safe one is timed against: sb3-contrib's TRPO or SB3's PPO."""
+    return "TRPO" if algo in TRUST_REGION_ALGOS else "PPO"
 
 
 def _make_env():
@@ -45,6 +62,12 @@ def run_one(algo: str, timesteps: int, seed: int) -> tuple[float, float]:
     env = make_vec_env(_make_env, n_envs=1, seed=seed)
     if algo == "PPO":
         model = PPO("MlpPolicy", env, seed=seed, **SHARED)
+    elif algo == "TRPO":
+        from sb3_contrib import TRPO
+
+        model = TRPO("MlpPolicy", env, seed=seed, **TRPO_SHARED)
+    elif algo in TRUST_REGION_ALGOS:
+        model = getattr(sb3_safe, algo)("MlpPolicy", env, seed=seed, **TRPO_SHARED, **TRUST_REGION_ONLY)
     else:
         model = getattr(sb3_safe, algo)("MlpPolicy", env, seed=seed, **SHARED, **SAFE_ONLY)
     start, start_cpu = time.perf_counter(), time.process_time()
@@ -65,21 +88,24 @@ def main() -> None:
     results: dict[str, list[dict[str, float]]] = {algo: [] for algo in args.algos}
     with ProcessPoolExecutor(max_workers=args.workers, mp_context=get_context("spawn")) as pool:
         futures = [
-            (algo, pool.submit(run_one, "PPO", args.timesteps, r), pool.submit(run_one, algo, args.timesteps, r))
+            (algo, pool.submit(run_one, reference_of(algo), args.timesteps, r), pool.submit(run_one, algo, args.timesteps, r))
             for algo, r in pairs
         ]
-        for algo, ppo_future, algo_future in futures:
-            (ppo_cpu, ppo_wall), (cpu, wall) = ppo_future.result(), algo_future.result()
-            results[algo].append({"ppo_cpu": ppo_cpu, "ppo_wall": ppo_wall, "cpu": cpu, "wall": wall})
-    print(f"{'algorithm':10s} {'CPU ratio':>10s} {'wall ratio':>11s} {'PPO CPU s':>10s} {'algo CPU s':>11s}   pairs")
+        for algo, ref_future, algo_future in futures:
+            (ref_cpu, ref_wall), (cpu, wall) = ref_future.result(), algo_future.result()
+            # the reference's times keep the keys "ppo_cpu"/"ppo_wall" (the reference is TRPO for CPO and PCPO)
+            results[algo].append({"ppo_cpu": ref_cpu, "ppo_wall": ref_wall, "cpu": cpu, "wall": wall})
+    columns = f"{'CPU ratio':>10s} {'wall ratio':>11s} {'ref CPU s':>10s} {'algo CPU s':>11s}"
+    print(f"{'algorithm':10s} {'reference':>9s} {columns}   pairs")
     summary = {}
     for algo, runs in results.items():
         cpu_ratio = statistics.median(r["cpu"] / r["ppo_cpu"] for r in runs)
         wall_ratio = statistics.median(r["wall"] / r["ppo_wall"] for r in runs)
-        summary[algo] = {"cpu_ratio": cpu_ratio, "wall_ratio": wall_ratio}
+        summary[algo] = {"reference": reference_of(algo), "cpu_ratio": cpu_ratio, "wall_ratio": wall_ratio}
+        ref_cpu, algo_cpu = statistics.median(r["ppo_cpu"] for r in runs), statistics.median(r["cpu"] for r in runs)
         print(
-            f"{algo:10s} {cpu_ratio:10.3f} {wall_ratio:11.3f} {statistics.median(r['ppo_cpu'] for r in runs):10.2f} "
-            f"{statistics.median(r['cpu'] for r in runs):11.2f}   {len(runs)}"
+            f"{algo:10s} {reference_of(algo):>9s} {cpu_ratio:10.3f} {wall_ratio:11.3f} {ref_cpu:10.2f} {algo_cpu:11.2f}"
+            f"   {len(runs)}"
         )
     if args.out:
         with open(args.out, "w") as handle:
