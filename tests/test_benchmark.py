@@ -131,7 +131,9 @@ def test_export_copies_the_report_and_small_run_files(tmp_path):
     export_results(tmp_path / "out", tmp_path / "exported")
     files = {p.relative_to(tmp_path / "exported").as_posix() for p in (tmp_path / "exported").rglob("*") if p.is_file()}
     assert {"table.md", "table.csv", "command.txt", "suite.json", "curves/SafeToySpeed-v0.png"} <= files
-    assert "runs/SafeToySpeed-v0/PPO/seed_0/episodes.csv" in files and not any(f.endswith(".zip") for f in files)
+    assert "runs/SafeToySpeed-v0/PPO/seed_0/episodes.csv.gz" in files and not any(f.endswith(".zip") for f in files)
+    exported = pd.read_csv(tmp_path / "exported" / "runs" / "SafeToySpeed-v0" / "PPO" / "seed_0" / "episodes.csv.gz")
+    assert exported.equals(pd.read_csv(tmp_path / "out" / "runs" / "SafeToySpeed-v0" / "PPO" / "seed_0" / "episodes.csv"))
 
 
 COMMITTED = sorted((Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "learning").glob("*/table.csv"))

@@ -120,7 +120,9 @@ REPORT_FILES = ("table.md", "table.csv", "command.txt", "suite.json")
 
 def export_results(out_dir: str | Path, dest: str | Path) -> list[Path]:
     """Copy a benchmark folder's report (table, curves, command, suite) and each run's small files (result.json,
-    config.json, episodes.csv, progress.csv; not the model zips) to ``dest``, for committing them."""
+    config.json, progress.csv, and episodes.csv gzipped as episodes.csv.gz; not the model zips) to ``dest``, for
+    committing them."""
+    import gzip
     import shutil
 
     out_dir, dest = Path(out_dir), Path(dest)
@@ -137,6 +139,12 @@ def export_results(out_dir: str | Path, dest: str | Path) -> list[Path]:
         target = dest / run.relative_to(out_dir)
         target.mkdir(parents=True, exist_ok=True)
         for name in RUN_FILES:
-            if (run / name).is_file():
+            if not (run / name).is_file():
+                continue
+            if name == "episodes.csv":  # one row per training episode: thousands of rows, stored compressed
+                with (run / name).open("rb") as source, gzip.GzipFile(target / f"{name}.gz", "wb", mtime=0) as sink:
+                    shutil.copyfileobj(source, sink)
+                copied.append(target / f"{name}.gz")
+            else:
                 copied.append(Path(shutil.copy2(run / name, target / name)))
     return copied
