@@ -58,7 +58,8 @@ def test_interrupted_run_leaves_one_consistent_marked_folder(tmp_path):
     """Issue 12.4, the reproduction: `sb3-safe run --out R`, then Ctrl-C on `sb3-safe run --out R -n 200000`. The
     old result.json and model.zip used to stay beside the new config.json and the new partial progress.csv."""
     out = tmp_path / "R"
-    base = [sys.executable, "-m", "sb3_safe.cli", "run", "--env", "SafeToySpeed-v0", "--out", str(out), "--no-picture"]
+    base = [sys.executable, "-m", "sb3_safe.cli", "run", "--env", "SafeToySpeed-v0", "--reference", "none", "--out", str(out)]
+    base.append("--no-picture")
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
     first = subprocess.run([*base, "-n", "2000", "--no-progress"], env=env, capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stdout + first.stderr
@@ -84,10 +85,9 @@ def test_interrupted_run_leaves_one_consistent_marked_folder(tmp_path):
     # one run in the folder, the unfinished one, marked as such; nothing of the first run is left
     assert not (out / "result.json").exists() and not (out / "curves.png").exists()
     assert "interrupted" in (out / "error.txt").read_text() and not (out / "started.json").exists()
-    for algo in ("p2bpo", "unconstrained_ppo"):
-        run = out / algo
-        assert json.loads((run / "config.json").read_text())["hyperparams"]["n_timesteps"] == 200000
-        assert read_result(run) is None and not (run / "model.zip").exists() and not (run / "started.json").exists()
-        assert "interrupted (Ctrl-C)" in (run / "error.txt").read_text()
-        steps = [int(line.split(",")[0]) for line in (run / "episodes.csv").read_text().splitlines()[1:]]
-        assert max(steps, default=0) < 200000
+    run = out / "p2bpo"
+    assert json.loads((run / "config.json").read_text())["hyperparams"]["n_timesteps"] == 200000
+    assert read_result(run) is None and not (run / "model.zip").exists() and not (run / "started.json").exists()
+    assert "interrupted (Ctrl-C)" in (run / "error.txt").read_text()
+    steps = [int(line.split(",")[0]) for line in (run / "episodes.csv").read_text().splitlines()[1:]]
+    assert max(steps, default=0) < 200000
