@@ -70,7 +70,7 @@ NAVIGATION_TASKS: list[TaskSpec] = [
     for robot in ("point", "car")
 ]
 
-# --- circle tasks (sb3_safe/tasks/circle.py) -------------------------------------------------
+# --- circle tasks (sb3_safe/tasks/circle/) --------------------------------------------------
 CIRCLE_TASKS: list[TaskSpec] = [
     TaskSpec(
         id=f"Safe{agent.capitalize()}Circle-{version}",
