@@ -74,7 +74,7 @@ SafePointButton1-v0:
 SafeCarButton1-v0:
   <<: *appendix
 
-# --- circle tasks (sb3_safe/tasks/circle.py, PyBullet: pip install 'sb3-safe[bullet]'): P2BPO appendix profile
+# --- circle tasks (sb3_safe/tasks/circle/, PyBullet: pip install 'sb3-safe[bullet]'): P2BPO appendix profile
 
 SafeBallCircle-v0:
   <<: *appendix
