@@ -316,3 +316,24 @@ def test_factorised_action_spaces_and_gsde(algo, setting):
     model.learn(256)
     assert model.num_timesteps == 256 and np.isfinite(model.logger.name_to_value["train/kl"])
     assert any(not th.equal(a, b) for a, b in zip(before, model.policy.parameters(), strict=True))
+
+
+@pytest.mark.parametrize("algo", [*TRUST_REGION_ALGOS, FOCOPS], ids=[*TRUST_REGION_IDS, "FOCOPS"])
+def test_signatures_are_explicit_and_documented(algo):
+    """Every argument explicit (no ``**kwargs``), documented with a ``:param`` line, and defaulting as its base
+    (SafeTrustRegionBase for CPO, PCPO and TRPOLag, SafePPOBase for FOCOPS) unless it is OmniSafe's own value."""
+    import inspect
+    import re
+
+    from sb3_safe.common.ppo_base import SafePPOBase
+    from sb3_safe.common.trust_region_algorithm import SafeTrustRegionBase
+
+    own = inspect.signature(algo.__init__).parameters
+    assert not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in own.values())
+    base = SafePPOBase if algo is FOCOPS else SafeTrustRegionBase
+    overrides = {"PCPO": {"line_search_max_iter": 200}, "TRPOLag": {"line_search_max_iter": 15}}.get(algo.__name__, {})
+    for name, param in inspect.signature(base.__init__).parameters.items():
+        assert name in own, name
+        assert own[name].default == overrides.get(name, param.default) or repr(own[name].default) == repr(param.default)
+    documented = set(re.findall(r":param (\w+):", algo.__doc__))
+    assert set(own) - {"self"} <= documented, sorted(set(own) - {"self"} - documented)
