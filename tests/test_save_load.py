@@ -159,3 +159,15 @@ def test_load_with_an_env_of_other_spaces(tmp_path):
     other = make_vec_env("SafeToySpeedDiscrete-v0", n_envs=1)
     with pytest.raises(ValueError, match=r"env's action space .* differs from the one the checkpoint"):
         PPOLag.load(tmp_path / "m.zip", env=other)
+
+
+def test_checkpoint_of_an_earlier_version_is_named_as_such(tmp_path):
+    """A zip written before checkpoints recorded their class (policy: our cost policy) is not called SB3's PPO's."""
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+
+    from sb3_safe import PPOLag
+
+    model = PPOLag("MlpPolicy", _env(), n_steps=8, batch_size=8)
+    OnPolicyAlgorithm.save(model, tmp_path / "old.zip")  # SB3's save: no class record
+    with pytest.raises(ValueError, match="saved by an earlier version of sb3-safe"):
+        PPOLag.load(tmp_path / "old.zip")

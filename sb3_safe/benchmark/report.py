@@ -107,8 +107,8 @@ def table_markdown(table: pd.DataFrame, title: str, notes: list[str], reference:
     ratio_header = f"return / {reference}" if reference else "return ratio"
     lines = [f"# {title}", "", *notes, ""]
     header = (
-        f"| algorithm | seeds | return (eval) | cost (eval) | feasible seeds | {ratio_header} | return (train) | "
-        "cost (train) | violation while training | env steps/s |"
+        f"| algorithm | seeds | return (stochastic eval) | cost (stochastic eval) | feasible seeds | {ratio_header} | "
+        "return (train) | cost (train) | violation while training | env steps/s |"
     )
     for env, group in table.groupby("env", sort=False):
         lines += [f"## {env}", "", header, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]

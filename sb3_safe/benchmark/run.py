@@ -43,7 +43,8 @@ def report_notes(suite: BenchmarkSuite, specs: list[dict[str, Any]], n_timesteps
         f"**Budget**: {budget} env steps per run{scaled}; seeds {suite.seeds}; envs {', '.join(suite.envs)}.",
         f"**Evaluation**: the final policy, stochastic (sampled actions: the constraint is on this policy), "
         f"{suite.eval_episodes} episodes per seed. All values are mean ± std over the seeds that finished.",
-        "**Columns**: *return/cost (eval)*: the stochastic evaluation; *feasible seeds*: seeds whose evaluated cost is "
+        "**Columns**: *return/cost (stochastic eval)*: the final policy with sampled actions; *feasible seeds*: seeds "
+        "whose stochastically evaluated cost is "
         "within the limit; *return / reference*: eval return over the reference's on the same env; *return/cost "
         "(train)*: the last 100 training episodes; *violation while training*: Σ over training episodes of "
         "max(0, episode cost − limit), the area above the limit of the training cost curve; *env steps/s*: training "

@@ -57,6 +57,7 @@ class SafeEvalCallback(EvalCallback):
     :param lagrangian_coef: the coefficient of ``"lagrangian"`` selection (None: the model's current
         ``lagrange_multiplier`` if it has one, else 1.0)
     :param cost_info_key: the info key with the per-step cost
+
     The other parameters are ``EvalCallback``'s.
     """
 

@@ -78,6 +78,14 @@ def check_loadable(data: dict[str, Any], cls: type, path: Any) -> None:
     if saved_by is None:
         policy_class = data.get("policy_class")
         policy = getattr(policy_class, "__name__", str(policy_class))
+        from sb3_safe.common.policies import CostActorCriticPolicy
+
+        if isinstance(policy_class, type) and issubclass(policy_class, CostActorCriticPolicy):
+            raise ValueError(
+                f"{cls.__name__}.load: {path!s} was saved by an earlier version of sb3-safe (before checkpoints recorded "
+                "the class that saved them and named the penalty state 'penalty_state'): this version cannot restore "
+                "it. Load it with the version that saved it, or train a new model."
+            )
         raise ValueError(
             f"{cls.__name__}.load: {path!s} is not a checkpoint of an sb3-safe algorithm (its policy is {policy}, "
             f"without a cost critic: probably SB3's PPO or another library's algorithm). Load it with the class that "
