@@ -78,9 +78,7 @@ def check_loadable(data: dict[str, Any], cls: type, path: Any) -> None:
     if saved_by is None:
         policy_class = data.get("policy_class")
         policy = getattr(policy_class, "__name__", str(policy_class))
-        from sb3_safe.common.policies import CostActorCriticPolicy
-
-        if isinstance(policy_class, type) and issubclass(policy_class, CostActorCriticPolicy):
+        if isinstance(policy_class, type) and "CostActorCriticPolicy" in {k.__name__ for k in policy_class.__mro__}:
             raise ValueError(
                 f"{cls.__name__}.load: {path!s} was saved by an earlier version of sb3-safe (before checkpoints recorded "
                 "the class that saved them and named the penalty state 'penalty_state'): this version cannot restore "

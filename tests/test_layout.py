@@ -1,0 +1,140 @@
+"""The package's shape: explicit signatures, one vocabulary, no algorithm-to-algorithm imports, no import cycles,
+modules under 500 lines, and no references to design notes outside the repository."""
+
+import ast
+import inspect
+import re
+from pathlib import Path
+
+import pytest
+
+import sb3_safe
+from sb3_safe.common.ppo_base import SafePPOBase
+from sb3_safe.common.trust_region_algorithm import SafeTrustRegionBase
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "sb3_safe"
+ALGORITHM_FOLDERS = ("ppo_lag", "cppo_pid", "ipo", "p3o", "p2bpo", "unconstrained_ppo", "cpo", "pcpo", "focops", "trpo_lag")
+ALGORITHMS = [sb3_safe.PPOLag, sb3_safe.CPPOPID, sb3_safe.IPO, sb3_safe.P3O, sb3_safe.P2BPO, sb3_safe.UnconstrainedPPO]
+ALGORITHMS += [sb3_safe.FOCOPS, sb3_safe.CPO, sb3_safe.PCPO, sb3_safe.TRPOLag]
+#: deliberate per-algorithm defaults that differ from SafePPOBase's (OmniSafe's yaml of each algorithm)
+DEFAULT_OVERRIDES = {"IPO": {"n_epochs": 10}, "P3O": {"n_epochs": 10}, "P2BPO": {"n_epochs": 10}}
+DEFAULT_OVERRIDES |= {"PCPO": {"line_search_max_iter": 200}, "TRPOLag": {"line_search_max_iter": 15}}
+
+
+@pytest.mark.parametrize("algo", ALGORITHMS, ids=lambda a: a.__name__)
+def test_signatures_are_explicit_and_documented(algo):
+    """Every argument is in the constructor's signature (no ``**kwargs``) and has a ``:param`` line, as in SB3."""
+    own = inspect.signature(algo.__init__).parameters
+    assert not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in own.values())
+    assert {"cost_limit", "n_steps", "batch_size", "std_schedule"} <= set(own)
+    base = SafeTrustRegionBase if issubclass(algo, SafeTrustRegionBase) else SafePPOBase  # CPO, PCPO, TRPOLag
+    for name, param in inspect.signature(base.__init__).parameters.items():
+        assert name in own, name
+        expected = DEFAULT_OVERRIDES.get(algo.__name__, {}).get(name, param.default)
+        assert own[name].default == expected or repr(own[name].default) == repr(expected), name
+    documented = set(re.findall(r":param (\w+):", algo.__doc__))
+    assert set(own) - {"self"} <= documented, sorted(set(own) - {"self"} - documented)
+
+
+def test_one_vocabulary():
+    """No algorithm-name prefixes on parameters; one name per concept across the classes."""
+    names = {n for algo in ALGORITHMS for n in inspect.signature(algo.__init__).parameters}
+    assert not {n for n in names if n.startswith(("p2bpo_", "p3o_", "ipo_", "lag_", "lambda_", "penalty_"))}
+    for algo in (sb3_safe.PPOLag, sb3_safe.P2BPO, sb3_safe.FOCOPS, sb3_safe.TRPOLag):  # multipliers by gradient ascent
+        assert {"multiplier_init", "multiplier_lr", "multiplier_optimizer", "multiplier_max"} <= set(
+            inspect.signature(algo.__init__).parameters
+        )
+    for algo in (sb3_safe.PPOLag, sb3_safe.CPPOPID, sb3_safe.IPO):
+        assert "loss_form" in inspect.signature(algo.__init__).parameters
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module)
+        elif isinstance(node, ast.Import):
+            found |= {alias.name for alias in node.names}
+    return {name for name in found if name.startswith("sb3_safe")}
+
+
+def _module_name(path: Path) -> str:
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+MODULES = {_module_name(p): p for p in PACKAGE.rglob("*.py")}
+
+
+def test_no_algorithm_imports_another():
+    for folder in ALGORITHM_FOLDERS:
+        for path in (PACKAGE / folder).glob("*.py"):
+            for name in _imports(path):
+                other = name.split(".")[1] if name.count(".") >= 1 else ""
+                assert other not in ALGORITHM_FOLDERS or other == folder, f"{path.name} imports {name}"
+
+
+def test_no_import_cycles():
+    """Module-level imports between sb3_safe modules form no cycle (a package's ``__init__`` re-exports only)."""
+    graph = {}
+    for name, path in MODULES.items():
+        edges = set()
+        for target in _imports(path):
+            while target and target not in MODULES:
+                target = target.rpartition(".")[0]
+            if target and target != name and not name.startswith(target + "."):  # a package importing its children
+                edges.add(target)
+        graph[name] = edges
+    state: dict[str, int] = {}
+
+    def visit(node, stack):
+        state[node] = 1
+        for nxt in graph[node]:
+            if state.get(nxt) == 1:
+                raise AssertionError("import cycle: " + " -> ".join([*stack, node, nxt]))
+            if nxt not in state:
+                visit(nxt, [*stack, node])
+        state[node] = 2
+
+    for node in graph:
+        if node not in state and not node.endswith("__init__"):
+            visit(node, [])
+
+
+def test_modules_are_under_500_lines():
+    long = {str(p.relative_to(ROOT)): n for p in PACKAGE.rglob("*.py") if (n := len(p.read_text().splitlines())) > 500}
+    assert not long, long
+
+
+DESIGN_NOTES = re.compile(r"(algorithms|tasks|curricula)\.md *§|sb3-integration|\.\./shared|README decision|pitfall P[0-9]")
+
+
+def test_no_references_outside_the_repository():
+    """Code, tests, configs and docs cite docs/ or the papers, never design notes that users do not have."""
+    offenders = []
+    for folder in ("sb3_safe", "tests", "benchmarks", "docs"):
+        for path in (ROOT / folder).rglob("*"):
+            if path.is_file() and path.suffix in {".py", ".yml", ".md", ".rst", ".txt"} and path != Path(__file__):
+                for number, line in enumerate(path.read_text(errors="ignore").splitlines(), 1):
+                    if DESIGN_NOTES.search(line):
+                        offenders.append(f"{path.relative_to(ROOT)}:{number}")
+    assert not offenders, offenders[:20]
+
+
+DOCS_REF = re.compile(r"docs/([\w/.-]+\.rst)(?:, \"([^\"\n]+)\"|, '([^'\n]+)')?")
+
+
+def test_docs_references_resolve():
+    """Every ``docs/<page>.rst`` cited in the code names a page that exists, and a cited section exists in it."""
+    missing = []
+    for path in list(PACKAGE.rglob("*.py")) + list(PACKAGE.rglob("*.yml")) + list((ROOT / "tests").rglob("*.py")):
+        for match in DOCS_REF.finditer(path.read_text()):
+            page = ROOT / "docs" / match.group(1)
+            section = match.group(2) or match.group(3)
+            if not page.is_file():
+                missing.append(f"{path.relative_to(ROOT)}: {match.group(0)}")
+            elif section and section not in page.read_text():
+                missing.append(f"{path.relative_to(ROOT)}: section {section!r} of {match.group(1)}")
+    assert not missing, missing[:20]
