@@ -138,3 +138,19 @@ def test_docs_references_resolve():
             elif section and section not in page.read_text():
                 missing.append(f"{path.relative_to(ROOT)}: section {section!r} of {match.group(1)}")
     assert not missing, missing[:20]
+
+
+def test_one_helper_import_style_in_tests():
+    """Tests reach their shared helpers one way: ``from tests.<folder> import ...`` (no bare sibling imports that
+    work only because pytest put the test's folder on ``sys.path``)."""
+    helpers = {p.stem for p in (ROOT / "tests").rglob("*.py") if not p.name.startswith(("test_", "conftest"))}
+    offenders = []
+    for path in (ROOT / "tests").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            if isinstance(node, ast.ImportFrom) and node.level > 0:
+                offenders.append(f"{path.relative_to(ROOT)}:{node.lineno} (relative import)")
+            offenders += [f"{path.relative_to(ROOT)}:{node.lineno} ({n})" for n in names if n.split(".")[0] in helpers]
+    assert not offenders, offenders

@@ -1,7 +1,7 @@
 """Fake envs and helpers of the marathon tests (no MuJoCo needed).
 
 The module registers ``sb3_safe_test/ConstantVelocity-v0``; worker processes reach it as
-``marathon_helpers:sb3_safe_test/ConstantVelocity-v0`` (gymnasium's "module:id" form imports this module).
+``tests.marathon.marathon_helpers:sb3_safe_test/ConstantVelocity-v0`` (gymnasium's "module:id" form imports this module).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 
 FAKE_ID = "sb3_safe_test/ConstantVelocity-v0"
-FAKE_ID_FOR_WORKERS = f"marathon_helpers:{FAKE_ID}"
+FAKE_ID_FOR_WORKERS = f"tests.marathon.marathon_helpers:{FAKE_ID}"
 
 
 class ConstantVelocityEnv(gym.Env):
@@ -57,7 +57,7 @@ class ConstantVelocityEnv(gym.Env):
 
 
 if FAKE_ID not in gym.registry:
-    gym.register(FAKE_ID, entry_point="marathon_helpers:ConstantVelocityEnv")
+    gym.register(FAKE_ID, entry_point="tests.marathon.marathon_helpers:ConstantVelocityEnv")
 
 
 class EpisodeRecorder(BaseCallback):

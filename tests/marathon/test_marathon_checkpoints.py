@@ -4,7 +4,7 @@ import json
 import os
 import pickle
 
-import marathon_helpers as helpers
+from tests.marathon import marathon_helpers as helpers
 import numpy as np
 import pytest
 from stable_baselines3 import A2C, PPO

@@ -1,6 +1,6 @@
 """The dynamic and static curriculum callbacks on the fake constant-velocity env."""
 
-import marathon_helpers as helpers
+from tests.marathon import marathon_helpers as helpers
 import pytest
 from stable_baselines3 import A2C, PPO
 from stable_baselines3.common.callbacks import BaseCallback

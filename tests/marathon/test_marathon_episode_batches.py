@@ -1,6 +1,6 @@
 """Exact episode batches: every update holds the data of N finished episodes (one env: exactly N whole episodes)."""
 
-import marathon_helpers as helpers
+from tests.marathon import marathon_helpers as helpers
 import numpy as np
 import pytest
 from stable_baselines3.common.callbacks import BaseCallback

@@ -4,7 +4,7 @@ import json
 import os
 import time
 
-import marathon_helpers as helpers
+from tests.marathon import marathon_helpers as helpers
 import numpy as np
 import pandas as pd
 import pytest

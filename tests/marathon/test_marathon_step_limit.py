@@ -1,7 +1,7 @@
 """MutableStepLimit semantics, propagation through VecEnvs, wrapper ordering with Monitor."""
 
 import gymnasium as gym
-import marathon_helpers as helpers
+from tests.marathon import marathon_helpers as helpers
 import numpy as np
 import pytest
 from stable_baselines3 import A2C

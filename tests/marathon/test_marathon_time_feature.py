@@ -1,7 +1,7 @@
 """The step-count observation of ``make_marathon_env(time_feature=...)``, recorded in the checkpoint sidecars and
 reused by the checkpoint selection; the paper-layout table."""
 
-import marathon_helpers as helpers
+from tests.marathon import marathon_helpers as helpers
 import numpy as np
 import pandas as pd
 import pytest
