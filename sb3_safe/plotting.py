@@ -5,7 +5,10 @@ A run folder is anything with a ``progress.csv`` written by SB3's CSV logger: a 
 ``sb3-safe train`` folder (``logs/<algo>/<env>_<n>/``, whose ``<env>/args.yml`` holds the seed). The curves are
 SB3's ``rollout/ep_rew_mean`` and ``rollout/ep_cost_mean`` (the mean of the last 100 training episodes) at
 ``time/total_timesteps``; the cost limit comes from ``train/cost_limit`` (drawn as a curve when it changes,
-e.g. under a cost-limit schedule). One PNG per env, one line per algorithm (and override), shaded ± std.
+e.g. under a cost-limit schedule). A third panel shows ``train/cost_weight``, the weight each algorithm's
+penalty put on the cost in that iteration (λ, χ, φ, ...; docs/algorithms/common.rst), when the runs logged it:
+it is where a penalty that rises too slowly or too far shows. One PNG per env, one line per algorithm (and
+override), shaded ± std.
 The Agg backend is used, so no display is needed.
 """
 
@@ -22,6 +25,7 @@ STEP_KEY = "time/total_timesteps"
 RETURN_KEY = "rollout/ep_rew_mean"
 COST_KEY = "rollout/ep_cost_mean"
 LIMIT_KEY = "train/cost_limit"
+WEIGHT_KEY = "train/cost_weight"
 
 
 @dataclass
@@ -38,6 +42,8 @@ class RunCurve:
     costs: np.ndarray | None
     limit_steps: np.ndarray | None
     limits: np.ndarray | None
+    weight_steps: np.ndarray | None = None
+    weights: np.ndarray | None = None
 
 
 def find_run_dirs(paths: list[str | Path]) -> list[Path]:
@@ -84,6 +90,9 @@ def load_run(run_dir: str | Path) -> RunCurve:
     rows = progress.dropna(subset=[STEP_KEY, RETURN_KEY])
     costs = rows[COST_KEY].to_numpy(float) if COST_KEY in rows else None
     limit_rows = progress.dropna(subset=[STEP_KEY, LIMIT_KEY]) if LIMIT_KEY in progress else None
+    weight_rows = progress.dropna(subset=[STEP_KEY, WEIGHT_KEY]) if WEIGHT_KEY in progress else None
+    if weight_rows is not None and weight_rows.empty:
+        weight_rows = None
     return RunCurve(
         run_dir=run_dir,
         algo=algo,
@@ -95,6 +104,8 @@ def load_run(run_dir: str | Path) -> RunCurve:
         costs=costs,
         limit_steps=None if limit_rows is None or limit_rows.empty else limit_rows[STEP_KEY].to_numpy(float),
         limits=None if limit_rows is None or limit_rows.empty else limit_rows[LIMIT_KEY].to_numpy(float),
+        weight_steps=None if weight_rows is None else weight_rows[STEP_KEY].to_numpy(float),
+        weights=None if weight_rows is None else weight_rows[WEIGHT_KEY].to_numpy(float),
     )
 
 
@@ -124,7 +135,10 @@ def plot_learning_curves(
     written = []
     for env in dict.fromkeys(r.env for r in runs):
         env_runs = [r for r in runs if r.env == env]
-        fig, (ax_ret, ax_cost) = plt.subplots(1, 2, figsize=(11, 4.2))
+        weighted = any(r.weights is not None for r in env_runs)
+        fig, axes = plt.subplots(1, 3 if weighted else 2, figsize=(16.5 if weighted else 11, 4.2))
+        ax_ret, ax_cost = axes[0], axes[1]
+        ax_weight = axes[2] if weighted else None
         drawn_limit = False
         for label in dict.fromkeys(r.label for r in env_runs):
             group = [r for r in env_runs if r.label == label and len(r.steps) > 0]
@@ -144,6 +158,12 @@ def plot_learning_curves(
                 mean, std = _mean_std(grid, xs, ys)
                 ax_cost.plot(grid, mean, label=name, color=line.get_color())
                 ax_cost.fill_between(grid, mean - std, mean + std, alpha=0.2, color=line.get_color())
+            with_weight = [r for r in group if r.weights is not None]
+            if ax_weight is not None and with_weight:
+                xs = [r.weight_steps for r in with_weight]  # type: ignore[misc]
+                mean, std = _mean_std(grid, xs, [r.weights for r in with_weight])  # type: ignore[misc]
+                ax_weight.plot(grid, mean, label=name, color=line.get_color())
+                ax_weight.fill_between(grid, mean - std, mean + std, alpha=0.2, color=line.get_color())
             if cost_limit is None and not drawn_limit:
                 limited = [r for r in group if r.limits is not None]
                 if limited:
@@ -157,7 +177,9 @@ def plot_learning_curves(
             ax_cost.axhline(cost_limit, color="r", linestyle="--", label=f"cost limit {cost_limit:g}")
         ax_ret.set(title=f"{env}: episode return", xlabel="env steps", ylabel="return (mean of last 100 episodes)")
         ax_cost.set(title=f"{env}: episode cost", xlabel="env steps", ylabel="cost (mean of last 100 episodes)")
-        for ax in (ax_ret, ax_cost):
+        if ax_weight is not None:
+            ax_weight.set(title=f"{env}: cost weight", xlabel="env steps", ylabel="train/cost_weight (per iteration)")
+        for ax in axes:
             ax.grid(alpha=0.3)
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(fontsize=8)

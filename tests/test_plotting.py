@@ -90,3 +90,22 @@ def test_plot_cli(tmp_path, capsys):
     assert (tmp_path / "out" / "EnvA-v0.png").stat().st_size > 10_000
     assert main(["plot", str(tmp_path / "missing")]) == 1
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_cost_weight_panel_when_the_runs_logged_it(tmp_path):
+    """Runs that log ``train/cost_weight`` get a third panel with its mean over seeds; the values are the log's."""
+    for seed in range(2):
+        folder = _fake_run(tmp_path / "sweep" / "ppo_lag" / "EnvA-v0" / f"seed_{seed}", "ppo_lag", "EnvA-v0", seed)
+        progress = pd.read_csv(folder / "progress.csv")
+        progress.loc[progress["rollout/ep_rew_mean"].notna(), "train/cost_weight"] = np.linspace(0, 2 + seed, 20)
+        progress.to_csv(folder / "progress.csv", index=False)
+    run = load_run(tmp_path / "sweep" / "ppo_lag" / "EnvA-v0" / "seed_1")
+    assert run.weights is not None and run.weights[-1] == pytest.approx(3.0) and len(run.weight_steps) == 20
+    (png,) = plot_learning_curves([tmp_path / "sweep"], tmp_path / "plots")
+    assert image.imread(png).shape[:2] == (420, 1650)  # three panels, 16.5 x 4.2 inches
+    assert load_run(tmp_path / "sweep" / "ppo_lag" / "EnvA-v0" / "seed_0").weights is not None
+    # without the column: the two-panel figure
+    plain = _fake_run(tmp_path / "plain", "ppo", "EnvB-v0", 0)
+    assert load_run(plain).weights is None
+    (png,) = plot_learning_curves([plain], tmp_path / "plain_plots")
+    assert image.imread(png).shape[:2] == (420, 1100)
