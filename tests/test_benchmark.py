@@ -1,6 +1,7 @@
 """``sb3-safe benchmark``: suites, the runs on the sweep runner, and the table recomputed from the per-run files."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -110,6 +111,36 @@ def test_benchmark_command_line(tmp_path):
     assert "stochastic policy return" in done.stdout and (out / "table.md").is_file()
     assert "--timesteps 1,000" in (out / "table.md").read_text() or "1,000 env steps" in (out / "table.md").read_text()
     assert Path(out / "curves" / "SafeToySpeed-v0.png").is_file()
+
+
+def test_ctrl_c_writes_the_table_of_what_finished(tmp_path):
+    """Ctrl-C on ``sb3-safe benchmark`` printed a traceback; it now writes the table of the finished runs, says how
+    to resume, and exits 130 (as ``sb3-safe sweep`` does)."""
+    import signal
+    import time
+
+    import yaml
+
+    suite = {**TOY_SUITE, "envs": ["SafeToySpeed-v0"], "seeds": 1, "n_timesteps": 1000}
+    suite["configs"] = [TOY_SUITE["configs"][0], {"label": "Long", "algo": "ppo_lag", "hyperparams": {"n_timesteps": 2000000}}]
+    suite_file = tmp_path / "suite.yml"
+    suite_file.write_text(yaml.safe_dump(suite))
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "sb3_safe.cli", "benchmark", str(suite_file), "--workers", "1", "--out", str(out)]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    started = out / "runs" / "SafeToySpeed-v0" / "Long" / "seed_0" / "started.json"
+    deadline = time.time() + 120
+    while time.time() < deadline and process.poll() is None:
+        if list(out.rglob("result.json")) and started.is_file() and json.loads(started.read_text())["num_timesteps"]:
+            break
+        time.sleep(0.2)
+    os.killpg(process.pid, signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stdout + stderr
+    assert "Traceback" not in stderr and "Traceback" not in stdout, stderr
+    assert "1 runs finished (kept), 1 interrupted" in stdout and "run the same command again to resume" in stdout
+    table = pd.read_csv(out / "table.csv").set_index("label")
+    assert table.loc["PPO", "n_seeds"] == 1 and table.loc["Long", "n_seeds"] == 0
 
 
 def test_table_marks_unfinished_runs():

@@ -223,6 +223,37 @@ def test_ctrl_c_writes_the_summary_of_what_finished(tmp_path):
     assert len(pd.read_csv(out / "summary_aggregated.csv")) == 1  # the finished override
 
 
+def test_interrupted_workers_of_a_sweep_that_ignores_sigint(tmp_path):
+    """A sweep started in the background by a script (``sb3-safe sweep ... &``) ignores SIGINT; a Ctrl-C of its
+    process group reaches only the workers. It printed a KeyError traceback (the runs they left had no row); it now
+    ends as an interrupted sweep: the summary of what finished, exit 130."""
+    grid = tmp_path / "grid.yml"
+    grid.write_text(
+        "algos: [ppo_lag]\nenvs: [SafeToySpeed-v0]\nseeds: 2\neval_episodes: 1\n"
+        "overrides: [{name: short, n_timesteps: 1000}, {name: long, n_timesteps: 2000000}]\n"
+    )
+    out = tmp_path / "out"
+    process = _sweep(
+        [str(grid), "--workers", "1", "--out", str(out)],
+        cwd=tmp_path,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+    )
+
+    def long_run_training():
+        started = [json.loads(p.read_text()) for p in out.glob("*/*/long/*/started.json")]
+        return len(list(out.rglob("result.json"))) == 2 and len(started) == 1 and started[0]["num_timesteps"]
+
+    caught = _wait_for(long_run_training, process)
+    os.killpg(process.pid, signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=60)
+    assert caught, stdout + stderr
+    assert process.returncode == 130, stdout + stderr
+    assert "Traceback" not in stderr and "Traceback" not in stdout, stderr
+    summary = pd.read_csv(out / "summary.csv")
+    assert sorted(summary["status"]) == ["done", "done", "interrupted", "not started"]
+
+
 def test_dry_run_builds_the_models(tmp_path, capsys):
     """Issue 12.6: a run with n_steps: 0 passed --dry-run; the dry run now builds every (algo, env, override)."""
     from sb3_safe.cli import main

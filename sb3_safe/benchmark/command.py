@@ -87,9 +87,23 @@ def run_benchmark_command(args: argparse.Namespace) -> int:
     if args.report_only:
         table, pngs = report(suite, out, args.timesteps, open(os.path.join(out, "command.txt")).read().strip())
     else:
-        table, pngs = run_benchmark(
-            suite, out, args.timesteps, args.backend, args.workers, args.address, args.num_cpus, on_result=_print_row
-        )
+        from sb3_safe.sweep import SweepInterrupted
+
+        try:
+            table, pngs = run_benchmark(
+                suite, out, args.timesteps, args.backend, args.workers, args.address, args.num_cpus, on_result=_print_row
+            )
+        except SweepInterrupted as interrupted:  # Ctrl-C: the table of what finished, and how to resume
+            statuses = [row.get("status") for row in interrupted.rows]
+            command = open(os.path.join(out, "command.txt")).read().strip()
+            report(suite, out, args.timesteps, command)
+            print(
+                f"\ninterrupted (Ctrl-C): {statuses.count('done')} runs finished (kept), {statuses.count('interrupted')} "
+                f"interrupted (marked in their error.txt), {statuses.count('not started')} not started. Wrote "
+                f"{os.path.join(out, 'table.md')} of what finished; run the same command again to resume.",
+                flush=True,
+            )
+            return 130
     print(f"\nwrote {os.path.join(out, 'table.md')}, table.csv and {len(pngs)} curve PNG(s) in {os.path.join(out, 'curves')}")
     if args.export:
         from sb3_safe.benchmark.run import export_results

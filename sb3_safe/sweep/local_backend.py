@@ -219,4 +219,8 @@ def run_local(
     except KeyboardInterrupt:
         rows = [results[i] if i in results else not_started_result(specs[i]) for i in range(len(specs))]
         raise SweepInterrupted(rows) from None
+    if len(results) < len(specs):
+        # a worker was interrupted while this process was not (its SIGINT ignored, as for a job started with
+        # `cmd &` from a script, or the signal sent to the worker alone): the runs it left were never started
+        raise SweepInterrupted([results[i] if i in results else not_started_result(specs[i]) for i in range(len(specs))])
     return [results[i] for i in range(len(specs))]
