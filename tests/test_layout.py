@@ -108,7 +108,12 @@ def test_modules_are_under_500_lines():
     assert not long, long
 
 
-DESIGN_NOTES = re.compile(r"(algorithms|tasks|curricula)\.md *§|sb3-integration|\.\./shared|README decision|pitfall P[0-9]")
+# The forms a citation of the working notes outside the repository takes (a notes file with a section sign, the
+# integration notes' name, the shared folder one level up, a numbered decision or pitfall of their index), spelled
+# in pieces so that this file does not contain one itself and is checked like every other file.
+_NOTES_FILES = "|".join(("algorithms", "tasks", "curricula"))
+_OUTSIDE = "|".join(("sb3" + "-integration", r"\.\./" + "shared", "README" + " decision", "pitfall" + " P[0-9]"))
+DESIGN_NOTES = re.compile(rf"({_NOTES_FILES})\.md *§|{_OUTSIDE}")
 
 
 def test_no_references_outside_the_repository():
@@ -116,7 +121,7 @@ def test_no_references_outside_the_repository():
     offenders = []
     for folder in ("sb3_safe", "tests", "benchmarks", "docs"):
         for path in (ROOT / folder).rglob("*"):
-            if path.is_file() and path.suffix in {".py", ".yml", ".md", ".rst", ".txt"} and path != Path(__file__):
+            if path.is_file() and path.suffix in {".py", ".yml", ".md", ".rst", ".txt"}:
                 for number, line in enumerate(path.read_text(errors="ignore").splitlines(), 1):
                     if DESIGN_NOTES.search(line):
                         offenders.append(f"{path.relative_to(ROOT)}:{number}")
