@@ -94,15 +94,8 @@ def run_benchmark_command(args: argparse.Namespace) -> int:
                 suite, out, args.timesteps, args.backend, args.workers, args.address, args.num_cpus, on_result=_print_row
             )
         except SweepInterrupted as interrupted:  # Ctrl-C: the table of what finished, and how to resume
-            statuses = [row.get("status") for row in interrupted.rows]
-            command = open(os.path.join(out, "command.txt")).read().strip()
-            report(suite, out, args.timesteps, command)
-            print(
-                f"\ninterrupted (Ctrl-C): {statuses.count('done')} runs finished (kept), {statuses.count('interrupted')} "
-                f"interrupted (marked in their error.txt), {statuses.count('not started')} not started. Wrote "
-                f"{os.path.join(out, 'table.md')} of what finished; run the same command again to resume.",
-                flush=True,
-            )
+            report(suite, out, args.timesteps, open(os.path.join(out, "command.txt")).read().strip())
+            print("\n" + interrupted.summary(os.path.join(out, "table.md")), flush=True)
             return 130
     print(f"\nwrote {os.path.join(out, 'table.md')}, table.csv and {len(pngs)} curve PNG(s) in {os.path.join(out, 'curves')}")
     if args.export:

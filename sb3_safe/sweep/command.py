@@ -87,13 +87,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
             on_result=print_run_row,
         )
     except SweepInterrupted as interrupted:
-        counts = pd.Series([row.get("status") for row in interrupted.rows]).value_counts()
-        print(
-            f"\ninterrupted (Ctrl-C): {counts.get('done', 0)} runs finished (kept), {counts.get('interrupted', 0)} "
-            f"interrupted (marked in their error.txt), {counts.get('not started', 0)} not started. Wrote "
-            f"{os.path.join(out, 'summary.csv')} of what finished; run the same command again to resume.",
-            flush=True,
-        )
+        print("\n" + interrupted.summary(os.path.join(out, "summary.csv")), flush=True)
         return 130
     with pd.option_context("display.width", 160, "display.max_columns", 20):
         print("\nMean and std over seeds (the final policy evaluated stochastically; deterministic cost beside):")

@@ -216,11 +216,13 @@ def run_local(
     pending.reverse()  # pop() from the end keeps the grid order
     try:
         _WorkerPool(specs, pending, report).run(workers)
+        interrupted = False
     except KeyboardInterrupt:
-        rows = [results[i] if i in results else not_started_result(specs[i]) for i in range(len(specs))]
+        interrupted = True
+    rows = [results[i] if i in results else not_started_result(specs[i]) for i in range(len(specs))]
+    # len(results) < len(specs) without a KeyboardInterrupt here: a worker was interrupted while this process was
+    # not (its SIGINT ignored, as for a job started with `cmd &` from a script, or the signal sent to the worker
+    # alone), and the runs it left were never started
+    if interrupted or len(results) < len(specs):
         raise SweepInterrupted(rows) from None
-    if len(results) < len(specs):
-        # a worker was interrupted while this process was not (its SIGINT ignored, as for a job started with
-        # `cmd &` from a script, or the signal sent to the worker alone): the runs it left were never started
-        raise SweepInterrupted([results[i] if i in results else not_started_result(specs[i]) for i in range(len(specs))])
-    return [results[i] for i in range(len(specs))]
+    return rows

@@ -46,6 +46,16 @@ class SweepInterrupted(KeyboardInterrupt):
         super().__init__("interrupted")
         self.rows = rows
 
+    def summary(self, wrote: str) -> str:
+        """What the command prints after Ctrl-C: the runs per status, the file written of what finished (``wrote``)
+        and how to resume."""
+        statuses = [row.get("status") for row in self.rows]
+        return (
+            f"interrupted (Ctrl-C): {statuses.count('done')} runs finished (kept), {statuses.count('interrupted')} "
+            f"interrupted (marked in their error.txt), {statuses.count('not started')} not started. Wrote {wrote} "
+            "of what finished; run the same command again to resume."
+        )
+
 
 #: files that mark a folder as a run folder of :func:`run_one` (only such a folder is cleared for a new run)
 _RUN_MARKERS = (RESULT_FILE, STARTED_FILE, ERROR_FILE, "config.json", "progress.csv")
