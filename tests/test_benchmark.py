@@ -111,6 +111,18 @@ def test_benchmark_command_line(tmp_path):
     assert "stochastic policy return" in done.stdout and (out / "table.md").is_file()
     assert "--timesteps 1,000" in (out / "table.md").read_text() or "1,000 env steps" in (out / "table.md").read_text()
     assert Path(out / "curves" / "SafeToySpeed-v0.png").is_file()
+    table = (out / "table.md").read_text()
+    # the same folder with another budget: refused before anything runs or is rewritten (it used to skip the finished
+    # runs and report them under the new budget), and so is a report that forgets the budget the runs were made with
+    for extra in (["--timesteps", "2000"], ["--report-only"]):
+        again = [a for a in command if a not in ("--timesteps", "1000")] + extra
+        refused = subprocess.run(again, capture_output=True, text=True, timeout=120)
+        assert refused.returncode == 1 and "n_timesteps: 1000 there, 2000 now" in refused.stderr, refused.stderr
+        assert "--out" in refused.stderr and (out / "table.md").read_text() == table
+    report = subprocess.run([*command, "--report-only"], capture_output=True, text=True, timeout=120)
+    assert report.returncode == 0, report.stderr
+    empty = subprocess.run([*command[:-1], str(tmp_path / "none"), "--report-only"], capture_output=True, text=True)
+    assert empty.returncode == 1 and "not a benchmark folder" in empty.stderr
 
 
 def test_ctrl_c_writes_the_table_of_what_finished(tmp_path):

@@ -74,6 +74,30 @@ def test_bad_grids_fail_before_running(change, match):
         SweepSpec.from_dict({**GRID, **change})
 
 
+def test_finished_runs_of_other_settings_are_refused(tmp_path):
+    """A finished run is skipped; one made with other settings (a changed override, budget or seed list in the same
+    folder) used to be skipped as well and reported as a result of the new settings. Now nothing starts and the
+    message names each run folder and the setting that differs."""
+    from sb3_safe.sweep import run_specs
+    from sb3_safe.sweep.runner import RunConflictError, check_finished_runs, run_differences
+
+    runs = SweepSpec.from_dict({**GRID, "algos": ["ppo_lag"], "envs": ["SafeToySpeed-v0"], "seeds": 1}).runs(tmp_path)
+    run_dir = Path(runs[0]["run_dir"])
+    run_dir.mkdir(parents=True)
+    (run_dir / "config.json").write_text(json.dumps(runs[0], default=str))
+    (run_dir / "result.json").write_text(json.dumps({"status": "done"}))
+    assert run_differences(runs[0]) == []
+    rows = run_specs(runs, backend="serial")  # the same settings: skipped, not rerun
+    assert rows[0].get("skipped") is True
+    one = {**GRID, "algos": ["ppo_lag"], "envs": ["SafeToySpeed-v0"], "seeds": 1}
+    changed = SweepSpec.from_dict({**one, "n_timesteps": 4000, "hyperparams": {"cost_limit": 5.0}}).runs(tmp_path)
+    assert set(run_differences(changed[0])) == {"cost_limit: 25.0 there, 5.0 now", "n_timesteps: 2000 there, 4000 now"}
+    with pytest.raises(RunConflictError, match=r"(?s)1 finished run.*seed_0: .*n_timesteps: 2000 there, 4000 now"):
+        run_specs(changed, backend="serial")
+    assert json.loads((run_dir / "result.json").read_text()) == {"status": "done"}  # untouched
+    check_finished_runs([{**changed[0], "force": True}])  # a forced run is redone anyway: not a conflict
+
+
 def test_local_sweep_kill_one_run_and_resume(tmp_path):
     grid = _write_grid(tmp_path / "grid.yml")
     out = tmp_path / "out"

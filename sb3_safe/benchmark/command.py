@@ -85,7 +85,13 @@ def run_benchmark_command(args: argparse.Namespace) -> int:
             print(f"  {spec['run_dir']}")
         return 0
     if args.report_only:
-        table, pngs = report(suite, out, args.timesteps, open(os.path.join(out, "command.txt")).read().strip())
+        command_file = os.path.join(out, "command.txt")
+        if not os.path.isfile(command_file):
+            raise FileNotFoundError(
+                f"--report-only: {os.path.abspath(out)} is not a benchmark folder (it has no command.txt); give the "
+                "--out of a benchmark that ran."
+            )
+        table, pngs = report(suite, out, args.timesteps, open(command_file).read().strip())
     else:
         from sb3_safe.sweep import SweepInterrupted
 

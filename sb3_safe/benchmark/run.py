@@ -16,6 +16,13 @@ import pandas as pd
 from sb3_safe.benchmark.report import write_report
 from sb3_safe.benchmark.suite import BenchmarkSuite
 from sb3_safe.sweep import run_specs
+from sb3_safe.sweep.runner import check_finished_runs
+
+#: what a user whose benchmark folder holds runs of other settings can do
+CONFLICT_FIX = (
+    "Give the same --timesteps (and suite, seeds) as the command that made them (its command.txt), use another "
+    "--out, or delete those run folders to redo them."
+)
 
 
 def rollout_size(spec: dict[str, Any]) -> int:
@@ -77,10 +84,13 @@ def run_benchmark(
     :param on_result: called with each run's row when it is known
     :param command: the command line to record (default: this process's)
     :return: the table and the curve PNGs
+    :raises RunConflictError: before anything runs or is written, when finished runs in ``out_dir`` were made with
+        other settings (another budget, seeds or hyperparameters)
     """
     out_dir = Path(out_dir).resolve()
-    out_dir.mkdir(parents=True, exist_ok=True)
     specs = suite.runs(out_dir, n_timesteps)
+    check_finished_runs(specs, CONFLICT_FIX)  # before command.txt and suite.json are rewritten
+    out_dir.mkdir(parents=True, exist_ok=True)
     command = command or " ".join(["sb3-safe", *map(shlex.quote, sys.argv[1:])])
     (out_dir / "command.txt").write_text(command + "\n")
     (out_dir / "suite.json").write_text(
@@ -108,8 +118,13 @@ def run_benchmark(
 def report(
     suite: BenchmarkSuite, out_dir: str | Path, n_timesteps: int | None = None, command: str = ""
 ) -> tuple[pd.DataFrame, list[Path]]:
-    """(Re)write the table and curves of a benchmark folder from its per-run files (finished runs only)."""
+    """(Re)write the table and curves of a benchmark folder from its per-run files (finished runs only).
+
+    :raises RunConflictError: when a finished run was made with other settings than ``suite`` and ``n_timesteps``
+        give (the table would report it under the wrong budget or configuration)
+    """
     specs = suite.runs(out_dir, n_timesteps)
+    check_finished_runs(specs, CONFLICT_FIX)
     title = f"Benchmark `{suite.name}`"
     return write_report(specs, out_dir, title, report_notes(suite, specs, n_timesteps, command), suite.reference)
 

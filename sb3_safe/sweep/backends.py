@@ -14,7 +14,7 @@ from typing import Any
 import pandas as pd
 
 from sb3_safe.sweep.local_backend import run_local, run_serial
-from sb3_safe.sweep.runner import SweepInterrupted
+from sb3_safe.sweep.runner import SweepInterrupted, check_finished_runs
 from sb3_safe.sweep.spec import SweepSpec
 from sb3_safe.sweep.summary import write_summaries
 
@@ -67,9 +67,12 @@ def run_specs(
     :param address: Ray cluster address (None: a local Ray instance with ``num_cpus`` CPUs)
     :param num_cpus: CPUs of a local Ray instance
     :param on_result: called with each run's row when it is known
+    :raises RunConflictError: before any run starts, when finished runs in the folders were made with other
+        settings (see :func:`~sb3_safe.sweep.runner.check_finished_runs`)
     """
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}: use one of {', '.join(BACKENDS)}.")
+    check_finished_runs(specs)
     if backend == "local":
         return run_local(specs, workers=workers, on_result=on_result)
     if backend == "serial":

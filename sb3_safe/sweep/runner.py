@@ -39,6 +39,60 @@ def read_result(run_dir: str | Path) -> dict[str, Any] | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+#: the keys of a run dict that define the run: a finished run stands for a run dict only when they are equal
+RUN_IDENTITY_KEYS = ("algo", "env", "seed", "hyperparams", "eval_episodes", "baseline_cost_limit")
+
+
+class RunConflictError(ValueError):
+    """Finished runs in a folder were made with other settings than the ones asked for now."""
+
+
+def _as_json(value: Any) -> Any:
+    return json.loads(json.dumps(value, default=str))
+
+
+def run_differences(spec: dict[str, Any]) -> list[str]:
+    """How the finished run in ``spec["run_dir"]`` (its ``config.json``) differs from ``spec``: one line per
+    differing setting, ``[]`` when they agree (or when the folder holds no finished run)."""
+    run_dir = Path(spec["run_dir"])
+    config = run_dir / "config.json"
+    if not (run_dir / RESULT_FILE).is_file() or not config.is_file():
+        return []
+    recorded = json.loads(config.read_text())
+    wanted = _as_json({key: spec[key] for key in RUN_IDENTITY_KEYS if key in spec})
+    lines = []
+    for key, value in wanted.items():
+        before = recorded.get(key)
+        if key == "hyperparams" and isinstance(before, dict) and isinstance(value, dict):
+            for name in sorted(set(before) | set(value), key=str):
+                if before.get(name) != value.get(name):
+                    lines.append(f"{name}: {before.get(name, '(not set)')!r} there, {value.get(name, '(not set)')!r} now")
+        elif before != value:
+            lines.append(f"{key}: {before!r} there, {value!r} now")
+    return lines
+
+
+def check_finished_runs(specs: list[dict[str, Any]], fix: str = "") -> None:
+    """Refuse to reuse finished runs made with other settings than ``specs`` ask for (a run is skipped because
+    it is finished; one made with another budget or other hyperparameters would otherwise be reported silently as
+    a result of these settings). Runs with ``spec["force"]`` are redone anyway and are not checked.
+
+    :param specs: run dicts (see :func:`run_one`)
+    :param fix: what the caller's user can do, appended to the message
+    :raises RunConflictError: naming each conflicting run folder and the settings that differ
+    """
+    conflicts = [(spec, diff) for spec in specs if not spec.get("force") for diff in [run_differences(spec)] if diff]
+    if not conflicts:
+        return
+    shown = "\n".join(f"  {spec['run_dir']}: " + "; ".join(diff) for spec, diff in conflicts[:5])
+    more = f"\n  ... and {len(conflicts) - 5} more" if len(conflicts) > 5 else ""
+    raise RunConflictError(
+        f"{len(conflicts)} finished run(s) in this folder were made with other settings than the ones asked for, so "
+        f"they cannot stand for these results:\n{shown}{more}\n"
+        + (fix or "Use another output folder, ask for the settings they were made with, or delete those run folders.")
+    )
+
+
 class SweepInterrupted(KeyboardInterrupt):
     """Ctrl-C during a sweep: ``rows`` holds one row per run (finished, ``interrupted`` or ``not started``)."""
 
