@@ -57,6 +57,16 @@ def test_suite_errors_name_the_problem(tmp_path):
         BenchmarkSuite.from_dict(TOY_SUITE, "x").select(envs=["SafePointGoal1-v0"])
 
 
+def test_dry_run_builds_every_model():
+    """``--dry-run`` listed the runs without building them, so settings the algorithm rejects (``n_steps: 0``) passed
+    it and failed only when the runs started; it now builds each (configuration, env) once, as the sweep's does."""
+    suite = BenchmarkSuite.from_dict(TOY_SUITE, "toy")
+    assert suite.check_constructors("toy.yml") == 4
+    bad = {**TOY_SUITE, "configs": [*TOY_SUITE["configs"], {"label": "Z", "algo": "ppo_lag", "hyperparams": {"n_steps": 0}}]}
+    with pytest.raises(ConfigError, match=r"toy\.yml: Z on SafeToySpeed-v0: the algorithm rejects these settings"):
+        BenchmarkSuite.from_dict(bad, "toy").check_constructors("toy.yml")
+
+
 def test_benchmark_writes_table_and_curves_from_the_runs(tmp_path):
     suite = BenchmarkSuite.from_dict(TOY_SUITE, "toy")
     _, pngs = run_benchmark(suite, tmp_path, backend="serial", command="test")

@@ -40,7 +40,11 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> argparse.Arg
     parser.add_argument("--address", default=None, help="Ray cluster address, e.g. auto (default: start a local Ray)")
     parser.add_argument("--num-cpus", type=_positive_int, default=None, help="CPUs of a local Ray instance")
     parser.add_argument("--out", default=None, help="benchmark folder (default benchmarks/<suite>)")
-    parser.add_argument("--dry-run", action="store_true", help="validate the suite and list the runs without running")
+    parser.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="validate the suite, build every (configuration, env) once (envs and model), list the runs; train nothing",
+    )
     parser.add_argument("--report-only", action="store_true", help="rewrite the table and curves from the finished runs")
     parser.add_argument(
         "--export", default=None, metavar="DIR", help="then copy the report and each run's small files (no models) to DIR"
@@ -81,6 +85,12 @@ def run_benchmark_command(args: argparse.Namespace) -> int:
         flush=True,
     )
     if args.dry_run:
+        from sb3_safe.benchmark.run import CONFLICT_FIX
+        from sb3_safe.sweep.runner import check_finished_runs
+
+        check_finished_runs(specs, CONFLICT_FIX)
+        built = suite.check_constructors(str(args.suite))
+        print(f"built every (configuration, env) once ({built}): the algorithms accept the settings. Runs:")
         for spec in specs:
             print(f"  {spec['run_dir']}")
         return 0

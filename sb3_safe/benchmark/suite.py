@@ -174,6 +174,20 @@ class BenchmarkSuite:
             for env_id in self.envs:
                 validate_hyperparams(config.algo, self.run_hyperparams(config, env_id), f"{where}: {config.label} on {env_id}")
 
+    def check_constructors(self, where: str = "suite") -> int:
+        """Build every (config, env) once, envs and model, as a run would (``--dry-run``): settings the algorithm
+        rejects fail here, naming the configuration and env.
+
+        :return: the number of (config, env) pairs built
+        """
+        from sb3_safe.sweep.spec import check_constructor
+
+        for config in self.configs:
+            for env_id in self.envs:
+                label = f"{where}: {config.label} on {env_id}"
+                check_constructor(config.algo, env_id, self.run_hyperparams(config, env_id), label)
+        return len(self.configs) * len(self.envs)
+
     def run_hyperparams(self, config: SuiteConfig, env_id: str, n_timesteps: int | None = None) -> dict[str, Any]:
         """The full config entry of one run: the zoo's entry (or the suite's ``defaults``), the config's
         hyperparameters, and the budget."""

@@ -148,21 +148,12 @@ class SweepSpec:
 
         :return: the number of combinations built
         """
-        from sb3_safe.zoo.run_config import build_model, process_hyperparams
-
         count = 0
         for algo in self.algos:
             for env_id in self.envs:
                 for name, override in zip(self.override_names(), self.overrides, strict=True):
                     label = f"{where}: {algo} on {env_id}" + (f" (override {name})" if name else "")
-                    config = process_hyperparams(algo, env_id, self.run_hyperparams(algo, env_id, override), label)
-                    env = config.make_env(seed=0)
-                    try:
-                        build_model(config, env, seed=0)
-                    except (AssertionError, ValueError, TypeError) as error:
-                        raise ConfigError(f"{label}: the algorithm rejects these settings: {error}") from None
-                    finally:
-                        env.close()
+                    check_constructor(algo, env_id, self.run_hyperparams(algo, env_id, override), label)
                     count += 1
         return count
 
@@ -197,6 +188,28 @@ class SweepSpec:
                             }
                         )
         return specs
+
+
+def check_constructor(algo: str, env_id: str, hyperparams: dict[str, Any], label: str) -> None:
+    """Build the envs and the model of one run's config, as the run would, and close them (the ``--dry-run`` of
+    sweeps and benchmarks).
+
+    :param algo: the algorithm name
+    :param env_id: the gymnasium id
+    :param hyperparams: the run's full config entry
+    :param label: names the run in the error
+    :raises ConfigError: when the algorithm rejects the settings (``n_steps: 0``, a ``batch_size`` it refuses, ...)
+    """
+    from sb3_safe.zoo.run_config import build_model, process_hyperparams
+
+    config = process_hyperparams(algo, env_id, hyperparams, label)
+    env = config.make_env(seed=0)
+    try:
+        build_model(config, env, seed=0)
+    except (AssertionError, ValueError, TypeError) as error:
+        raise ConfigError(f"{label}: the algorithm rejects these settings: {error}") from None
+    finally:
+        env.close()
 
 
 def _str_list(value: Any, key: str, where: str) -> list[str]:
