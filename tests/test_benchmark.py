@@ -131,6 +131,8 @@ def test_benchmark_command_line(tmp_path):
         assert "--out" in refused.stderr and (out / "table.md").read_text() == table
     report = subprocess.run([*command, "--report-only"], capture_output=True, text=True, timeout=120)
     assert report.returncode == 0, report.stderr
+    into_itself = subprocess.run([*command, "--report-only", "--export", str(out / "copy")], capture_output=True, text=True)
+    assert into_itself.returncode == 1 and "outside the benchmark folder" in into_itself.stderr
     empty = subprocess.run([*command[:-1], str(tmp_path / "none"), "--report-only"], capture_output=True, text=True)
     assert empty.returncode == 1 and "not a benchmark folder" in empty.stderr
 

@@ -142,6 +142,8 @@ def export_results(out_dir: str | Path, dest: str | Path) -> list[Path]:
     import shutil
 
     out_dir, dest = Path(out_dir), Path(dest)
+    if dest.resolve() == out_dir.resolve() or out_dir.resolve() in dest.resolve().parents:
+        raise ValueError(f"--export {dest}: give a folder outside the benchmark folder {out_dir} (it copies from there).")
     copied = []
     for name in REPORT_FILES:
         if (out_dir / name).is_file():
