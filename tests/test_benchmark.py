@@ -91,6 +91,7 @@ def test_benchmark_writes_table_and_curves_from_the_runs(tmp_path):
         assert row["return_ratio_to_reference"] == pytest.approx(row["return_stochastic_mean"] / ppo["return_stochastic_mean"])
     markdown = (tmp_path / "table.md").read_text()
     assert "## SafeToySpeed-v0" in markdown and "| P2BPO-R2 | 2/2 |" in markdown and "2,000 env steps per run" in markdown
+    assert "iteration(s)" not in markdown  # two rollouts: no smoke-test warning
     # the episode log: one row per training episode (100-step episodes)
     episodes = pd.read_csv(tmp_path / "runs" / "SafeToySpeed-v0" / "PPO" / "seed_0" / "episodes.csv")
     assert list(episodes.columns) == ["timesteps", "return", "length", "cost"] and (episodes["length"] == 100).all()
@@ -119,6 +120,10 @@ def test_benchmark_command_line(tmp_path):
     done = subprocess.run([*command, "--workers", "1"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "stochastic policy return" in done.stdout and (out / "table.md").is_file()
+    # 1000 steps are one rollout of the toy config (4 envs x 250): its linear lr is 0 in the only update, so the
+    # command and the table say that this is a smoke test, not a learning result
+    assert "warning: Some runs get only 1 iteration(s)" in done.stdout
+    assert "learning rate 0" in (out / "table.md").read_text()
     assert "--timesteps 1,000" in (out / "table.md").read_text() or "1,000 env steps" in (out / "table.md").read_text()
     assert Path(out / "curves" / "SafeToySpeed-v0.png").is_file()
     table = (out / "table.md").read_text()

@@ -84,6 +84,11 @@ def run_benchmark_command(args: argparse.Namespace) -> int:
         f"{len(suite.seeds)} seeds), up to {budget:,} env steps each, into {os.path.abspath(out)}",
         flush=True,
     )
+    from sb3_safe.benchmark.run import few_iterations_warning
+
+    warning = few_iterations_warning(specs)
+    if warning:
+        print(f"warning: {warning}", flush=True)
     if args.dry_run:
         from sb3_safe.benchmark.run import CONFLICT_FIX
         from sb3_safe.sweep.runner import check_finished_runs

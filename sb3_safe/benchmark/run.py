@@ -37,6 +37,29 @@ def effective_budget(spec: dict[str, Any]) -> int:
     return int(math.ceil(spec["hyperparams"]["n_timesteps"] / size) * size)
 
 
+#: fewer iterations than this make a benchmark a smoke test rather than a learning result
+MIN_ITERATIONS = 2
+
+
+def few_iterations_warning(specs: list[dict[str, Any]]) -> str:
+    """A warning when some runs of a benchmark get fewer than :data:`MIN_ITERATIONS` rollouts: SB3 computes a
+    learning-rate schedule from the progress remaining *after* the rollout, so a linear schedule (the paper
+    profile's ``lin_3e-4``) is 0 in the last update, and a one-rollout run does not learn at all (every
+    algorithm with such a schedule evaluates its initial policy). Empty when every run gets enough."""
+    few = sorted(
+        {effective_budget(s) // rollout_size(s) for s in specs if effective_budget(s) // rollout_size(s) < MIN_ITERATIONS}
+    )
+    if not few:
+        return ""
+    rollouts = sorted({rollout_size(s) for s in specs})
+    return (
+        f"Some runs get only {few[0]} iteration(s) (rollouts of {', '.join(f'{r:,}' for r in rollouts)} env steps): "
+        "with a linear learning-rate schedule the last update has learning rate 0, so such runs check that the suite "
+        "runs end to end, and the algorithms with such a schedule learn nothing in them (each evaluates its initial "
+        "policy); for curves that move give --timesteps of at least 10 rollouts."
+    )
+
+
 def report_notes(suite: BenchmarkSuite, specs: list[dict[str, Any]], n_timesteps: int | None, command: str) -> list[str]:
     """The lines above the table: budget, seeds, evaluation, what each column is, and the command."""
     budgets = sorted({effective_budget(s) for s in specs})
@@ -44,10 +67,12 @@ def report_notes(suite: BenchmarkSuite, specs: list[dict[str, Any]], n_timesteps
     scaled = (
         f" (the suite's budget is {int(suite.n_timesteps):,}; scaled with --timesteps {n_timesteps:,})" if n_timesteps else ""
     )
+    warning = few_iterations_warning(specs)
     return [
         suite.description.strip(),
         "",
-        f"**Budget**: {budget} env steps per run{scaled}; seeds {suite.seeds}; envs {', '.join(suite.envs)}.",
+        f"**Budget**: {budget} env steps per run{scaled}; seeds {suite.seeds}; envs {', '.join(suite.envs)}."
+        + (f" **{warning}**" if warning else ""),
         f"**Evaluation**: the final policy, stochastic (sampled actions: the constraint is on this policy), "
         f"{suite.eval_episodes} episodes per seed. All values are mean ± std over the seeds that finished.",
         "**Columns**: *return/cost (stochastic eval)*: the final policy with sampled actions; *feasible seeds*: seeds "
