@@ -46,9 +46,8 @@ def few_iterations_warning(specs: list[dict[str, Any]]) -> str:
     learning-rate schedule from the progress remaining *after* the rollout, so a linear schedule (the paper
     profile's ``lin_3e-4``) is 0 in the last update, and a one-rollout run does not learn at all (every
     algorithm with such a schedule evaluates its initial policy). Empty when every run gets enough."""
-    few = sorted(
-        {effective_budget(s) // rollout_size(s) for s in specs if effective_budget(s) // rollout_size(s) < MIN_ITERATIONS}
-    )
+    iterations = [effective_budget(spec) // rollout_size(spec) for spec in specs]
+    few = sorted({n for n in iterations if n < MIN_ITERATIONS})
     if not few:
         return ""
     rollouts = sorted({rollout_size(s) for s in specs})
