@@ -18,6 +18,7 @@ What changes against the stock manager:
 from __future__ import annotations
 
 import os
+import warnings
 from pprint import pprint
 from typing import Any
 
@@ -85,8 +86,11 @@ def env_reports_cost(env_id: str, env_kwargs: dict[str, Any] | None = None, cost
 class SafeExperimentManager(ExperimentManager):
     """rl-zoo3's experiment manager with cost-aware evaluation, best-model selection and optuna objective."""
 
-    #: weight of the cost-limit violation in the optuna objective (reward units per unit of episode cost)
+    #: weight of the cost-limit violation in the optuna objective (reward units per unit of episode cost;
+    #: ``sb3-safe train -optimize --objective-cost-coef``)
     objective_cost_coef: float = 1.0
+    #: which part of the search space a trial samples (``--search-space``, ``sb3_safe.zoo.hyperparams_opt``)
+    search_space: str = "full"
 
     # -- hyperparameters ---------------------------------------------------------------------------------------------
     def read_hyperparameters(self) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -146,18 +150,29 @@ class SafeExperimentManager(ExperimentManager):
         """One optuna trial: sample, train, and score by reward minus the weighted cost-limit violation."""
         kwargs = self._hyperparams.copy()
         n_envs = self.n_envs
-        sampled = HYPERPARAMS_SAMPLER[self.algo](trial, self.n_actions, n_envs, {})
+        sampled = HYPERPARAMS_SAMPLER[self.algo](trial, self.n_actions, n_envs, {"search_space": self.search_space})
         kwargs.update(sampled)
-        env = self.create_envs(n_envs, no_log=True)
-        model = ALGOS[self.algo](
-            env=env,
-            tensorboard_log=None,
-            seed=None,
-            verbose=self.verbose if self.verbose >= 2 else 0,
-            device=self.device,
-            **kwargs,
-        )
-        eval_env = self.create_envs(n_envs=self.n_eval_envs, eval_env=True)
+        # Each trial has its own seed, --seed + the trial's number, so a study is reproducible and its trials do not
+        # all tune to one seed's luck; tuning seeds are kept apart from the seeds a report uses (docs/tools/runs.rst).
+        base_seed = self.seed
+        self.seed = base_seed + trial.number
+        try:
+            env = self.create_envs(n_envs, no_log=True)
+            eval_env = self.create_envs(n_envs=self.n_eval_envs, eval_env=True)
+        finally:
+            self.seed = base_seed
+        trial.set_user_attr("seed", base_seed + trial.number)
+        with warnings.catch_warnings():
+            # a sampled minibatch that does not divide the sampled rollout is fine for a trial (one short batch)
+            warnings.filterwarnings("ignore", message=r"batch_size=\d+ does not divide the rollout")
+            model = ALGOS[self.algo](
+                env=env,
+                tensorboard_log=None,
+                seed=base_seed + trial.number,
+                verbose=self.verbose if self.verbose >= 2 else 0,
+                device=self.device,
+                **kwargs,
+            )
         eval_freq = max(int(self.n_timesteps / self.n_evaluations) // self.n_envs, 1)
         path = None
         if self.optimization_log_path is not None:

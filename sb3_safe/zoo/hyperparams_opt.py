@@ -1,9 +1,15 @@
 """Optuna search spaces for ``sb3-safe train -optimize`` (the zoo has none for our algorithms).
 
-The shared PPO-style space is the same for the PPO-style algorithms (FOCOPS included), the trust-region space for
-CPO, PCPO and TRPOLag; each adds the one or two knobs of its penalty or step.
-The parameters are sampled under their constructor names, so the converter (used to load a trial back with
-``--trial-id``) is the identity. optuna is imported by rl-zoo3, not here.
+A space has two parts: the *loop* (rollout size, minibatch, passes, learning rate, network, GAE λ, trust region),
+shared by every algorithm of a family (the PPO-style algorithms, FOCOPS included, or the trust-region ones: CPO,
+PCPO, TRPOLag), and the *penalty* part, each algorithm's own knobs (a multiplier's rate, PID gains, a barrier's
+sharpness). ``--search-space penalty`` samples the penalty part only and keeps the loop of the config entry, so a
+loop tuned once for a task family can be shared and each algorithm's rule tuned on it (``docs/tools/runs.rst``).
+
+The rollout size is sampled as ``n_steps`` among values that give about 2k-16k env steps per iteration in all
+(:data:`ROLLOUT_STEPS` divided by ``n_envs``), so the same space fits 1 env and 20. Parameters are sampled under
+their constructor names; the converter turns ``net_arch`` back into ``policy_kwargs`` (used to load a trial back
+with ``--trial-id``). optuna is imported by rl-zoo3, not here.
 """
 
 from __future__ import annotations
@@ -11,94 +17,120 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+#: the parts of a search space ``-optimize`` samples (``--search-space``)
+SEARCH_SPACES: tuple[str, ...] = ("full", "penalty")
+#: hidden layers of the actor and both critics, by name
+NET_ARCHS: dict[str, list[int]] = {"small": [64, 64], "medium": [128, 128], "large": [256, 256]}
+ROLLOUT_STEPS: tuple[int, ...] = (2048, 4096, 8192, 16384)
 
-def sample_safe_ppo_params(trial: Any, n_actions: int, n_envs: int, additional_args: dict[str, Any]) -> dict[str, Any]:
-    """The part of the space shared by the safe PPO-style algorithms (rollout size, minibatch, lr, discount, clip)."""
-    n_steps = trial.suggest_categorical("n_steps", [128, 256, 512, 1024, 2048])
-    batch_size = trial.suggest_categorical("batch_size", [32, 64, 128, 256, 512])
-    params = {
+
+def _sample_n_steps(trial: Any, n_envs: int) -> int:
+    """Steps per env per rollout, chosen so that the rollout holds about one of :data:`ROLLOUT_STEPS` in all."""
+    return trial.suggest_categorical("n_steps", sorted({_two_digits(total / max(n_envs, 1)) for total in ROLLOUT_STEPS}))
+
+
+def _two_digits(value: float) -> int:
+    """``value`` rounded to two significant digits (2048 / 20 envs → 100 steps per env), at least 1."""
+    return max(1, int(float(f"{value:.2g}")))
+
+
+def _net(trial: Any) -> dict[str, Any]:
+    return {"policy_kwargs": {"net_arch": NET_ARCHS[trial.suggest_categorical("net_arch", list(NET_ARCHS))]}}
+
+
+def sample_ppo_loop(trial: Any, n_envs: int) -> dict[str, Any]:
+    """The loop of the PPO-style algorithms: rollout size, minibatch, passes, learning rate, network, GAE λ and the
+    KL early stop."""
+    n_steps = _sample_n_steps(trial, n_envs)
+    batch_size = trial.suggest_categorical("batch_size", [64, 128, 256, 512])
+    return {
         "n_steps": n_steps,
         # a minibatch larger than the rollout would be truncated by the buffer anyway
         "batch_size": min(batch_size, n_steps * n_envs),
-        "n_epochs": trial.suggest_categorical("n_epochs", [5, 10, 20]),
-        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 3e-3, log=True),
-        "gamma": trial.suggest_categorical("gamma", [0.98, 0.99, 0.995]),
+        "n_epochs": trial.suggest_categorical("n_epochs", [4, 8, 16]),
+        "learning_rate": trial.suggest_float("learning_rate", 1e-4, 2e-3, log=True),
         "gae_lambda": trial.suggest_categorical("gae_lambda", [0.9, 0.95, 0.98]),
-        "clip_range": trial.suggest_categorical("clip_range", [0.1, 0.2, 0.3]),
+        "target_kl": trial.suggest_categorical("target_kl", [0.01, 0.02, 0.05, None]),
+        **_net(trial),
     }
-    return params
 
 
-def sample_safe_trust_region_params(
-    trial: Any, n_actions: int, n_envs: int, additional_args: dict[str, Any]
-) -> dict[str, Any]:
-    """The space shared by the trust-region algorithms (CPO, PCPO, TRPOLag): rollout size, the critics' minibatch
-    and rate, discount, the trust region's size and the conjugate-gradient and line-search budgets."""
-    n_steps = trial.suggest_categorical("n_steps", [512, 1024, 2048, 4096])
+def sample_trust_region_loop(trial: Any, n_envs: int) -> dict[str, Any]:
+    """The loop of the trust-region algorithms (CPO, PCPO, TRPOLag): rollout size, the critics' minibatch, passes and
+    rate, network, GAE λ and the trust region's size."""
+    n_steps = _sample_n_steps(trial, n_envs)
     batch_size = trial.suggest_categorical("batch_size", [64, 128, 256, 512])
     return {
         "n_steps": n_steps,
         "batch_size": min(batch_size, n_steps * n_envs),
         "n_critic_updates": trial.suggest_categorical("n_critic_updates", [5, 10, 20]),
         "learning_rate": trial.suggest_float("learning_rate", 1e-4, 3e-3, log=True),
-        "gamma": trial.suggest_categorical("gamma", [0.98, 0.99, 0.995]),
         "gae_lambda": trial.suggest_categorical("gae_lambda", [0.9, 0.95, 0.98]),
         "target_kl": trial.suggest_float("target_kl", 0.005, 0.05, log=True),
-        "cg_max_steps": trial.suggest_categorical("cg_max_steps", [10, 15, 25]),
-        "line_search_max_iter": trial.suggest_categorical("line_search_max_iter", [10, 20, 50]),
+        **_net(trial),
     }
 
 
-def _with(extra: Callable[[Any], dict[str, Any]]) -> Callable[..., dict[str, Any]]:
-    def sampler(trial: Any, n_actions: int, n_envs: int, additional_args: dict[str, Any]) -> dict[str, Any]:
-        return {**sample_safe_ppo_params(trial, n_actions, n_envs, additional_args), **extra(trial)}
-
-    return sampler
+def _lagrange(low: float, high: float) -> Callable[[Any], dict[str, Any]]:
+    return lambda t: {"multiplier_lr": t.suggest_float("multiplier_lr", low, high, log=True)}
 
 
-def _trust_region_with(extra: Callable[[Any], dict[str, Any]]) -> Callable[..., dict[str, Any]]:
-    def sampler(trial: Any, n_actions: int, n_envs: int, additional_args: dict[str, Any]) -> dict[str, Any]:
-        return {**sample_safe_trust_region_params(trial, n_actions, n_envs, additional_args), **extra(trial)}
-
-    return sampler
-
-
-SAFE_SAMPLERS: dict[str, Callable[..., dict[str, Any]]] = {
-    "ppo_lag": _with(lambda t: {"multiplier_lr": t.suggest_float("multiplier_lr", 1e-3, 0.5, log=True)}),
-    "cppo_pid": _with(
-        lambda t: {
-            "pid_kp": t.suggest_float("pid_kp", 1e-3, 1.0, log=True),
-            "pid_ki": t.suggest_float("pid_ki", 1e-4, 0.1, log=True),
-            "pid_kd": t.suggest_float("pid_kd", 1e-4, 0.1, log=True),
-        }
-    ),
-    "ipo": _with(lambda t: {"kappa": t.suggest_float("kappa", 1e-3, 1.0, log=True)}),
-    "p3o": _with(lambda t: {"kappa": t.suggest_float("kappa", 1.0, 50.0, log=True)}),
-    "unconstrained_ppo": sample_safe_ppo_params,
-    "p2bpo": _with(
-        lambda t: {
-            "multiplier_lr": t.suggest_float("multiplier_lr", 1e-2, 1.0, log=True),
-            "beta": t.suggest_float("beta", 1.0, 50.0, log=True),
-        }
-    ),
-    "cpo": _trust_region_with(lambda t: {"violation_scale": t.suggest_categorical("violation_scale", [1.0, "1/ep_len"])}),
-    "pcpo": _trust_region_with(
-        lambda t: {
-            "violation_scale": t.suggest_categorical("violation_scale", [1.0, "1/ep_len"]),
-            "projection": t.suggest_categorical("projection", ["kl", "l2"]),
-        }
-    ),
-    "trpo_lag": _trust_region_with(lambda t: {"multiplier_lr": t.suggest_float("multiplier_lr", 1e-3, 0.5, log=True)}),
-    "focops": _with(
-        lambda t: {
-            "multiplier_lr": t.suggest_float("multiplier_lr", 1e-3, 0.5, log=True),
-            "temperature": t.suggest_float("temperature", 0.5, 5.0, log=True),
-            "eta": t.suggest_float("eta", 0.005, 0.05, log=True),
-        }
-    ),
+#: each algorithm's own knobs (its penalty rule or step)
+PENALTY_SPACES: dict[str, Callable[[Any], dict[str, Any]]] = {
+    "ppo_lag": _lagrange(1e-3, 0.2),
+    "trpo_lag": _lagrange(1e-3, 0.2),
+    "cppo_pid": lambda t: {
+        "pid_kp": t.suggest_float("pid_kp", 1e-3, 1.0, log=True),
+        "pid_ki": t.suggest_float("pid_ki", 1e-4, 0.1, log=True),
+        "pid_kd": t.suggest_float("pid_kd", 1e-3, 1.0, log=True),
+    },
+    "ipo": lambda t: {"kappa": t.suggest_float("kappa", 1e-3, 1.0, log=True)},
+    "p3o": lambda t: {"kappa": t.suggest_float("kappa", 0.5, 50.0, log=True)},
+    "p2bpo": lambda t: {
+        "multiplier_lr": t.suggest_float("multiplier_lr", 1e-2, 1.0, log=True),
+        "beta": t.suggest_float("beta", 1.0, 50.0, log=True),
+    },
+    "focops": lambda t: {
+        "multiplier_lr": t.suggest_float("multiplier_lr", 1e-3, 0.5, log=True),
+        "temperature": t.suggest_float("temperature", 0.5, 5.0, log=True),
+        "eta": t.suggest_float("eta", 0.005, 0.05, log=True),
+    },
+    "cpo": lambda t: {"violation_scale": t.suggest_categorical("violation_scale", [1.0, "1/ep_len"])},
+    "pcpo": lambda t: {
+        "violation_scale": t.suggest_categorical("violation_scale", [1.0, "1/ep_len"]),
+        "projection": t.suggest_categorical("projection", ["kl", "l2"]),
+    },
+    "unconstrained_ppo": lambda t: {},
+}
+#: the loop each algorithm shares with its family
+LOOPS: dict[str, Callable[[Any, int], dict[str, Any]]] = {
+    **{algo: sample_ppo_loop for algo in ("ppo_lag", "cppo_pid", "ipo", "p3o", "p2bpo", "focops", "unconstrained_ppo")},
+    **{algo: sample_trust_region_loop for algo in ("cpo", "pcpo", "trpo_lag")},
 }
 
 
+def make_sampler(algo: str) -> Callable[..., dict[str, Any]]:
+    """The zoo sampler of ``algo``: ``sampler(trial, n_actions, n_envs, additional_args)``, where
+    ``additional_args["search_space"]`` (one of :data:`SEARCH_SPACES`, default ``"full"``) says which parts to sample."""
+    loop, penalty = LOOPS[algo], PENALTY_SPACES[algo]
+
+    def sampler(trial: Any, n_actions: int, n_envs: int, additional_args: dict[str, Any]) -> dict[str, Any]:
+        space = additional_args.get("search_space", "full")
+        if space not in SEARCH_SPACES:
+            raise ValueError(f"unknown search space {space!r}: choose one of {', '.join(SEARCH_SPACES)}.")
+        return {**(loop(trial, n_envs) if space == "full" else {}), **penalty(trial)}
+
+    sampler.__name__ = f"sample_{algo}_params"
+    return sampler
+
+
+SAFE_SAMPLERS: dict[str, Callable[..., dict[str, Any]]] = {algo: make_sampler(algo) for algo in PENALTY_SPACES}
+
+
 def convert_safe_params(params: dict[str, Any]) -> dict[str, Any]:
-    """Trial parameters back to hyperparameters: our samplers use the constructor names, so a copy."""
-    return dict(params)
+    """A trial's parameters back to hyperparameters: ``net_arch`` to ``policy_kwargs``; the others already have
+    their constructor names."""
+    params = dict(params)
+    if "net_arch" in params:
+        params["policy_kwargs"] = {"net_arch": NET_ARCHS[params.pop("net_arch")]}
+    return params

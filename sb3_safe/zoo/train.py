@@ -75,9 +75,59 @@ def check_key_value_flags(argv: Sequence[str], namespace: dict[str, Any], flags:
                 ) from None
 
 
+#: our own flags of ``-optimize`` (rl-zoo3 does not know them; they are taken out before its parser runs)
+OPTIMIZE_FLAGS: tuple[str, ...] = ("--objective-cost-coef", "--search-space")
+
+
+def pop_optimize_flags(argv: list[str]) -> dict[str, str]:
+    """Remove :data:`OPTIMIZE_FLAGS` (``--flag VALUE`` or ``--flag=VALUE``) from ``argv`` in place; their values by
+    flag name.
+
+    :raises ValueError: for a flag without a value
+    """
+    values: dict[str, str] = {}
+    index = 0
+    while index < len(argv):
+        flag, equals, inline = argv[index].partition("=")
+        if flag not in OPTIMIZE_FLAGS:
+            index += 1
+            continue
+        if equals:
+            values[flag] = inline
+            del argv[index]
+        elif index + 1 < len(argv) and not argv[index + 1].startswith("--"):
+            values[flag] = argv[index + 1]
+            del argv[index : index + 2]
+        else:
+            raise ValueError(f"{flag} needs a value, e.g. --objective-cost-coef 10 or --search-space penalty.")
+    return values
+
+
+def configure_optimization(manager: type[Any], values: dict[str, str]) -> None:
+    """Set the optimisation options of ``manager`` (the experiment manager class) from :func:`pop_optimize_flags`."""
+    from sb3_safe.zoo.hyperparams_opt import SEARCH_SPACES
+
+    if "--objective-cost-coef" in values:
+        text = values["--objective-cost-coef"]
+        try:
+            coef = float(text)
+        except ValueError:
+            coef = -1.0
+        if not coef >= 0.0:
+            raise ValueError(f"--objective-cost-coef must be a number >= 0, got {text!r}.")
+        manager.objective_cost_coef = coef
+    if "--search-space" in values:
+        space = values["--search-space"]
+        if space not in SEARCH_SPACES:
+            raise ValueError(f"--search-space must be one of {', '.join(SEARCH_SPACES)}, got {space!r}.")
+        manager.search_space = space
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run rl-zoo3's training with sb3-safe's algorithms; ``argv`` are rl-zoo3 train flags."""
+    """Run rl-zoo3's training with sb3-safe's algorithms; ``argv`` are rl-zoo3 train flags plus our
+    ``-optimize`` options (:data:`OPTIMIZE_FLAGS`)."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    optimize_options = pop_optimize_flags(argv)
     register_zoo_algos()
     import rl_zoo3.train as zoo_train
     import rl_zoo3.utils as zoo_utils
@@ -86,6 +136,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     from sb3_safe.zoo.exp_manager import SafeExperimentManager
 
+    configure_optimization(SafeExperimentManager, optimize_options)
     zoo_train.ExperimentManager = SafeExperimentManager  # train() looks the name up at call time
     saved_argv = sys.argv
     sys.argv = ["sb3-safe train", *with_packaged_config(argv)]

@@ -1,0 +1,76 @@
+"""The optuna search spaces of ``sb3-safe train -optimize`` and its own flags (--objective-cost-coef, --search-space)."""
+
+from __future__ import annotations
+
+import optuna
+import pytest
+
+from sb3_safe.zoo.algos import SAFE_ALGO_CLASS_NAMES, get_algo
+from sb3_safe.zoo.hyperparams_opt import LOOPS, PENALTY_SPACES, SAFE_SAMPLERS, convert_safe_params
+from sb3_safe.zoo.train import configure_optimization, pop_optimize_flags
+
+
+def _sample(algo: str, space: str, n_envs: int = 20, seed: int = 0) -> dict:
+    trial = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=seed)).ask()
+    return SAFE_SAMPLERS[algo](trial, 1, n_envs, {"search_space": space})
+
+
+def test_every_safe_algorithm_has_a_loop_and_a_penalty_space():
+    assert set(SAFE_SAMPLERS) == set(SAFE_ALGO_CLASS_NAMES) == set(LOOPS) == set(PENALTY_SPACES)
+
+
+@pytest.mark.parametrize("algo", sorted(SAFE_ALGO_CLASS_NAMES))
+def test_sampled_parameters_build_the_algorithm(algo):
+    """Every sampled key is a constructor argument (or the zoo's policy_kwargs), and the model builds with them."""
+    params = _sample(algo, "full", n_envs=2)
+    model = get_algo(algo)("MlpPolicy", "SafeToySpeed-v0", **params, device="cpu")
+    assert model.n_steps == params["n_steps"]
+
+
+def test_penalty_space_keeps_the_loop():
+    full, penalty = _sample("ppo_lag", "full"), _sample("ppo_lag", "penalty")
+    assert {"n_steps", "batch_size", "learning_rate", "policy_kwargs"} <= set(full)
+    assert set(penalty) == {"multiplier_lr"}
+    assert _sample("unconstrained_ppo", "penalty") == {}
+    assert set(_sample("cppo_pid", "penalty")) == {"pid_kp", "pid_ki", "pid_kd"}
+
+
+def test_rollout_sizes_scale_with_the_number_of_envs():
+    """n_steps is chosen among about 2k-16k env steps per rollout in all, rounded to two digits per env."""
+    seen = {_sample("ppo_lag", "full", n_envs=20, seed=seed)["n_steps"] for seed in range(40)}
+    assert seen == {100, 200, 410, 820}
+    seen_one = {_sample("cpo", "full", n_envs=1, seed=seed)["n_steps"] for seed in range(40)}
+    assert seen_one == {2000, 4100, 8200, 16000}
+
+
+def test_unknown_search_space_is_refused():
+    trial = optuna.create_study().ask()
+    with pytest.raises(ValueError, match="unknown search space 'loops'"):
+        SAFE_SAMPLERS["ppo_lag"](trial, 1, 1, {"search_space": "loops"})
+
+
+def test_converter_turns_net_arch_into_policy_kwargs():
+    assert convert_safe_params({"net_arch": "medium", "n_steps": 200}) == {
+        "n_steps": 200,
+        "policy_kwargs": {"net_arch": [128, 128]},
+    }
+
+
+def test_optimize_flags_are_taken_out_before_the_zoo_parses():
+    argv = ["--algo", "ppo_lag", "--objective-cost-coef", "10", "--search-space=penalty", "-optimize"]
+    values = pop_optimize_flags(argv)
+    assert argv == ["--algo", "ppo_lag", "-optimize"]
+    assert values == {"--objective-cost-coef": "10", "--search-space": "penalty"}
+
+    class Manager:
+        objective_cost_coef = 1.0
+        search_space = "full"
+
+    configure_optimization(Manager, values)
+    assert Manager.objective_cost_coef == 10.0 and Manager.search_space == "penalty"
+    with pytest.raises(ValueError, match="--objective-cost-coef must be a number >= 0, got 'x'"):
+        configure_optimization(Manager, {"--objective-cost-coef": "x"})
+    with pytest.raises(ValueError, match="--search-space must be one of full, penalty"):
+        configure_optimization(Manager, {"--search-space": "all"})
+    with pytest.raises(ValueError, match="--search-space needs a value"):
+        pop_optimize_flags(["--search-space"])
