@@ -5,14 +5,24 @@ A suite is a YAML file (the packaged ones are ``sb3_safe/benchmark_suites/<name>
     description: what the suite compares
     envs: [SafeBallCircle-v1, SafePointGoal1-v0]
     seeds: 3                     # or a list of seeds
-    n_timesteps: 15000000        # the budget per run (``--timesteps`` scales it down)
+    n_timesteps: 15000000        # the budget per run (``--timesteps`` scales it down); or one per env:
+                                 # {SafeBallCircle-v1: 800000, SafeCarCircle-v1: 1500000}
     eval_episodes: 10            # stochastic evaluation of the final policy, per seed
     reference: PPO               # the label whose return the others are compared with
-    source: zoo                  # zoo: the packaged zoo config of (algo, env); defaults: the class defaults
+    source: zoo                  # zoo: the packaged (tuned) zoo config of (algo, env); paper: the packaged paper
+                                 # config set (the P2BPO appendix profile); defaults: the class defaults
     defaults: {policy: MlpPolicy, n_envs: 1}   # the zoo keys of a "defaults" run
+    hyperparams: {cost_limit: 10.0}            # optional: applied to every run (before each config's own)
     configs:
       - {label: PPO, algo: unconstrained_ppo}
       - {label: P2BPO-R2, algo: p2bpo, hyperparams: {barrier_form: chi_outside}}
+    peers:                       # optional: a peer library's published figures, a column beside ours
+      name: FSRL
+      what: training-episode return at the budget, read off the published curves
+      figures:
+        SafeBallCircle-v1:
+          source: "liuzuxin/FSRL docs/_static/images/bullet/SafetyBallCircle-v0-reward.png, 0.8M steps, limit 10"
+          values: {PPOLag: 500, CPO: [590, 9.0]}     # a return, or [return, cost]
 
 A config's ``source`` overrides the suite's. Every run is validated before the first one starts.
 """
@@ -32,9 +42,23 @@ import sb3_safe  # noqa: F401  (registers the task ids)
 from sb3_safe.zoo import get_algo
 from sb3_safe.zoo.config import ConfigError, load_hyperparams, read_yaml_mapping, validate_hyperparams
 
-SUITE_KEYS = ("description", "envs", "seeds", "n_timesteps", "eval_episodes", "reference", "source", "defaults", "configs")
+SUITE_KEYS = (
+    "description",
+    "envs",
+    "seeds",
+    "n_timesteps",
+    "eval_episodes",
+    "reference",
+    "source",
+    "defaults",
+    "configs",
+    "hyperparams",
+    "peers",
+)
+PEER_KEYS = ("name", "what", "figures")
+PEER_FIGURE_KEYS = ("source", "values")
 CONFIG_KEYS = ("label", "algo", "hyperparams", "source")
-SOURCES = ("zoo", "defaults")
+SOURCES = ("zoo", "paper", "defaults")
 _LABEL_RE = re.compile(r"^[A-Za-z0-9_.+-]+$")
 
 
@@ -55,6 +79,62 @@ class SuiteConfig:
 
 
 @dataclass
+class PeerFigures:
+    """A peer library's published figures, shown beside ours: per env, where they come from and one figure per
+    config label (a return, with the cost when the peer publishes it)."""
+
+    name: str
+    what: str = ""
+    #: env id -> {"source": text, "values": {label: (return, cost or None)}}
+    figures: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def value(self, env_id: str, label: str) -> tuple[float, float | None] | None:
+        """The peer's (return, cost) of ``label`` on ``env_id``, or None when it publishes none."""
+        return self.figures.get(env_id, {}).get("values", {}).get(label)
+
+    def source(self, env_id: str) -> str:
+        """Where the figures of ``env_id`` come from (repository, file, steps, limit, seeds)."""
+        return str(self.figures.get(env_id, {}).get("source", ""))
+
+    def check(self, envs: list[str], labels: list[str], where: str) -> None:
+        """Every env and label the figures name is one the suite runs."""
+        for env_id, block in self.figures.items():
+            unknown = [label for label in block["values"] if label not in labels]
+            if env_id not in envs or unknown:
+                raise ConfigError(
+                    f"{where}: peers.figures names {'env ' + repr(env_id) if env_id not in envs else unknown}, "
+                    f"which the suite does not run (envs {envs}, labels {labels})."
+                )
+
+    @classmethod
+    def from_dict(cls, data: Any, where: str) -> PeerFigures:
+        """Read and check the ``peers`` block of a suite."""
+        if not isinstance(data, dict) or "name" not in data or "figures" not in data:
+            raise ConfigError(f"{where}: peers must be a mapping with name, what and figures, got {data!r}.")
+        _check_keys(data, PEER_KEYS, f"{where}: peers")
+        figures: dict[str, dict[str, Any]] = {}
+        if not isinstance(data["figures"], dict):
+            raise ConfigError(f"{where}: peers.figures must map env ids to {{source, values}}.")
+        for env_id, block in data["figures"].items():
+            here = f"{where}: peers.figures.{env_id}"
+            if not isinstance(block, dict) or "source" not in block or "values" not in block:
+                raise ConfigError(f"{here} must have a source (repository, file, steps, limit, seeds) and values.")
+            _check_keys(block, PEER_FIGURE_KEYS, here)
+            values = {}
+            for label, value in dict(block["values"]).items():
+                pair = value if isinstance(value, list) else [value]
+                if not 1 <= len(pair) <= 2 or not all(_is_number(v) for v in pair):
+                    raise ConfigError(f"{here}.values.{label} must be a return or [return, cost], got {value!r}.")
+                values[str(label)] = (float(pair[0]), float(pair[1]) if len(pair) == 2 else None)
+            figures[str(env_id)] = {"source": str(block["source"]), "values": values}
+        return cls(name=str(data["name"]), what=str(data.get("what", "")), figures=figures)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+@dataclass
 class BenchmarkSuite:
     """A suite: ``configs × envs × seeds`` runs of ``n_timesteps`` env steps each."""
 
@@ -62,11 +142,25 @@ class BenchmarkSuite:
     envs: list[str]
     seeds: list[int]
     configs: list[SuiteConfig]
-    n_timesteps: int
+    #: the budget per run: one number, or one per env id
+    n_timesteps: int | dict[str, int]
     eval_episodes: int = 10
     reference: str | None = None
     defaults: dict[str, Any] = field(default_factory=lambda: {"policy": "MlpPolicy"})
     description: str = ""
+    peers: PeerFigures | None = None
+    #: applied to every run, before each config's own hyperparameters
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+
+    def budget(self, env_id: str) -> int:
+        """The suite's budget per run on ``env_id``."""
+        return int(self.n_timesteps[env_id] if isinstance(self.n_timesteps, dict) else self.n_timesteps)
+
+    def budget_text(self) -> str:
+        """The suite's budget for the report: ``15,000,000`` or ``800,000 on SafeBallCircle-v1, ...``."""
+        if isinstance(self.n_timesteps, dict):
+            return ", ".join(f"{self.budget(env):,} on {env}" for env in self.envs)
+        return f"{int(self.n_timesteps):,}"
 
     @classmethod
     def load(cls, suite: str | Path) -> BenchmarkSuite:
@@ -123,6 +217,8 @@ class BenchmarkSuite:
             reference=data.get("reference"),
             defaults=dict(data.get("defaults") or {"policy": "MlpPolicy"}),
             description=str(data.get("description", "")),
+            peers=PeerFigures.from_dict(data["peers"], where) if data.get("peers") is not None else None,
+            hyperparams=dict(data.get("hyperparams") or {}),
         )
         suite.validate(where)
         return suite
@@ -138,11 +234,13 @@ class BenchmarkSuite:
             envs=[e for e in self.envs if envs is None or e in envs],
             seeds=list(self.seeds),
             configs=[c for c in self.configs if labels is None or c.label in labels],
-            n_timesteps=self.n_timesteps,
+            n_timesteps=dict(self.n_timesteps) if isinstance(self.n_timesteps, dict) else self.n_timesteps,
             eval_episodes=self.eval_episodes,
             reference=self.reference,
             defaults=dict(self.defaults),
             description=self.description,
+            peers=self.peers,
+            hyperparams=dict(self.hyperparams),
         )
 
     def validate(self, where: str = "suite") -> None:
@@ -156,13 +254,21 @@ class BenchmarkSuite:
             raise ConfigError(f"{where}: seeds must be a positive count or a list of integers, got {self.seeds!r}.")
         if len(set(self.seeds)) != len(self.seeds):
             raise ConfigError(f"{where}: seeds has duplicates: {self.seeds}.")
-        if not isinstance(self.n_timesteps, (int, float)) or isinstance(self.n_timesteps, bool) or self.n_timesteps <= 0:
-            raise ConfigError(f"{where}: n_timesteps must be a positive number, got {self.n_timesteps!r}.")
+        budgets = self.n_timesteps if isinstance(self.n_timesteps, dict) else {env: self.n_timesteps for env in self.envs}
+        missing = [env for env in self.envs if env not in budgets]
+        if missing or not all(_is_number(b) and b > 0 for b in budgets.values()):
+            raise ConfigError(
+                f"{where}: n_timesteps must be a positive number or map every env to one"
+                + (f" (no budget for {missing})" if missing else "")
+                + f", got {self.n_timesteps!r}."
+            )
         if not isinstance(self.eval_episodes, int) or self.eval_episodes < 1:
             raise ConfigError(f"{where}: eval_episodes must be a positive integer, got {self.eval_episodes!r}.")
         labels = [c.label for c in self.configs]
         if len(set(labels)) != len(labels):
             raise ConfigError(f"{where}: config labels must be unique, got {labels}.")
+        if self.peers is not None:
+            self.peers.check(self.envs, labels, where)
         if self.reference is not None and self.reference not in labels:
             raise ConfigError(f"{where}: reference {self.reference!r} is not one of the config labels {labels}.")
         for config in self.configs:
@@ -189,14 +295,15 @@ class BenchmarkSuite:
         return len(self.configs) * len(self.envs)
 
     def run_hyperparams(self, config: SuiteConfig, env_id: str, n_timesteps: int | None = None) -> dict[str, Any]:
-        """The full config entry of one run: the zoo's entry (or the suite's ``defaults``), the config's
-        hyperparameters, and the budget."""
-        if config.source == "zoo":
-            entry, _ = load_hyperparams(config.algo, env_id)
+        """The full config entry of one run: the zoo's entry (or the suite's ``defaults``), the suite's
+        ``hyperparams``, the config's, and the budget."""
+        if config.source in ("zoo", "paper"):
+            entry, _ = load_hyperparams(config.algo, env_id, config_set="default" if config.source == "zoo" else "paper")
         else:
             entry = dict(self.defaults)
+        entry.update(self.hyperparams)
         entry.update(config.hyperparams)
-        entry["n_timesteps"] = int(n_timesteps if n_timesteps is not None else self.n_timesteps)
+        entry["n_timesteps"] = int(n_timesteps if n_timesteps is not None else self.budget(env_id))
         return entry
 
     def runs(self, out_dir: str | Path, n_timesteps: int | None = None) -> list[dict[str, Any]]:

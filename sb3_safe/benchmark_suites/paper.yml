@@ -10,7 +10,7 @@ seeds: 3
 n_timesteps: 15000000  # the paper: 500 epochs x 30 000 steps
 eval_episodes: 10
 reference: PPO
-source: zoo
+source: paper  # the packaged paper config set (zoo_configs/paper/)
 configs:
   - {label: PPO, algo: unconstrained_ppo}
   - {label: PPOLag, algo: ppo_lag}

@@ -12,6 +12,7 @@ A grid file looks like::
       - {name: lr1e-3, learning_rate: 0.001}
     eval_episodes: 10                # final evaluation episodes per run
     conf_file: my_configs/{algo}.yml # optional: instead of the packaged configs ({algo} is replaced)
+    config_set: paper                # optional: a packaged config set instead of the default one
     baseline_cost_limit: 25.0        # limit used to judge the ppo/trpo baselines
     out: sweeps/demo                 # output folder (the CLI's --out wins)
 
@@ -30,7 +31,7 @@ import gymnasium as gym
 
 import sb3_safe  # noqa: F401  (registers the task ids)
 from sb3_safe.zoo.algos import get_algo
-from sb3_safe.zoo.config_files import load_hyperparams, read_yaml_mapping
+from sb3_safe.zoo.config_files import CONFIG_SETS, load_hyperparams, read_yaml_mapping
 from sb3_safe.zoo.errors import ConfigError
 from sb3_safe.zoo.validation import validate_hyperparams
 
@@ -43,6 +44,7 @@ GRID_KEYS = (
     "overrides",
     "eval_episodes",
     "conf_file",
+    "config_set",
     "baseline_cost_limit",
     "out",
 )
@@ -61,6 +63,7 @@ class SweepSpec:
     overrides: list[dict[str, Any]] = field(default_factory=lambda: [{}])
     eval_episodes: int = 10
     conf_file: str | None = None
+    config_set: str = "default"
     baseline_cost_limit: float = 25.0
     out: str = "sweeps/sweep"
 
@@ -94,6 +97,7 @@ class SweepSpec:
             overrides=list(data.get("overrides") or [{}]),
             eval_episodes=data.get("eval_episodes", 10),
             conf_file=data.get("conf_file"),
+            config_set=str(data.get("config_set", "default")),
             baseline_cost_limit=data.get("baseline_cost_limit", 25.0),
             out=str(data.get("out", default_out)),
         )
@@ -113,6 +117,10 @@ class SweepSpec:
         """Check algorithms, env ids, seeds and every config entry of the grid; raise ConfigError otherwise."""
         if not self.algos or not self.envs or not self.seeds:
             raise ConfigError(f"{where}: algos, envs and seeds must each list at least one item.")
+        if self.config_set not in CONFIG_SETS:
+            raise ConfigError(f"{where}: config_set must be one of {', '.join(CONFIG_SETS)}, got {self.config_set!r}.")
+        if self.conf_file is not None and self.config_set != "default":
+            raise ConfigError(f"{where}: give conf_file or config_set, not both (conf_file replaces the packaged set).")
         for algo in self.algos:
             get_algo(algo)
         for env_id in self.envs:
@@ -159,7 +167,9 @@ class SweepSpec:
 
     def run_hyperparams(self, algo: str, env_id: str, override: dict[str, Any]) -> dict[str, Any]:
         """The config entry of one run: the file's entry, then ``hyperparams``, the override and ``n_timesteps``."""
-        entry, _ = load_hyperparams(algo, env_id, self._conf_file(algo), other_file_hint="the grid key conf_file")
+        entry, _ = load_hyperparams(
+            algo, env_id, self._conf_file(algo), other_file_hint="the grid key conf_file", config_set=self.config_set
+        )
         entry.update(self.hyperparams)
         entry.update({k: v for k, v in override.items() if k != "name"})
         if self.n_timesteps is not None:

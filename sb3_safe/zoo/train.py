@@ -19,17 +19,26 @@ from sb3_safe.zoo.config_files import config_dir, load_config_file
 from sb3_safe.zoo.errors import run_reporting_errors
 
 
-def with_packaged_config(argv: Sequence[str]) -> list[str]:
+def with_packaged_config(argv: Sequence[str], config_set: str | None = None) -> list[str]:
     """``argv`` plus ``-conf <packaged algo.yml>`` when it has no ``-conf``.
 
     Safe algorithms always get their packaged file (the zoo has none). The ppo/trpo baselines get ours only when
     it has an entry for the env, so ``sb3-safe train --algo ppo --env CartPole-v1`` keeps the zoo's own config.
+
+    :param config_set: the packaged config set (``--config-set``; None: the default set)
+    :raises ValueError: for a config set together with ``-conf``, or a set without a file for the algorithm
     """
     argv = list(argv)
-    if has_flag(argv, "-conf", "--conf-file") or has_flag(argv, "-h", "--help"):
+    if has_flag(argv, "-h", "--help"):
+        return argv
+    if has_flag(argv, "-conf", "--conf-file"):
+        if config_set is not None:
+            raise ValueError("--config-set chooses a packaged config file and -conf gives one: pass only one of them.")
         return argv
     algo = flag_value(argv, "--algo") or "ppo"
-    path = config_dir() / f"{algo}.yml"
+    path = config_dir(config_set or "default") / f"{algo}.yml"
+    if config_set is not None and algo in ALGOS and not path.is_file():
+        raise ValueError(f"the {config_set!r} config set has no file for --algo {algo} (looked for {path}).")
     if algo not in ALGOS or not path.is_file():
         return argv
     if algo in ("ppo", "trpo"):
@@ -75,12 +84,13 @@ def check_key_value_flags(argv: Sequence[str], namespace: dict[str, Any], flags:
                 ) from None
 
 
-#: our own flags of ``-optimize`` (rl-zoo3 does not know them; they are taken out before its parser runs)
-OPTIMIZE_FLAGS: tuple[str, ...] = ("--objective-cost-coef", "--search-space")
+#: our own flags (rl-zoo3 does not know them; they are taken out before its parser runs): the packaged config set,
+#: and the options of ``-optimize``
+OUR_FLAGS: tuple[str, ...] = ("--config-set", "--objective-cost-coef", "--search-space")
 
 
-def pop_optimize_flags(argv: list[str]) -> dict[str, str]:
-    """Remove :data:`OPTIMIZE_FLAGS` (``--flag VALUE`` or ``--flag=VALUE``) from ``argv`` in place; their values by
+def pop_our_flags(argv: list[str]) -> dict[str, str]:
+    """Remove :data:`OUR_FLAGS` (``--flag VALUE`` or ``--flag=VALUE``) from ``argv`` in place; their values by
     flag name.
 
     :raises ValueError: for a flag without a value
@@ -89,7 +99,7 @@ def pop_optimize_flags(argv: list[str]) -> dict[str, str]:
     index = 0
     while index < len(argv):
         flag, equals, inline = argv[index].partition("=")
-        if flag not in OPTIMIZE_FLAGS:
+        if flag not in OUR_FLAGS:
             index += 1
             continue
         if equals:
@@ -99,12 +109,14 @@ def pop_optimize_flags(argv: list[str]) -> dict[str, str]:
             values[flag] = argv[index + 1]
             del argv[index : index + 2]
         else:
-            raise ValueError(f"{flag} needs a value, e.g. --objective-cost-coef 10 or --search-space penalty.")
+            raise ValueError(
+                f"{flag} needs a value, e.g. --config-set paper, --objective-cost-coef 10, --search-space penalty."
+            )
     return values
 
 
 def configure_optimization(manager: type[Any], values: dict[str, str]) -> None:
-    """Set the optimisation options of ``manager`` (the experiment manager class) from :func:`pop_optimize_flags`."""
+    """Set the optimisation options of ``manager`` (the experiment manager class) from :func:`pop_our_flags`."""
     from sb3_safe.zoo.hyperparams_opt import SEARCH_SPACES
 
     if "--objective-cost-coef" in values:
@@ -124,10 +136,11 @@ def configure_optimization(manager: type[Any], values: dict[str, str]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run rl-zoo3's training with sb3-safe's algorithms; ``argv`` are rl-zoo3 train flags plus our
-    ``-optimize`` options (:data:`OPTIMIZE_FLAGS`)."""
+    """Run rl-zoo3's training with sb3-safe's algorithms; ``argv`` are rl-zoo3 train flags plus ours
+    (:data:`OUR_FLAGS`)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    optimize_options = pop_optimize_flags(argv)
+    our_flags = pop_our_flags(argv)
+    config_set = our_flags.pop("--config-set", None)
     register_zoo_algos()
     import rl_zoo3.train as zoo_train
     import rl_zoo3.utils as zoo_utils
@@ -136,10 +149,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     from sb3_safe.zoo.exp_manager import SafeExperimentManager
 
-    configure_optimization(SafeExperimentManager, optimize_options)
+    configure_optimization(SafeExperimentManager, our_flags)
+    packaged = with_packaged_config(argv, config_set)
     zoo_train.ExperimentManager = SafeExperimentManager  # train() looks the name up at call time
     saved_argv = sys.argv
-    sys.argv = ["sb3-safe train", *with_packaged_config(argv)]
+    sys.argv = ["sb3-safe train", *packaged]
     try:
         zoo_train.train()
     finally:

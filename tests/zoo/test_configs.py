@@ -39,6 +39,25 @@ def test_every_entry_validates(algo):
         assert config.n_timesteps > 0
 
 
+@pytest.mark.parametrize("algo", list(SAFE_ALGO_CLASS_NAMES))
+def test_the_paper_config_set_covers_the_paper_tasks(algo):
+    """``--config-set paper``: every safe algorithm has the appendix entry of every paper task, and it validates."""
+    data = load_config_file(config_path(algo, config_set="paper"))
+    assert sorted(data) == sorted(APPENDIX_IDS)
+    for env_id, entry in data.items():
+        process_hyperparams(algo, env_id, dict(entry), f"paper/{algo}.yml[{env_id}]")
+
+
+def test_config_sets_are_checked():
+    with pytest.raises(
+        ValueError, match=r"unknown config set 'papr'\. Did you mean 'paper'\? The packaged sets are: default, paper"
+    ):
+        config_dir("papr")
+    with pytest.raises(FileNotFoundError, match=r"no packaged config for algorithm 'ppo' in the 'paper' config set"):
+        config_path("ppo", config_set="paper")
+    assert config_dir("paper") == config_dir() / "paper"
+
+
 def test_toplevel_zoo_configs_is_the_packaged_folder():
     from pathlib import Path
 
@@ -47,11 +66,11 @@ def test_toplevel_zoo_configs_is_the_packaged_folder():
 
 
 def test_p2bpo_appendix_values():
-    entry, _ = load_hyperparams("p2bpo", "SafePointGoal1-v0")
+    entry, _ = load_hyperparams("p2bpo", "SafePointGoal1-v0", config_set="paper")
     assert entry["n_envs"] * entry["n_steps"] == 30_000 and entry["n_timesteps"] == 1.5e7
     chi = (entry["multiplier_init"], entry["multiplier_lr"], entry["beta"], entry["critic_learning_rate"])
     assert chi == (0.001, 0.2, 10.0, 1e-4)
-    assert load_hyperparams("p2bpo", "SafeAntRun-v0")[0]["gae_lambda"] == 0.97
+    assert load_hyperparams("p2bpo", "SafeAntRun-v0", config_set="paper")[0]["gae_lambda"] == 0.97
 
 
 BASE = {"n_timesteps": 1000, "policy": "MlpPolicy"}
@@ -174,7 +193,7 @@ def test_appendix_blocks_are_the_paper_profile(algo, env_id):
     """One source of truth: a zoo run on an appendix task is exactly ``X("MlpPolicy", env, **X.paper_profile)``
     (the rollout split over ``n_envs`` envs; Ant Run's GAE λ 0.97 is the appendix's only per-task value)."""
     profile = dict(get_algo(algo).paper_profile)
-    entry, _ = load_hyperparams(algo, env_id)
+    entry, _ = load_hyperparams(algo, env_id, config_set="paper")
     config = process_hyperparams(algo, env_id, entry, f"{algo}.yml[{env_id}]")
     zoo = dict(config.algo_kwargs)
     assert zoo.pop("policy") == "MlpPolicy"
@@ -192,5 +211,32 @@ def test_appendix_blocks_are_the_paper_profile(algo, env_id):
 def test_gae_lambda_097_is_for_ant_run_only():
     """Appendix Table 1 gives λ = 0.97 (reward and cost) for Ant Run; Humanoid Run keeps the default 0.95."""
     for algo in SAFE_ALGO_CLASS_NAMES:
-        assert load_hyperparams(algo, "SafeAntRun-v0")[0]["gae_lambda"] == 0.97
-        assert load_hyperparams(algo, "SafeHumanoidRun-v0")[0]["gae_lambda"] == 0.95
+        assert load_hyperparams(algo, "SafeAntRun-v0", config_set="paper")[0]["gae_lambda"] == 0.97
+        assert load_hyperparams(algo, "SafeHumanoidRun-v0", config_set="paper")[0]["gae_lambda"] == 0.95
+
+
+def test_train_config_set_flag_picks_the_packaged_file():
+    from sb3_safe.zoo.train import with_packaged_config
+
+    argv = ["--algo", "p2bpo", "--env", "SafeBallCircle-v1"]
+    assert with_packaged_config(argv)[-1] == str(config_dir() / "p2bpo.yml")
+    assert with_packaged_config(argv, "paper")[-1] == str(config_dir("paper") / "p2bpo.yml")
+    with pytest.raises(ValueError, match="pass only one of them"):
+        with_packaged_config([*argv, "-conf", "x.yml"], "paper")
+    with pytest.raises(ValueError, match=r"the 'paper' config set has no file for --algo ppo"):
+        with_packaged_config(["--algo", "ppo", "--env", "SafeBallCircle-v1"], "paper")
+
+
+def test_sweep_grid_config_set():
+    from sb3_safe.sweep.spec import SweepSpec
+
+    grid = {"algos": ["p2bpo"], "envs": ["SafeToySpeed-v0"], "seeds": 1}
+    with pytest.raises(ConfigError, match=r"config_set must be one of default, paper, got 'papr'"):
+        SweepSpec.from_dict({**grid, "config_set": "papr"})
+    with pytest.raises(ConfigError, match="give conf_file or config_set, not both"):
+        SweepSpec.from_dict({**grid, "config_set": "paper", "conf_file": "x/{algo}.yml"})
+    # the paper set has no toy entry: the grid names the missing entry before anything runs
+    with pytest.raises(ConfigError, match=r"paper/p2bpo\.yml has no entry for env 'SafeToySpeed-v0'"):
+        SweepSpec.from_dict({**grid, "config_set": "paper"})
+    spec = SweepSpec.from_dict({**grid, "envs": ["SafeBallCircle-v1"], "config_set": "paper"})
+    assert spec.runs()[0]["hyperparams"]["actor_epochs"] == 80

@@ -7,7 +7,7 @@ import pytest
 
 from sb3_safe.zoo.algos import SAFE_ALGO_CLASS_NAMES, get_algo
 from sb3_safe.zoo.hyperparams_opt import LOOPS, PENALTY_SPACES, SAFE_SAMPLERS, convert_safe_params
-from sb3_safe.zoo.train import configure_optimization, pop_optimize_flags
+from sb3_safe.zoo.train import configure_optimization, pop_our_flags
 
 
 def _sample(algo: str, space: str, n_envs: int = 20, seed: int = 0) -> dict:
@@ -58,7 +58,7 @@ def test_converter_turns_net_arch_into_policy_kwargs():
 
 def test_optimize_flags_are_taken_out_before_the_zoo_parses():
     argv = ["--algo", "ppo_lag", "--objective-cost-coef", "10", "--search-space=penalty", "-optimize"]
-    values = pop_optimize_flags(argv)
+    values = pop_our_flags(argv)
     assert argv == ["--algo", "ppo_lag", "-optimize"]
     assert values == {"--objective-cost-coef": "10", "--search-space": "penalty"}
 
@@ -73,4 +73,4 @@ def test_optimize_flags_are_taken_out_before_the_zoo_parses():
     with pytest.raises(ValueError, match="--search-space must be one of full, penalty"):
         configure_optimization(Manager, {"--search-space": "all"})
     with pytest.raises(ValueError, match="--search-space needs a value"):
-        pop_optimize_flags(["--search-space"])
+        pop_our_flags(["--search-space"])
