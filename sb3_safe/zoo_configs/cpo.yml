@@ -83,11 +83,33 @@ SafeBallCircle-v0:
 SafeCarCircle-v0:
   <<: *appendix
 
-SafeBallCircle-v1:
-  <<: *appendix
+# --- Circle v1 (FSRL's protocol: cost limit 10, budgets 0.8M / 1.5M as FSRL's curves): tuned trust-region loop.
+# Searched with `sb3-safe train -optimize` on SafeBallCircle-v1 (benchmarks/tuning/README.md: 300k steps per trial,
+# seeds 100+, objective return - 10 x max(0, cost - limit)); TRPOLag's best trial (13 trials; FSRL's trpol_cfg.py
+# settings were the best), carried to every trust-region algorithm. CPO's own settings: the class defaults. CarCircle takes BallCircle's entry.
+SafeBallCircle-v1: &circle_tuned
+  n_timesteps: 800000
+  policy: 'MlpPolicy'
+  n_envs: 20
+  n_steps: 200  # 20 envs x 200 = 4 000 steps per rollout (20 Circle episodes, FSRL's collect size)
+  batch_size: 256  # critic minibatches
+  n_critic_updates: 20
+  learning_rate: 0.0005  # critics, constant
+  gamma: 0.99
+  gae_lambda: 0.95
+  target_kl: 0.02
+  max_grad_norm: 0.5
+  critic_l2_coef: 0.001
+  normalize_advantage: true
+  cost_adv_norm: 'center'
+  ep_cost_source: 'last_rollout'
+  cost_limit: 10.0
+  policy_kwargs: "dict(net_arch=[128, 128])"
+  line_search_max_iter: 20
 
 SafeCarCircle-v1:
-  <<: *appendix
+  <<: *circle_tuned
+  n_timesteps: 1500000
 
 # --- run tasks (sb3_safe/tasks/run.py, speed cost): P2BPO appendix profile, GAE 0.97 for Ant Run only (appendix Table 1)
 

@@ -91,11 +91,36 @@ SafeBallCircle-v0:
 SafeCarCircle-v0:
   <<: *appendix
 
-SafeBallCircle-v1:
-  <<: *appendix
+# --- Circle v1 (FSRL's protocol: cost limit 10, budgets 0.8M / 1.5M as FSRL's curves): tuned PPO loop.
+# Searched with `sb3-safe train -optimize` on SafeBallCircle-v1 (benchmarks/tuning/README.md: 300k steps per trial,
+# seeds 100+, objective return - 10 x max(0, cost - limit)); this is PPOLag's best trial (14 trials), carried to
+# every PPO-loop algorithm. nu lr 0.035, eta 0.02, temperature 1.5: the class defaults (not tuned on this task). CarCircle takes BallCircle's entry (not tuned there).
+SafeBallCircle-v1: &circle_tuned
+  n_timesteps: 800000
+  policy: 'MlpPolicy'
+  n_envs: 20
+  n_steps: 200  # 20 envs x 200 = 4 000 steps per rollout (20 Circle episodes, FSRL's collect size)
+  batch_size: 256
+  n_epochs: 16
+  learning_rate: 0.00025  # constant
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  critic_l2_coef: 0.0
+  normalize_advantage: true
+  cost_adv_norm: 'center'
+  target_kl: null
+  kl_check: 'per_epoch_exact'
+  ep_cost_source: 'last_rollout'
+  cost_limit: 10.0
+  policy_kwargs: "dict(net_arch=[256, 256])"
 
 SafeCarCircle-v1:
-  <<: *appendix
+  <<: *circle_tuned
+  n_timesteps: 1500000
 
 # --- run tasks (sb3_safe/tasks/run.py, speed cost): P2BPO appendix profile, GAE 0.97 for Ant Run only (appendix Table 1)
 
