@@ -91,7 +91,7 @@ SafeBallCircle-v1: &circle_tuned
   policy: 'MlpPolicy'
   n_envs: 20
   n_steps: 200  # 20 envs x 200 = 4 000 steps per rollout (20 Circle episodes, FSRL's collect size)
-  batch_size: 256
+  batch_size: 250  # the search's 256, rounded to divide the 4 000-step rollout (the same 16 minibatches per epoch)
   n_epochs: 16
   learning_rate: 0.00025  # constant
   gamma: 0.99

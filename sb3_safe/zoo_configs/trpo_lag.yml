@@ -92,7 +92,7 @@ SafeBallCircle-v1: &circle_tuned
   policy: 'MlpPolicy'
   n_envs: 20
   n_steps: 200  # 20 envs x 200 = 4 000 steps per rollout (20 Circle episodes, FSRL's collect size)
-  batch_size: 256  # critic minibatches
+  batch_size: 250  # critic minibatches (the search's 256, rounded to divide the rollout)
   n_critic_updates: 20
   learning_rate: 0.0005  # critics, constant
   gamma: 0.99
