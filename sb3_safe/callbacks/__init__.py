@@ -1,6 +1,6 @@
 """Training callbacks: cost-aware evaluation (``SafeEvalCallback``), cost-limit schedules, the training-episode log,
-episode-limit curricula (static, dynamic), evenly spaced checkpoints, rollout-start resets, and the optional
-exact-episode batches (``EpisodeBatchPPO``/``A2C``/``TRPO``)."""
+episode-limit curricula (static, dynamic), evenly spaced checkpoints, resume checkpoints (``ResumeCallback``),
+rollout-start resets, and the optional exact-episode batches (``EpisodeBatchPPO``/``A2C``/``TRPO``)."""
 
 from sb3_safe.callbacks.checkpoints import EvenCheckpointCallback, latest_checkpoint, load_sidecars
 from sb3_safe.callbacks.cost_limit import CostLimitScheduleCallback, parse_cost_limit_schedule
@@ -19,6 +19,7 @@ from sb3_safe.callbacks.episode_batches import (
 )
 from sb3_safe.callbacks.episode_log import EpisodeLogCallback
 from sb3_safe.callbacks.progress_csv import ProgressCSVCallback
+from sb3_safe.callbacks.resume import ResumeCallback
 from sb3_safe.callbacks.safe_eval import SafeEvalCallback
 from sb3_safe.callbacks.schedule import (
     DYNAMIC_TRPO_STATES,
@@ -44,6 +45,7 @@ __all__ = [
     "LimitSchedule",
     "ProgressCSVCallback",
     "ResetAtRolloutStart",
+    "ResumeCallback",
     "SafeEvalCallback",
     "StaticLimitCurriculum",
     "StaticSchedule",

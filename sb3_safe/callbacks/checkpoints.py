@@ -14,45 +14,16 @@ import os
 import re
 import time
 import warnings
-from collections.abc import Callable
-from typing import IO, Any, Literal
+from typing import Any, Literal
 
 import stable_baselines3
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EventCallback
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 
 from sb3_safe.callbacks.curricula import DynamicLimitCurriculum, LimitCurriculumBase, StaticLimitCurriculum
+from sb3_safe.common.files import atomic_save, atomic_write
+from sb3_safe.common.resume import iter_callbacks
 
 SIDECAR_FORMAT = 1
-
-
-def _atomic_write(path: str, write: Callable[[IO[bytes]], None]) -> None:
-    """Write ``path`` through a temporary file in the same folder and ``os.replace`` it into place.
-
-    A crash during the write leaves at most a stray ``.tmp`` file, never a half-written checkpoint.
-    """
-    directory = os.path.dirname(os.path.abspath(path))
-    tmp_path = os.path.join(directory, f".{os.path.basename(path)}.{os.getpid()}.tmp")
-    try:
-        with open(tmp_path, "wb") as file_handler:
-            write(file_handler)
-            file_handler.flush()
-            os.fsync(file_handler.fileno())
-        os.replace(tmp_path, path)
-    finally:
-        if os.path.exists(tmp_path):
-            os.remove(tmp_path)
-
-
-def _atomic_save(path: str, save: Callable[[str], None]) -> None:
-    """Like :func:`_atomic_write` for savers that take a path (``VecNormalize.save``)."""
-    directory = os.path.dirname(os.path.abspath(path))
-    tmp_path = os.path.join(directory, f".{os.path.basename(path)}.{os.getpid()}.tmp")
-    try:
-        save(tmp_path)
-        os.replace(tmp_path, path)
-    finally:
-        if os.path.exists(tmp_path):
-            os.remove(tmp_path)
 
 
 def even_boundaries(total: int, n_checkpoints: int) -> list[int]:
@@ -73,15 +44,7 @@ def _sb3_safe_version() -> str:
 
 def _find_curricula(callback: BaseCallback | None) -> list[LimitCurriculumBase]:
     """All curriculum callbacks in a (nested) callback tree."""
-    found: list[LimitCurriculumBase] = []
-    if isinstance(callback, LimitCurriculumBase):
-        found.append(callback)
-    if isinstance(callback, CallbackList):
-        for child in callback.callbacks:
-            found.extend(_find_curricula(child))
-    if isinstance(callback, EventCallback) and callback.callback is not None:
-        found.extend(_find_curricula(callback.callback))
-    return found
+    return [cb for cb in iter_callbacks(callback) if isinstance(cb, LimitCurriculumBase)]
 
 
 def method_name(curriculum: LimitCurriculumBase | None) -> str:
@@ -173,6 +136,7 @@ class EvenCheckpointCallback(CheckpointCallback):
         self.aliases: dict[int, list[int]] = {}
         self.n_episodes = 0
         self._start_time = 0.0
+        self._restored: dict[str, Any] | None = None
 
     # -- paths (same scheme as CheckpointCallback._checkpoint_path, with the index k) -------------------------------
     def checkpoint_path(self, k: int, kind: Literal["model", "vecnormalize", "sidecar"], num_timesteps: int = 0) -> str:
@@ -227,10 +191,42 @@ class EvenCheckpointCallback(CheckpointCallback):
             self.curriculum = curricula[0] if curricula else None
         self._start_time = time.time()
         self.saved, self.aliases = {}, {}
-        if self.model.num_timesteps > 0:
+        if self._restored is not None:
+            self._apply_restored(self._restored)
+            self._restored = None
+        elif self.model.num_timesteps > 0:
             self._load_existing()
         else:
             self._refuse_other_runs_checkpoints()
+
+    # -- state (resume checkpoints, sb3_safe.callbacks.ResumeCallback) ----------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        """The checkpoints saved so far and the episode count."""
+        return {
+            "saved": {str(k): v for k, v in self.saved.items()},
+            "aliases": {str(k): v for k, v in self.aliases.items()},
+            "n_episodes": self.n_episodes,
+            "wall_time_before": time.time() - self._start_time if self._start_time else 0.0,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict` (before training starts); applied at training start."""
+        self._restored = state
+
+    def _apply_restored(self, state: dict[str, Any]) -> None:
+        """Continue from a resume checkpoint: its saved checkpoints count as saved, and the files of the later ones
+        (written by the run that was killed after the resume checkpoint) are deleted, so that no checkpoint of the
+        abandoned continuation stays beside the ones this run writes."""
+        assert self.save_path is not None
+        self.saved = {int(k): int(v) for k, v in state["saved"].items()}
+        self.aliases = {int(k): list(v) for k, v in state["aliases"].items()}
+        self.n_episodes = int(state["n_episodes"])
+        self._start_time -= float(state.get("wall_time_before", 0.0))
+        pattern = re.compile(rf"{re.escape(self.name_prefix)}_(\d{{2,}})(_\d+_steps\.zip|_vecnormalize\.pkl|\.json)")
+        for name in os.listdir(self.save_path) if os.path.isdir(self.save_path) else []:
+            match = pattern.fullmatch(name)
+            if match is not None and int(match.group(1)) not in self.saved:
+                os.remove(os.path.join(self.save_path, name))
 
     def _load_existing(self) -> None:
         """On resume, keep the checkpoints already in ``save_path`` and the episode counter of the latest one."""
@@ -279,15 +275,15 @@ class EvenCheckpointCallback(CheckpointCallback):
     def _save(self, k: int, aliases: list[int]) -> None:
         num_timesteps = int(self.model.num_timesteps)
         model_path = self.checkpoint_path(k, "model", num_timesteps)
-        _atomic_write(model_path, self.model.save)
+        atomic_write(model_path, self.model.save)
         vec_normalize = self.model.get_vec_normalize_env()
         vecnormalize_path = None
         if self.save_vecnormalize and vec_normalize is not None:
             vecnormalize_path = self.checkpoint_path(k, "vecnormalize")
-            _atomic_save(vecnormalize_path, vec_normalize.save)
+            atomic_save(vecnormalize_path, vec_normalize.save)
         sidecar = self._sidecar(k, aliases, num_timesteps, model_path, vecnormalize_path)
         payload = json.dumps(sidecar, indent=2, sort_keys=True).encode()
-        _atomic_write(self.checkpoint_path(k, "sidecar"), lambda fh: fh.write(payload))
+        atomic_write(self.checkpoint_path(k, "sidecar"), lambda fh: fh.write(payload))
         for index in (k, *aliases):
             self.saved[index] = num_timesteps
         if aliases:

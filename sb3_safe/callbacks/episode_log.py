@@ -9,6 +9,7 @@ algorithms the cost is the one the algorithm itself read this step (``locals["co
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
@@ -23,7 +24,8 @@ class EpisodeLogCallback(BaseCallback):
 
     Rows are written at the end of every rollout and of training, so a killed run keeps what it had.
 
-    :param path: the CSV file (created with a header; an existing file is replaced at the start of training)
+    :param path: the CSV file (created with a header; an existing file is replaced when training starts from 0
+        steps, appended to when it continues)
     :param cost_key: the info key with the per-step cost, for algorithms that do not read costs themselves
     :param verbose: verbosity level
     """
@@ -40,7 +42,25 @@ class EpisodeLogCallback(BaseCallback):
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if not self.path.exists() or self.model.num_timesteps == 0:
             self.path.write_text(",".join(EPISODE_LOG_COLUMNS) + "\n")
-        self._running = EpisodeCostAccumulator(self.training_env.num_envs)
+        if self._running is None or len(self._running.running) != self.training_env.num_envs:
+            self._running = EpisodeCostAccumulator(self.training_env.num_envs)
+
+    # -- state (resume checkpoints, sb3_safe.callbacks.ResumeCallback) ----------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        """The running episodes' costs (their rows are written when they end)."""
+        return {"running": None if self._running is None else self._running.running.copy(), "has_cost": self._has_cost}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict` (before training starts)."""
+        self._has_cost = bool(state["has_cost"])
+        if state["running"] is not None:
+            self._running = EpisodeCostAccumulator(len(state["running"]))
+            self._running.running[:] = state["running"]
+
+    def reset_running_episodes(self) -> None:
+        """The envs were reset (a resumed run whose envs could not be saved): the running sums restart at 0."""
+        if self._running is not None:
+            self._running.reset()
 
     def _step_costs(self) -> np.ndarray:
         costs = self.locals.get("costs")

@@ -15,6 +15,9 @@ class ProgressCSVCallback(BaseCallback):
     ``progress.csv`` (``time/total_timesteps``, ``rollout/ep_rew_mean``, ``rollout/ep_cost_mean``,
     ``train/cost_limit``), so this callback adds a CSV writer to the model's logger at training start.
 
+    A run that starts from 0 steps starts a new file; one that continues (``num_timesteps > 0`` at training start:
+    a resumed run) appends to the existing one.
+
     :param folder: where ``progress.csv`` is written (created if needed)
     """
 
@@ -26,8 +29,12 @@ class ProgressCSVCallback(BaseCallback):
     def _on_training_start(self) -> None:
         from stable_baselines3.common.logger import CSVOutputFormat
 
+        from sb3_safe.common.resume import ContinuingCSVOutputFormat
+
         os.makedirs(self.folder, exist_ok=True)
-        self._writer = CSVOutputFormat(os.path.join(self.folder, "progress.csv"))
+        path = os.path.join(self.folder, "progress.csv")
+        # a run that continues (a resumed run, or learn(reset_num_timesteps=False)) continues the file
+        self._writer = ContinuingCSVOutputFormat(path) if self.model.num_timesteps > 0 else CSVOutputFormat(path)
         self.model.logger.output_formats.append(self._writer)
 
     def _on_step(self) -> bool:

@@ -9,6 +9,7 @@ problem is on the policy that was trained, and its mean action can be far safer 
 
 from __future__ import annotations
 
+import copy
 import os
 from typing import Any, Literal
 
@@ -17,6 +18,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.vec_env import VecEnv, sync_envs_normalization
 
+from sb3_safe.common.env_state import EnvStateError, capture_env_state, restore_env_state
 from sb3_safe.common.evaluation import evaluate_safe_policy
 
 SelectionLiteral = Literal["reward", "feasible_reward", "lagrangian"]
@@ -108,6 +110,44 @@ class SafeEvalCallback(EvalCallback):
         self.last_mean_reward_deterministic = np.nan
         self.last_mean_cost_deterministic = np.nan
         self._best_key: tuple[float, float] = (-np.inf, -np.inf)
+
+    #: what changes during training (SB3's ``EvalCallback`` attributes, then this class's)
+    _STATE = (
+        "best_mean_reward",
+        "last_mean_reward",
+        "evaluations_results",
+        "evaluations_timesteps",
+        "evaluations_length",
+        "evaluations_successes",
+        "_is_success_buffer",
+        "evaluations_costs",
+        "evaluations_results_deterministic",
+        "evaluations_costs_deterministic",
+        "last_mean_cost",
+        "best_mean_cost",
+        "last_feasible",
+        "last_mean_reward_deterministic",
+        "last_mean_cost_deterministic",
+        "_best_key",
+    )
+
+    def state_dict(self) -> dict[str, Any]:
+        """The evaluations so far, the best model's key and the eval env's state (resume checkpoints,
+        :class:`~sb3_safe.callbacks.ResumeCallback`): a resumed run evaluates as the uninterrupted one would."""
+        state: dict[str, Any] = {name: copy.deepcopy(getattr(self, name)) for name in self._STATE}
+        try:
+            state["eval_env"] = capture_env_state(self.eval_env)
+        except EnvStateError:
+            state["eval_env"] = None
+        return state
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict` (before training starts)."""
+        for name in self._STATE:
+            setattr(self, name, state[name])
+        eval_state = state.get("eval_env")
+        if eval_state is not None and eval_state.envs is not None:
+            restore_env_state(self.eval_env, eval_state)
 
     def current_cost_limit(self) -> float | None:
         """The limit used now: the constructor's, else the model's (None when neither exists)."""

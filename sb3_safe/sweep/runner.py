@@ -1,7 +1,8 @@
 """One run of a sweep (``run_one``): its folder, training, evaluation and result; the rows of unfinished runs.
 
 ``run_one`` is a pure top-level function of a JSON-serialisable dict, so any backend can ship it. It is
-idempotent: a run folder with ``result.json`` is finished and is skipped, which makes a sweep resumable.
+idempotent: a run folder with ``result.json`` is finished and is skipped, and an unfinished one continues from its
+last resume checkpoint (``sb3_safe.common.resume``), which makes a sweep resumable.
 
 Ctrl-C (SIGINT) stops a sweep cleanly on every backend: the runs in flight are marked ``interrupted`` (their
 ``error.txt`` says so), the finished ones are kept, and :class:`SweepInterrupted` carries the rows of all runs so
@@ -51,31 +52,34 @@ def _as_json(value: Any) -> Any:
     return json.loads(json.dumps(value, default=str))
 
 
+def run_settings(spec: dict[str, Any]) -> dict[str, Any]:
+    """The settings that define a run (:data:`RUN_IDENTITY_KEYS` of its dict), as JSON would give them back."""
+    return _as_json({key: spec[key] for key in RUN_IDENTITY_KEYS if key in spec})
+
+
 def run_differences(spec: dict[str, Any]) -> list[str]:
-    """How the finished run in ``spec["run_dir"]`` (its ``config.json``) differs from ``spec``: one line per
-    differing setting, ``[]`` when they agree (or when the folder holds no finished run)."""
+    """How the finished run in ``spec["run_dir"]`` (its ``config.json``), or the unfinished one that would resume
+    there (its newest resume checkpoint), differs from ``spec``: one line per differing setting, ``[]`` when they
+    agree (or when the folder holds neither)."""
+    from sb3_safe.common.resume import checkpoint_settings, setting_differences
+
     run_dir = Path(spec["run_dir"])
     config = run_dir / "config.json"
-    if not (run_dir / RESULT_FILE).is_file() or not config.is_file():
-        return []
-    recorded = json.loads(config.read_text())
-    wanted = _as_json({key: spec[key] for key in RUN_IDENTITY_KEYS if key in spec})
-    lines = []
-    for key, value in wanted.items():
-        before = recorded.get(key)
-        if key == "hyperparams" and isinstance(before, dict) and isinstance(value, dict):
-            for name in sorted(set(before) | set(value), key=str):
-                if before.get(name) != value.get(name):
-                    lines.append(f"{name}: {before.get(name, '(not set)')!r} there, {value.get(name, '(not set)')!r} now")
-        elif before != value:
-            lines.append(f"{key}: {before!r} there, {value!r} now")
-    return lines
+    wanted = run_settings(spec)
+    if (run_dir / RESULT_FILE).is_file() and config.is_file():
+        recorded = json.loads(config.read_text())
+    else:
+        recorded = checkpoint_settings(run_dir)
+        if recorded is None:
+            return []
+    return setting_differences({key: recorded.get(key) for key in wanted}, wanted)
 
 
 def check_finished_runs(specs: list[dict[str, Any]], fix: str = "") -> None:
-    """Refuse to reuse finished runs made with other settings than ``specs`` ask for (a run is skipped because
-    it is finished; one made with another budget or other hyperparameters would otherwise be reported silently as
-    a result of these settings). Runs with ``spec["force"]`` are redone anyway and are not checked.
+    """Refuse to reuse finished runs, or to continue unfinished ones (from their resume checkpoints), made with other
+    settings than ``specs`` ask for (a run is skipped because it is finished; one made with another budget or other
+    hyperparameters would otherwise be reported silently as a result of these settings, or continued with settings
+    it did not start with). Runs with ``spec["force"]`` are redone anyway and are not checked.
 
     :param specs: run dicts (see :func:`run_one`)
     :param fix: what the caller's user can do, appended to the message
@@ -87,8 +91,8 @@ def check_finished_runs(specs: list[dict[str, Any]], fix: str = "") -> None:
     shown = "\n".join(f"  {spec['run_dir']}: " + "; ".join(diff) for spec, diff in conflicts[:5])
     more = f"\n  ... and {len(conflicts) - 5} more" if len(conflicts) > 5 else ""
     raise RunConflictError(
-        f"{len(conflicts)} finished run(s) in this folder were made with other settings than the ones asked for, so "
-        f"they cannot stand for these results:\n{shown}{more}\n"
+        f"{len(conflicts)} finished or resumable run(s) in this folder were made with other settings than the ones asked "
+        f"for, so they cannot stand for these results nor continue with them:\n{shown}{more}\n"
         + (fix or "Use another output folder, ask for the settings they were made with, or delete those run folders.")
     )
 
@@ -165,20 +169,24 @@ def _progress_callback(run_dir: Path, total: int) -> Any:
 def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     """Train and evaluate one (algo, env, seed, hyperparams) run in ``spec["run_dir"]``; return its metrics.
 
-    A folder holds one run: a run that starts clears what an earlier or unfinished run left there. While it
-    runs, ``started.json`` (pid, host, steps done) marks it unfinished; a killed run keeps it (and so stays
-    marked), an interrupted one (Ctrl-C) writes ``error.txt`` instead. It writes ``model.zip``,
-    ``vecnormalize.pkl`` (when normalised), ``progress.csv`` (SB3 CSV logger), ``episodes.csv`` (return, length
-    and cost of every training episode), ``monitor/*.monitor.csv``, ``config.json`` and, last, ``result.json``:
-    the evaluation of the final policy, stochastic (the constraint's verdict, ``satisfied``) and deterministic,
-    the last training window, the training violation and the env steps/s. ``started.json`` is removed then.
-    When ``result.json`` already exists the run is not repeated (``"skipped": True`` in the returned dict)
-    unless ``spec["force"]`` is true. An ``EvenCheckpointCallback`` of the config without a ``save_path`` saves
-    its checkpoints into the run folder.
+    A folder holds one run. A run that starts clears what an earlier run left there, unless that run is unfinished
+    and has a resume checkpoint of the same settings (written every ``spec["checkpoint_every"]``, default 10
+    minutes of training, into ``resume/``): then it continues from the newest valid one, its log files cut back to
+    the checkpoint (``docs/tools/runs.rst``, "Resuming a run"). While it runs, ``started.json`` (pid, host, steps
+    done) marks it unfinished; a killed run keeps it (and so stays marked), an interrupted one (Ctrl-C) writes
+    ``error.txt`` instead. It writes ``model.zip``, ``vecnormalize.pkl`` (when normalised), ``progress.csv`` (SB3
+    CSV logger), ``episodes.csv`` (return, length and cost of every training episode), ``monitor/*.monitor.csv``,
+    ``config.json`` and, last, ``result.json``: the evaluation of the final policy, stochastic (the constraint's
+    verdict, ``satisfied``) and deterministic, the last training window, the training violation, the env steps/s
+    and how often the run was resumed (``resumed``, ``resumed_from``). ``started.json`` and the resume checkpoints
+    are removed then. When ``result.json`` already exists the run is not repeated (``"skipped": True`` in the
+    returned dict) unless ``spec["force"]`` is true (which also starts anew instead of resuming). An
+    ``EvenCheckpointCallback`` of the config without a ``save_path`` saves its checkpoints into the run folder.
 
     :param spec: ``algo``, ``env``, ``seed``, ``hyperparams`` (a full config entry), ``run_dir``; optional
         ``eval_episodes`` (10), ``baseline_cost_limit`` (25, for algorithms without a cost limit),
-        ``progress_bar`` (False), ``force`` (False), ``override`` (a label)
+        ``progress_bar`` (False), ``force`` (False), ``override`` (a label), ``checkpoint_every`` (a period as
+        :func:`sb3_safe.common.resume.parse_period` reads it, or None for none; default 10 minutes)
     """
     import torch as th
 
@@ -187,51 +195,76 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     if previous is not None and not spec.get("force", False):
         return {**previous, "skipped": True}
     th.set_num_threads(1)
-    clear_run_dir(run_dir)
-    (run_dir / "config.json").write_text(json.dumps({k: v for k, v in spec.items() if k != "force"}, indent=2, default=str))
-    _started(run_dir, 0, int(spec["hyperparams"].get("n_timesteps", 0)))
+    from sb3_safe.common.resume import ResumeSession
+
+    resume = ResumeSession(
+        run_dir, run_settings(spec), spec.get("checkpoint_every", "default"), fresh=spec.get("force", False)
+    )
+    if resume.point is None:
+        clear_run_dir(run_dir)
+        (run_dir / "config.json").write_text(
+            json.dumps({k: v for k, v in spec.items() if k != "force"}, indent=2, default=str)
+        )
+    else:
+        (run_dir / ERROR_FILE).unlink(missing_ok=True)
+    _started(run_dir, resume.steps, int(spec["hyperparams"].get("n_timesteps", 0)))
     model_box: list[Any] = []
     try:
-        result = _train_and_evaluate(spec, run_dir, model_box)
+        result = _train_and_evaluate(spec, run_dir, model_box, resume)
     except KeyboardInterrupt:
-        steps = model_box[0].num_timesteps if model_box else 0
+        steps = model_box[0].num_timesteps if model_box else resume.steps
         (run_dir / ERROR_FILE).write_text(
             f"interrupted (Ctrl-C) after {steps} env steps: this folder holds the unfinished run; "
-            "run the same command again to redo it.\n"
+            f"run the same command again to {resume.how_to_continue()}.\n"
         )
         (run_dir / STARTED_FILE).unlink(missing_ok=True)
         raise
     _write_json(run_dir / RESULT_FILE, result)
     (run_dir / STARTED_FILE).unlink(missing_ok=True)
+    resume.finish()
     return result
 
 
-def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any]) -> dict[str, Any]:
-    from stable_baselines3.common.logger import configure
+def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any], resume: Any) -> dict[str, Any]:
+    from stable_baselines3.common.logger import Logger, make_output_format
     from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
 
     from sb3_safe.callbacks.checkpoints import EvenCheckpointCallback
     from sb3_safe.callbacks.episode_log import EpisodeLogCallback
+    from sb3_safe.common.resume import ContinuingCSVOutputFormat
+    from sb3_safe.zoo.algos import get_algo
     from sb3_safe.zoo.run_config import build_model, process_hyperparams
 
     algo, env_id, seed = spec["algo"], spec["env"], int(spec["seed"])
     config = process_hyperparams(algo, env_id, dict(spec["hyperparams"]), f"{algo} on {env_id}")
-    env = config.make_env(seed=seed, monitor_dir=str(run_dir / "monitor"))
-    model = build_model(config, env, seed=seed)
+    point = resume.point
+    if point is not None:
+        point.truncate_logs()  # before the Monitor files and progress.csv are opened again
+    env = config.make_env(seed=seed, monitor_dir=str(run_dir / "monitor"), append_monitor=point is not None)
+    model = build_model(config, env, seed=seed) if point is None else point.load_model(get_algo(algo), env)
     model_box.append(model)
-    model.set_logger(configure(str(run_dir), ["csv"]))
+    csv = (
+        make_output_format("csv", str(run_dir)) if point is None else ContinuingCSVOutputFormat(str(run_dir / "progress.csv"))
+    )
+    model.set_logger(Logger(str(run_dir), [csv]))
     cost_key = getattr(model, "cost_info_key", "cost")
     callbacks = config.make_callbacks()
     for callback in callbacks:
         if isinstance(callback, EvenCheckpointCallback) and callback.save_path is None:
             callback.save_path = str(run_dir)  # the run's checkpoints belong to the run folder
-    callbacks += [
+    callbacks = [
+        resume.make_callback(seed),  # first: a resumed run restores the other callbacks before they start
+        *callbacks,
         EpisodeLogCallback(run_dir / EPISODES_FILE, cost_key=cost_key),
         _progress_callback(run_dir, config.n_timesteps),
     ]
-    start = time.time()
-    model.learn(config.n_timesteps, callback=callbacks, progress_bar=bool(spec.get("progress_bar", False)))
-    train_seconds = time.time() - start
+    model.learn(
+        config.n_timesteps - model.num_timesteps,
+        callback=callbacks,
+        progress_bar=bool(spec.get("progress_bar", False)),
+        reset_num_timesteps=point is None,
+    )
+    train_seconds = resume.callback.train_seconds()
     model.save(run_dir / "model.zip")
     eval_env = config.make_env(n_envs=1, seed=seed + 10_000, eval_env=True)
     if isinstance(model.get_vec_normalize_env(), VecNormalize):
@@ -262,6 +295,7 @@ def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any
             "n_timesteps": int(model.num_timesteps),
             "train_seconds": round(train_seconds, 2),
             "steps_per_second": round(model.num_timesteps / max(train_seconds, 1e-9), 1),
+            **resume.summary(),
             "run_dir": str(run_dir),
         }
     )

@@ -91,6 +91,23 @@ class ToySpeedEnv(gym.Env[Any, Any]):
         info = {"cost": cost, "speed": speed, "x_position": self._position}
         return self._obs(), speed, False, truncated, info
 
+    def get_resume_state(self) -> dict[str, Any]:
+        """The episode state and the random stream, for resume checkpoints (``sb3_safe.common.env_state``)."""
+        return {
+            "t": self._t,
+            "speed": self._speed,
+            "position": self._position,
+            "np_random": None if self._np_random is None else self._np_random.bit_generator.state,
+            "np_random_seed": self._np_random_seed,
+        }
+
+    def set_resume_state(self, state: dict[str, Any]) -> None:
+        """Continue from :meth:`get_resume_state`: the next step is the one the saved env would have taken."""
+        self._t, self._speed, self._position = int(state["t"]), float(state["speed"]), float(state["position"])
+        if state["np_random"] is not None:
+            self.np_random.bit_generator.state = state["np_random"]
+        self._np_random_seed = state["np_random_seed"]
+
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None

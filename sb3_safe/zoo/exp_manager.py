@@ -12,7 +12,9 @@ What changes against the stock manager:
 - ``progress.csv`` is written into the run folder (the curves of ``sb3-safe plot``), and so are the checkpoints
   of an ``EvenCheckpointCallback`` given without a ``save_path`` (where ``sb3-safe select`` looks for them);
 - the optuna objective scores a trial by ``mean_reward − objective_cost_coef · max(0, mean_cost − cost_limit)``
-  instead of the reward alone.
+  instead of the reward alone;
+- under ``sb3-safe train`` (:attr:`SafeExperimentManager.resume_options` set), runs write resume checkpoints and
+  the same command continues an unfinished run of the same settings in its folder (:mod:`sb3_safe.zoo.resume`).
 """
 
 from __future__ import annotations
@@ -27,14 +29,20 @@ import optuna
 from rl_zoo3.exp_manager import ExperimentManager
 from rl_zoo3.hyperparams_opt import HYPERPARAMS_SAMPLER
 from rl_zoo3.utils import ALGOS, get_callback_list
-from stable_baselines3.common.utils import ConstantSchedule
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import EvalCallback
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.utils import ConstantSchedule
+from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_safe.callbacks import EvenCheckpointCallback, ProgressCSVCallback, SafeEvalCallback
 from sb3_safe.common.on_policy_algorithm import SafeOnPolicyAlgorithm
+from sb3_safe.common.resume import ResumeSession
 from sb3_safe.common.schedules import parse_linear_schedule
 from sb3_safe.zoo.config_files import load_config_file
 from sb3_safe.zoo.errors import ConfigError
+from sb3_safe.zoo.resume import ZooResumeOptions, find_unfinished_run, zoo_settings
 from sb3_safe.zoo.validation import SCHEDULE_KEYS, validate_hyperparams
 
 
@@ -91,6 +99,98 @@ class SafeExperimentManager(ExperimentManager):
     objective_cost_coef: float = 1.0
     #: which part of the search space a trial samples (``--search-space``, ``sb3_safe.zoo.hyperparams_opt``)
     search_space: str = "full"
+    #: set by ``sb3-safe train`` (``--no-resume``, ``--checkpoint-every``); None: no resume checkpoints
+    resume_options: ZooResumeOptions | None = None
+    _resume: ResumeSession | None = None
+    _saved_hyperparams: dict[str, Any] | None = None
+
+    # -- resuming (sb3_safe.zoo.resume) ------------------------------------------------------------------------------
+    def _resumable(self) -> bool:
+        return (
+            self.resume_options is not None
+            and not self.optimize_hyperparameters
+            and issubclass(ALGOS[self.algo], (OnPolicyAlgorithm, OffPolicyAlgorithm))
+        )
+
+    def create_log_folder(self) -> None:
+        """Choose the run folder: an unfinished run of the same settings when there is one (it continues), else
+        rl-zoo3's new ``<env>_<N>``."""
+        if self._resumable():
+            options = self.resume_options
+            assert options is not None and self._saved_hyperparams is not None
+            settings = zoo_settings(self.args, self._saved_hyperparams, options.seed)
+            session = None
+            if options.resume:
+                session = find_unfinished_run(self.log_path, str(self.env_name), settings, options.period)
+            if session is None:
+                session = ResumeSession(self.save_path, settings, options.period, fresh=True)
+            else:
+                point = session.point
+                assert point is not None
+                self.save_path = str(session.run_dir)
+                self.params_path = f"{self.save_path}/{self.env_name}"
+                self.seed = self.args.seed = point.meta.get("seed", self.seed)
+                point.truncate_logs()  # before the Monitor files and progress.csv are opened again
+            self._resume = session
+        super().create_log_folder()
+
+    def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False) -> VecEnv:
+        if self._resume is None or self._resume.point is None or eval_env or no_log:
+            return super().create_envs(n_envs, eval_env, no_log)
+        monitor_kwargs = self.monitor_kwargs
+        self.monitor_kwargs = {**monitor_kwargs, "override_existing": False}  # continue the Monitor files
+        try:
+            return super().create_envs(n_envs, eval_env, no_log)
+        finally:
+            self.monitor_kwargs = monitor_kwargs
+
+    def setup_experiment(self) -> tuple[BaseAlgorithm, dict[str, Any]] | None:
+        results = super().setup_experiment()
+        if results is None or self._resume is None or self._resume.point is None:
+            return results
+        model, saved_hyperparams = results
+        resumed = self._resume.point.load_model(
+            ALGOS[self.algo], model.get_env(), tensorboard_log=self.tensorboard_log, verbose=self.verbose
+        )
+        return resumed, saved_hyperparams
+
+    def learn(self, model: BaseAlgorithm) -> None:
+        """rl-zoo3's ``learn``, with the resume callback first and a resumed run continued to the budget."""
+        if self._resume is None:
+            return super().learn(model)
+        kwargs: dict[str, Any] = {}
+        if self.log_interval > -1:
+            kwargs["log_interval"] = self.log_interval
+        elif self.log_interval < -1:
+            kwargs["log_interval"] = None
+        progress_bar = self.callbacks[0] if self.callbacks else None
+        kwargs["callback"] = [self._resume.make_callback(self.seed), *self.callbacks]
+        self._interrupted = False
+        try:
+            model.learn(self.n_timesteps - model.num_timesteps, reset_num_timesteps=self._resume.point is None, **kwargs)
+        except KeyboardInterrupt:  # rl-zoo3 saves the model of an interrupted run
+            self._interrupted = True
+        finally:
+            if progress_bar is not None:
+                progress_bar.on_training_end()
+            try:
+                assert model.env is not None
+                model.env.close()
+            except EOFError:
+                pass
+
+    def save_trained_model(self, model: BaseAlgorithm) -> None:
+        super().save_trained_model(model)
+        if self._resume is None:
+            return
+        if model.num_timesteps >= self.n_timesteps and not getattr(self, "_interrupted", False):
+            self._resume.finish()
+        else:
+            print(
+                f"The run stopped at {model.num_timesteps:,} of {self.n_timesteps:,} env steps; run the same command "
+                f"again to {self._resume.how_to_continue()} (--no-resume starts a new run instead).",
+                flush=True,
+            )
 
     # -- hyperparameters ---------------------------------------------------------------------------------------------
     def read_hyperparameters(self) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -105,6 +205,7 @@ class SafeExperimentManager(ExperimentManager):
                 )
         hyperparams, saved_hyperparams = super().read_hyperparameters()
         validate_hyperparams(self.algo, hyperparams, f"{os.path.basename(where_file)}[{self.env_name.gym_id}] (with -params)")
+        self._saved_hyperparams = saved_hyperparams  # the run's settings, for resuming
         return hyperparams, saved_hyperparams
 
     @staticmethod

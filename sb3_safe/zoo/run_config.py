@@ -37,10 +37,22 @@ class RunConfig:
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def make_env(
-        self, n_envs: int | None = None, seed: int | None = None, monitor_dir: str | None = None, eval_env: bool = False
+        self,
+        n_envs: int | None = None,
+        seed: int | None = None,
+        monitor_dir: str | None = None,
+        eval_env: bool = False,
+        append_monitor: bool = False,
     ) -> VecEnv:
         """The VecEnv rl-zoo3 would build: Monitor, ``env_wrapper``, DummyVecEnv, ``vec_env_wrapper``,
-        VecNormalize (frozen, raw rewards for evaluation), VecFrameStack."""
+        VecNormalize (frozen, raw rewards for evaluation), VecFrameStack.
+
+        :param n_envs: sub-envs (None: the config's)
+        :param seed: the seed of the first sub-env
+        :param monitor_dir: the folder of the Monitor files (None: no files)
+        :param eval_env: an evaluation env (VecNormalize frozen, raw rewards)
+        :param append_monitor: continue existing Monitor files instead of starting them anew (a resumed run)
+        """
         wrappers = self.env_wrappers
 
         def wrap(env: gym.Env) -> gym.Env:
@@ -56,7 +68,7 @@ class RunConfig:
             monitor_dir=monitor_dir,
             wrapper_class=wrap if wrappers else None,
             vec_env_cls=DummyVecEnv,
-            monitor_kwargs=self.monitor_kwargs,
+            monitor_kwargs={**self.monitor_kwargs, "override_existing": False} if append_monitor else self.monitor_kwargs,
         )
         for cls, kwargs in self.vec_env_wrappers:
             env = cls(env, **kwargs)

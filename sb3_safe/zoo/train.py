@@ -4,7 +4,9 @@ rl-zoo3 has no plugin mechanism and fixes its ``--algo`` choices (``rl_zoo3.util
 built, before ``--gym-packages`` is imported, so this wrapper (1) imports ``sb3_safe`` (task ids), (2) adds our
 algorithms to the zoo's ``ALGOS`` in place, (3) swaps ``rl_zoo3.train.ExperimentManager`` for :class:`SafeExperimentManager`,
 (4) passes ``-conf <packaged algo.yml>`` when no ``-conf`` is given, and (5) calls ``rl_zoo3.train.train()``
-with every zoo flag untouched.
+with every zoo flag untouched. Two flags of its own are taken out first: ``--checkpoint-every PERIOD`` (resume
+checkpoints, default every 10 minutes; ``off``) and ``--no-resume`` (start a new run folder even when an
+unfinished run of the same settings could continue; :mod:`sb3_safe.zoo.resume`).
 """
 
 from __future__ import annotations
@@ -14,9 +16,11 @@ from collections.abc import Sequence
 from typing import Any
 
 from sb3_safe.common.argv import flag_value, has_flag
+from sb3_safe.common.resume import parse_period
 from sb3_safe.zoo.algos import ALGOS, register_zoo_algos
 from sb3_safe.zoo.config_files import config_dir, load_config_file
 from sb3_safe.zoo.errors import run_reporting_errors
+from sb3_safe.zoo.resume import ZooResumeOptions
 
 
 def with_packaged_config(argv: Sequence[str], config_set: str | None = None) -> list[str]:
@@ -135,10 +139,51 @@ def configure_optimization(manager: type[Any], values: dict[str, str]) -> None:
         manager.search_space = space
 
 
+#: the help of the flags ``sb3-safe train`` adds to rl-zoo3's
+RESUME_HELP = """
+sb3-safe train's own flags (besides rl-zoo3's above):
+  --checkpoint-every PERIOD
+                        write a resume checkpoint every PERIOD of training: 10min (default), 600s, 1h, or a number
+                        of env steps (50000); off for none
+  --no-resume           start a new run folder even when an unfinished run of the same settings exists (by default
+                        the same command continues it from its newest checkpoint)
+"""
+
+
+def resume_options(argv: list[str]) -> tuple[ZooResumeOptions, list[str]]:
+    """Take ``--checkpoint-every`` and ``--no-resume`` out of ``argv`` (rl-zoo3 does not know them).
+
+    :raises ValueError: for a period :func:`~sb3_safe.common.resume.parse_period` does not read
+    """
+    options = ZooResumeOptions(seed=flag_value(argv, "--seed"))
+    rest: list[str] = []
+    index = 0
+    while index < len(argv):
+        arg = argv[index]
+        if arg == "--no-resume":
+            options.resume = False
+        elif arg == "--checkpoint-every" or arg.startswith("--checkpoint-every="):
+            if "=" in arg:
+                value = arg.split("=", 1)[1]
+            elif index + 1 < len(argv):
+                index += 1
+                value = argv[index]
+            else:
+                raise ValueError("--checkpoint-every needs a period: 10min, 600s, 1h, 50000 (env steps) or off.")
+            options.period = parse_period(value)
+        else:
+            rest.append(arg)
+        index += 1
+    if options.seed is not None and options.seed.lstrip("-").isdigit() and int(options.seed) < 0:
+        options.seed = None  # rl-zoo3's "random seed"
+    return options, rest
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run rl-zoo3's training with sb3-safe's algorithms; ``argv`` are rl-zoo3 train flags plus ours
-    (:data:`OUR_FLAGS`)."""
+    (:data:`OUR_FLAGS`, and the resume flags of :data:`RESUME_HELP`)."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    options, argv = resume_options(argv)
     our_flags = pop_our_flags(argv)
     config_set = our_flags.pop("--config-set", None)
     register_zoo_algos()
@@ -154,10 +199,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     zoo_train.ExperimentManager = SafeExperimentManager  # train() looks the name up at call time
     saved_argv = sys.argv
     sys.argv = ["sb3-safe train", *packaged]
+    SafeExperimentManager.resume_options = options
     try:
         zoo_train.train()
+    except SystemExit:
+        if has_flag(argv, "-h", "--help"):
+            print(RESUME_HELP)
+        raise
     finally:
         sys.argv = saved_argv
+        SafeExperimentManager.resume_options = None
     return 0
 
 
