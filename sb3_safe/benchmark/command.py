@@ -6,6 +6,8 @@ import argparse
 import os
 from typing import Any
 
+from sb3_safe.common.argv import CHECKPOINT_EVERY_HELP, checkpoint_period
+
 
 def _positive_int(text: str) -> int:
     value = int(float(text))
@@ -23,8 +25,9 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> argparse.Arg
         help="learning benchmark: a suite of algorithms x tasks x seeds; writes table.md, table.csv and curves/<env>.png",
         description=(
             "Run every (env, algorithm configuration, seed) of SUITE in <out>/runs/<env>/<label>/seed_<s> on the sweep "
-            "runner (finished runs are skipped, so the same command resumes; a crashed run is reported and the others "
-            "go on), then write <out>/table.md and table.csv (per env and algorithm: return and cost of the stochastic "
+            "runner (finished runs are skipped and unfinished ones continue from their last resume checkpoint, so the same "
+            "command resumes; a crashed run is reported and the others go on), then write <out>/table.md and table.csv "
+            "(per env and algorithm: return and cost of the stochastic "
             "final policy, feasible seeds, the last training window, the cost incurred above the limit while training, "
             "env steps/s; mean and std over seeds) and <out>/curves/<env>.png. "
             f"Packaged suites: {', '.join(packaged_suites())}."
@@ -46,6 +49,9 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> argparse.Arg
         help="validate the suite, build every (configuration, env) once (envs and model), list the runs; train nothing",
     )
     parser.add_argument("--report-only", action="store_true", help="rewrite the table and curves from the finished runs")
+    parser.add_argument(
+        "--checkpoint-every", type=checkpoint_period, default="default", metavar="PERIOD", help=CHECKPOINT_EVERY_HELP
+    )
     parser.add_argument(
         "--export", default=None, metavar="DIR", help="then copy the report and each run's small files (no models) to DIR"
     )
@@ -112,7 +118,15 @@ def run_benchmark_command(args: argparse.Namespace) -> int:
 
         try:
             table, pngs = run_benchmark(
-                suite, out, args.timesteps, args.backend, args.workers, args.address, args.num_cpus, on_result=_print_row
+                suite,
+                out,
+                args.timesteps,
+                args.backend,
+                args.workers,
+                args.address,
+                args.num_cpus,
+                on_result=_print_row,
+                checkpoint_every=args.checkpoint_every,
             )
         except SweepInterrupted as interrupted:  # Ctrl-C: the table of what finished, and how to resume
             report(suite, out, args.timesteps, open(os.path.join(out, "command.txt")).read().strip())

@@ -40,6 +40,7 @@ TABLE_COLUMNS = [
     "feasible_fraction",
     "return_ratio_to_reference",
     "steps_per_second_mean",
+    "resumed_runs",
 ]
 
 
@@ -86,6 +87,7 @@ def benchmark_table(rows: list[dict[str, Any]], reference: str | None = None) ->
                 float((costs <= done["cost_limit"].astype(float)).mean()) if costs.notna().all() else math.nan
             )
             row["steps_per_second_mean"] = done["steps_per_second"].astype(float).mean()
+            row["resumed_runs"] = int((done["resumed"].fillna(0) > 0).sum()) if "resumed" in done else 0
         table.append(row)
     frame = pd.DataFrame(table).reindex(columns=TABLE_COLUMNS)
     if reference is not None:

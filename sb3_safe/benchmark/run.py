@@ -16,7 +16,7 @@ import pandas as pd
 from sb3_safe.benchmark.report import write_report
 from sb3_safe.benchmark.suite import BenchmarkSuite
 from sb3_safe.sweep import run_specs
-from sb3_safe.sweep.runner import check_finished_runs
+from sb3_safe.sweep.runner import check_finished_runs, read_result
 
 #: what a user whose benchmark folder holds runs of other settings can do
 CONFLICT_FIX = (
@@ -92,6 +92,7 @@ def run_benchmark(
     num_cpus: int | None = None,
     on_result: Callable[[dict[str, Any]], None] | None = None,
     command: str | None = None,
+    checkpoint_every: str | None = "default",
 ) -> tuple[pd.DataFrame, list[Path]]:
     """Run every run of ``suite`` that has not finished yet, then write ``table.md``, ``table.csv`` and
     ``curves/<env>.png`` into ``out_dir``; also ``suite.json`` (the suite as run) and ``command.txt``.
@@ -105,6 +106,7 @@ def run_benchmark(
     :param num_cpus: CPUs of a local Ray instance
     :param on_result: called with each run's row when it is known
     :param command: the command line to record (default: this process's)
+    :param checkpoint_every: the runs' resume-checkpoint period (``"default"``: 10 minutes; None: none)
     :return: the table and the curve PNGs
     :raises RunConflictError: before anything runs or is written, when finished runs in ``out_dir`` were made with
         other settings (another budget, seeds or hyperparameters)
@@ -133,7 +135,9 @@ def run_benchmark(
             default=str,
         )
     )
-    run_specs(specs, backend, workers, address, num_cpus, on_result)
+    run_specs(
+        [{**spec, "checkpoint_every": checkpoint_every} for spec in specs], backend, workers, address, num_cpus, on_result
+    )
     return report(suite, out_dir, n_timesteps, command)
 
 
@@ -148,7 +152,25 @@ def report(
     specs = suite.runs(out_dir, n_timesteps)
     check_finished_runs(specs, CONFLICT_FIX)
     title = f"Benchmark `{suite.name}`"
-    return write_report(specs, out_dir, title, report_notes(suite, specs, n_timesteps, command), suite.reference)
+    notes = report_notes(suite, specs, n_timesteps, command) + resume_notes(specs)
+    return write_report(specs, out_dir, title, notes, suite.reference)
+
+
+def resume_notes(specs: list[dict[str, Any]]) -> list[str]:
+    """The line under the notes that names every finished run that continued from a resume checkpoint (empty when
+    none did): a resumed run counts like any other, and the table says which ones were."""
+    resumed = []
+    for spec in specs:
+        result = read_result(spec["run_dir"]) or {}
+        if result.get("resumed"):
+            steps = ", ".join(f"{int(s):,}" for s in result.get("resumed_from", []))
+            resumed.append(f"{spec['env']} {spec['label']} seed {spec['seed']} (from {steps} env steps)")
+    if not resumed:
+        return []
+    return [
+        f"**Resumed runs** ({len(resumed)}; each continued from its last resume checkpoint after an interruption and "
+        f"counts like the others): {'; '.join(resumed)}."
+    ]
 
 
 #: what ``export_results`` copies of every run: small text files, no model zips or monitor folders

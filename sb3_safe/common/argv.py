@@ -1,6 +1,7 @@
 """Small helpers for command lines: argparse value types, flag look-ups in raw argv lists, ``KEY:VALUE`` items.
 
-A leaf module (it imports nothing of sb3_safe), shared by ``sb3_safe.cli``, the zoo wrappers and the subcommands.
+A leaf module (it imports nothing of sb3_safe at import time), shared by ``sb3_safe.cli``, the zoo wrappers and
+the subcommands.
 """
 
 from __future__ import annotations
@@ -21,6 +22,26 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
     return value
+
+
+def checkpoint_period(text: str) -> str:
+    """argparse type: a resume-checkpoint period (``10min``, ``600s``, ``1h``, ``50000`` env steps, ``off``),
+    checked and kept as the text (run dicts are JSON)."""
+    from sb3_safe.common.resume import parse_period
+
+    try:
+        parse_period(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return text
+
+
+#: the help of ``--checkpoint-every`` (sweep, benchmark; train has its own copy of the flag)
+CHECKPOINT_EVERY_HELP = (
+    "write a resume checkpoint of every run every PERIOD of training: 10min (default), 600s, 1h, or a number of env "
+    "steps (50000); off for none. A killed or interrupted run continues from its newest checkpoint when the same "
+    "command runs again"
+)
 
 
 def json_dict(text: str) -> dict:

@@ -8,9 +8,11 @@ curricula) and the VecEnv wrappers' statistics (``VecNormalize``). This module c
 * **VecEnv wrappers** (``VecNormalize``, ``VecFrameStack``, ...) and gymnasium **wrappers**: their instance
   attributes, copied as they are (the env they wrap, spaces, callables and file handles excepted; ``Monitor``
   keeps its open file). A wrapper whose attributes cannot be pickled makes the envs *not savable*.
-* **The base env** (``env.unwrapped``): only through its own ``get_resume_state()`` / ``set_resume_state(state)``
-  methods, since a simulator's state is not in its attributes. sb3-safe's tasks have them (the toy task,
-  navigation and Run on MuJoCo, Circle on PyBullet); an env without them is not savable.
+* **The base env** (``env.unwrapped``): through its own ``get_resume_state()`` / ``set_resume_state(state)``
+  methods, since a simulator's state is not in its attributes; sb3-safe's toy, navigation (MuJoCo) and Circle
+  (PyBullet) tasks have them. Gymnasium's MuJoCo envs (``MujocoEnv``: Hopper, Ant, ... and the Run tasks built on
+  them), whose whole state is MuJoCo's, are saved with ``mujoco.mj_getState`` (the full integration state, warm
+  start included) and their random stream. Any other base env is not savable.
 
 When the envs are not savable, a resumed run resets them (the episodes running at the checkpoint are dropped)
 and is equal to an uninterrupted one in distribution, not bit for bit; the VecEnv wrappers' statistics are
@@ -20,12 +22,14 @@ restored either way.
 from __future__ import annotations
 
 import pickle
+import sys
 import types
 from dataclasses import dataclass
 from functools import partial
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 
 #: the methods through which a base env saves and restores its state (a picklable object)
@@ -98,6 +102,32 @@ def _has_state_methods(env: gym.Env) -> bool:
     return all(callable(getattr(type(env), name, None)) for name in STATE_METHODS)
 
 
+def _mujoco_env(env: gym.Env) -> bool:
+    """Whether ``env`` is one of gymnasium's MuJoCo envs (without importing MuJoCo when it is not loaded)."""
+    module = sys.modules.get("gymnasium.envs.mujoco.mujoco_env")
+    return module is not None and isinstance(env, module.MujocoEnv)
+
+
+def _mujoco_state(env: Any) -> dict[str, Any]:
+    import mujoco
+
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    state = np.empty(mujoco.mj_stateSize(env.model, spec), dtype=np.float64)
+    mujoco.mj_getState(env.model, env.data, state, spec)
+    rng = None if env._np_random is None else env._np_random.bit_generator.state
+    return {"mujoco": state, "np_random": rng, "np_random_seed": env._np_random_seed}
+
+
+def _set_mujoco_state(env: Any, state: dict[str, Any]) -> None:
+    import mujoco
+
+    mujoco.mj_setState(env.model, env.data, state["mujoco"], mujoco.mjtState.mjSTATE_INTEGRATION)
+    mujoco.mj_forward(env.model, env.data)  # derived quantities; the integration state (warm start) is unchanged
+    if state["np_random"] is not None:
+        env.np_random.bit_generator.state = state["np_random"]
+    env._np_random_seed = state["np_random_seed"]
+
+
 def _capture_env(env: gym.Env) -> tuple[list[tuple[str, Any]] | None, str]:
     """The states of one sub-env's layers, outermost first, or None and why not."""
     states: list[tuple[str, Any]] = []
@@ -107,6 +137,8 @@ def _capture_env(env: gym.Env) -> tuple[list[tuple[str, Any]] | None, str]:
             state: Any = _attributes(layer, _WRAPPER_FIXED)
         elif _has_state_methods(layer):
             state = layer.get_resume_state()  # type: ignore[attr-defined]
+        elif _mujoco_env(layer):
+            state = _mujoco_state(layer)
         else:
             return None, f"the env {name} has no get_resume_state()/set_resume_state() methods"
         why = _picklable(name, state)
@@ -177,5 +209,7 @@ def restore_env_state(venv: VecEnv, state: EnvState) -> None:
         for layer, (_, layer_state) in zip(chain, layers, strict=True):
             if isinstance(layer, gym.Wrapper):
                 vars(layer).update(layer_state)
-            else:
+            elif _has_state_methods(layer):
                 layer.set_resume_state(layer_state)  # type: ignore[attr-defined]
+            else:
+                _set_mujoco_state(layer, layer_state)

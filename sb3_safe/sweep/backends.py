@@ -29,6 +29,7 @@ def run_sweep(
     address: str | None = None,
     num_cpus: int | None = None,
     on_result: Callable[[dict[str, Any]], None] | None = None,
+    checkpoint_every: str | None = "default",
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Run the grid (skipping finished runs) and write the summaries into the sweep folder.
 
@@ -39,12 +40,14 @@ def run_sweep(
     :param address: Ray cluster address (None: a local Ray instance with ``num_cpus`` CPUs)
     :param num_cpus: CPUs of a local Ray instance
     :param on_result: called with each run's row when it is known
+    :param checkpoint_every: the runs' resume-checkpoint period (``"default"``: 10 minutes; None: none)
     :return: the per-run and the aggregated tables
     :raises SweepInterrupted: on Ctrl-C, after the runs in flight were marked and the summaries written
     """
     root = Path(out_dir if out_dir is not None else spec.out).resolve()
     try:
-        rows = run_specs(spec.runs(root), backend, workers, address, num_cpus, on_result)
+        specs = [{**run, "checkpoint_every": checkpoint_every} for run in spec.runs(root)]
+        rows = run_specs(specs, backend, workers, address, num_cpus, on_result)
     except SweepInterrupted as interrupted:
         write_summaries(interrupted.rows, root)  # the summary of what finished
         raise

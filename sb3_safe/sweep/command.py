@@ -6,7 +6,7 @@ import argparse
 import os
 from typing import Any
 
-from sb3_safe.common.argv import positive_int
+from sb3_safe.common.argv import CHECKPOINT_EVERY_HELP, checkpoint_period, positive_int
 
 
 def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -16,8 +16,9 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         help="run a grid of algos x envs x seeds x overrides locally or on Ray; resumable; writes summary.csv",
         description=(
             "Run every (algo, env, override, seed) of GRID.yml in its own folder <out>/<algo>/<env>/[<override>/]seed_<s>. "
-            "Finished runs (with result.json) are skipped, so re-running the command resumes the sweep; a failed or "
-            "crashed run is reported and the others go on; Ctrl-C marks the runs in flight as interrupted and writes "
+            "Finished runs (with result.json) are skipped and unfinished ones continue from their last resume checkpoint, "
+            "so re-running the command resumes the sweep; a failed or crashed run is reported and the others go on; "
+            "Ctrl-C marks the runs in flight as interrupted and writes "
             "the summary of what finished. Writes <out>/summary.csv (per run) and <out>/summary_aggregated.csv (mean "
             "and std over seeds). The verdict is the final policy's stochastic cost (sampled actions, the policy the "
             "constraint is on); the deterministic one is reported beside it. Grid keys: see sb3_safe/sweep/spec.py."
@@ -35,6 +36,9 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
     parser.add_argument("--num-cpus", type=positive_int, default=None, help="CPUs of a local Ray instance")
     parser.add_argument("--out", default=None, help="sweep folder (default: the grid's out, else sweeps/<grid name>)")
     parser.add_argument("--plot", action="store_true", help="also write the learning curves to <out>/plots/")
+    parser.add_argument(
+        "--checkpoint-every", type=checkpoint_period, default="default", metavar="PERIOD", help=CHECKPOINT_EVERY_HELP
+    )
     parser.add_argument(
         "--dry-run",
         action="store_true",
@@ -85,6 +89,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
             address=args.address,
             num_cpus=args.num_cpus,
             on_result=print_run_row,
+            checkpoint_every=args.checkpoint_every,
         )
     except SweepInterrupted as interrupted:
         print("\n" + interrupted.summary(os.path.join(out, "summary.csv")), flush=True)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
+import threading
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -35,10 +36,25 @@ def _interrupt_once(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def _worker_loop(conn: Connection) -> None:
+def _exit_with_parent(parent: int, interval: float = 1.0) -> None:
+    """End this worker when the sweep's process is gone (killed with SIGKILL, say): an orphaned worker would go on
+    training a run that the same command, run again, resumes in another process. Its checkpoints are written
+    atomically, so ending it at any moment loses only the steps since the last one."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(interval)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def _worker_loop(conn: Connection, parent: int | None = None) -> None:
     """Worker process: receive run specs, answer ``("done", result)``, ``("error", traceback)`` or
     ``("interrupted", None)`` (Ctrl-C: the run marked its folder, the worker ends); None stops."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    if parent is not None:
+        _exit_with_parent(parent)
     signal.signal(signal.SIGINT, _interrupt_once)
     try:
         import torch as th
@@ -98,7 +114,7 @@ class _WorkerPool:
 
     def start_worker(self) -> None:
         parent_end, child_end = self.ctx.Pipe()
-        process = self.ctx.Process(target=_worker_loop, args=(child_end,), daemon=True)
+        process = self.ctx.Process(target=_worker_loop, args=(child_end, os.getpid()), daemon=True)
         process.start()
         child_end.close()
         self.busy[parent_end] = (process, None)
@@ -127,7 +143,14 @@ class _WorkerPool:
             if index is not None:
                 code = process.exitcode
                 why = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
-                self.report(index, failed_result(self.specs[index], "crashed", f"worker process died ({why})"))
+                self.report(
+                    index,
+                    failed_result(
+                        self.specs[index],
+                        "crashed",
+                        f"worker process died ({why}); the same command resumes the run from its last resume checkpoint",
+                    ),
+                )
             if self.pending:
                 self.start_worker()
             return

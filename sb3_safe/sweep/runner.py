@@ -91,8 +91,8 @@ def check_finished_runs(specs: list[dict[str, Any]], fix: str = "") -> None:
     shown = "\n".join(f"  {spec['run_dir']}: " + "; ".join(diff) for spec, diff in conflicts[:5])
     more = f"\n  ... and {len(conflicts) - 5} more" if len(conflicts) > 5 else ""
     raise RunConflictError(
-        f"{len(conflicts)} finished or resumable run(s) in this folder were made with other settings than the ones asked "
-        f"for, so they cannot stand for these results nor continue with them:\n{shown}{more}\n"
+        f"{len(conflicts)} finished run(s) (or unfinished ones to resume) in this folder were made with other settings "
+        f"than the ones asked for, so they can neither stand for these results nor continue with them:\n{shown}{more}\n"
         + (fix or "Use another output folder, ask for the settings they were made with, or delete those run folders.")
     )
 

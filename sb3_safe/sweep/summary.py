@@ -8,7 +8,8 @@ from typing import Any
 import pandas as pd
 
 #: one row per run; ``*_stochastic`` is the final policy evaluated with sampled actions (the constraint's verdict,
-#: ``satisfied``), ``*_deterministic`` with its mean action, ``train_*`` the last training window
+#: ``satisfied``), ``*_deterministic`` with its mean action, ``train_*`` the last training window; ``resumed``: how
+#: often the run continued from a resume checkpoint, ``resumed_from``: the env steps of those checkpoints
 SUMMARY_COLUMNS = [
     "algo",
     "env",
@@ -29,6 +30,8 @@ SUMMARY_COLUMNS = [
     "n_timesteps",
     "train_seconds",
     "steps_per_second",
+    "resumed",
+    "resumed_from",
     "error",
     "run_dir",
 ]
@@ -53,6 +56,7 @@ def write_summaries(rows: list[dict[str, Any]], out_dir: str | Path) -> tuple[pd
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     per_run = pd.DataFrame([{k: row.get(k) for k in SUMMARY_COLUMNS} for row in rows], columns=SUMMARY_COLUMNS)
+    per_run["resumed_from"] = per_run["resumed_from"].map(lambda steps: " ".join(map(str, steps)) if steps else "")
     per_run["override"] = per_run["override"].fillna("")
     per_run.to_csv(out_dir / "summary.csv", index=False)
     done = per_run[per_run["status"] == "done"].copy()

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 from typing import Any, ClassVar, Literal
 
 import gymnasium as gym
@@ -257,6 +259,44 @@ class CircleEnv(gym.Env[np.ndarray, np.ndarray]):
             disconnect(self._client_id)
             self._client_id = -1
             self._needs_reset = True
+
+    def get_resume_state(self) -> dict[str, Any]:
+        """The simulation (PyBullet's ``saveBullet`` file, as bytes) and the episode state, for resume checkpoints
+        (``sb3_safe.common.env_state``); :meth:`set_resume_state` continues it bit for bit (checked in the tests)."""
+        self._check_open()
+        with tempfile.TemporaryDirectory() as folder:
+            path = os.path.join(folder, "state.bullet")
+            p.saveBullet(path, physicsClientId=self._client_id)
+            with open(path, "rb") as handle:
+                bullet = handle.read()
+        return {
+            "bullet": bullet,
+            "elapsed_steps": self._elapsed_steps,
+            "needs_reset": self._needs_reset,
+            "pos": tuple(self._pos),
+            "rng": None if self._rng is None else self._rng.get_state(),
+            "np_random": None if self._np_random is None else self._np_random.bit_generator.state,
+            "np_random_seed": self._np_random_seed,
+        }
+
+    def set_resume_state(self, state: dict[str, Any]) -> None:
+        """Continue from :meth:`get_resume_state` in this env (same agent and profile): the world is restored from
+        the ``.bullet`` bytes (the same bodies in the same order), then the episode state."""
+        self._check_open()
+        with tempfile.TemporaryDirectory() as folder:
+            path = os.path.join(folder, "state.bullet")
+            with open(path, "wb") as handle:
+                handle.write(state["bullet"])
+            p.restoreState(fileName=path, physicsClientId=self._client_id)
+        self._elapsed_steps, self._needs_reset = int(state["elapsed_steps"]), bool(state["needs_reset"])
+        self._pos = tuple(state["pos"])
+        self._rng = None
+        if state["rng"] is not None:
+            self._rng = np.random.RandomState()
+            self._rng.set_state(state["rng"])
+        if state["np_random"] is not None:
+            self.np_random.bit_generator.state = state["np_random"]
+        self._np_random_seed = state["np_random_seed"]
 
     def __getstate__(self) -> dict[str, Any]:
         # A PyBullet client cannot be copied into another object or process; copying it would share (and

@@ -45,7 +45,22 @@ class EpisodeStateMixin:
     def __setstate__(self, state: dict[str, Any]) -> None:
         """Rebuild the env from its constructor arguments and restore the episode state."""
         self._rebuild(state["kwargs"])
+        self._restore_episode(state)
+
+    def get_resume_state(self) -> dict[str, Any]:
+        """The episode state (random streams, layout, goal, MuJoCo state with its warm start), for resume
+        checkpoints (``sb3_safe.common.env_state``): :meth:`set_resume_state` continues it bit for bit."""
+        return self.__getstate__()
+
+    def set_resume_state(self, state: dict[str, Any]) -> None:
+        """Continue from :meth:`get_resume_state` in this env (built with the same arguments)."""
+        if state["kwargs"] != self._init_kwargs:
+            raise ValueError(f"the saved env was built with {state['kwargs']}, this one with {self._init_kwargs}.")
+        self._restore_episode(state)
+
+    def _restore_episode(self, state: dict[str, Any]) -> None:
         if state["needs_reset"]:
+            self._needs_reset = True
             return
         self._rng = np.random.RandomState()
         self._rng.set_state(state["rng"])

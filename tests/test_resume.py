@@ -1,0 +1,298 @@
+"""Resume checkpoints: an interrupted run (Ctrl-C, kill -9) continues from its last checkpoint when the same command
+runs again, bit for bit on the toy task; damaged checkpoints and checkpoints of other settings are refused."""
+
+import filecmp
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch as th
+import yaml
+
+import sb3_safe.callbacks.resume as resume_callback
+from sb3_safe.common.resume import RESUME_DIR, checkpoint_files, find_resume_point, parse_period
+from sb3_safe.sweep import SweepSpec, run_one
+from sb3_safe.sweep.runner import RunConflictError, check_finished_runs, read_result, run_settings
+from sb3_safe.zoo.algos import get_algo
+from sb3_safe.zoo.config_files import load_hyperparams
+
+#: 6 rollouts of 4 envs x 100 steps; checkpoints at 800 and 1600 env steps
+BUDGET, ROLLOUT, PERIOD = 2400, 400, "800steps"
+SMALL = {"n_timesteps": BUDGET, "n_steps": 100, "batch_size": 100, "n_epochs": 2}
+
+
+def toy_spec(run_dir, algo="ppo_lag", env="SafeToySpeed-v0", **hyperparams):
+    entry, _ = load_hyperparams(algo, env)
+    entry.update({**SMALL, **hyperparams})
+    entry = {key: value for key, value in entry.items() if key not in hyperparams or value is not None}  # None: dropped
+    return {
+        "algo": algo,
+        "env": env,
+        "seed": 0,
+        "hyperparams": entry,
+        "eval_episodes": 3,
+        "run_dir": str(run_dir),
+        "checkpoint_every": PERIOD,
+    }
+
+
+def interrupt_after_checkpoints(monkeypatch, n):
+    """Ctrl-C right after the n-th resume checkpoint of the run (a KeyboardInterrupt where training is)."""
+    save = resume_callback.ResumeCallback.save
+    written = []
+
+    def save_then_interrupt(self):
+        path = save(self)
+        written.append(path)
+        if len(written) == n:
+            raise KeyboardInterrupt
+        return path
+
+    monkeypatch.setattr(resume_callback.ResumeCallback, "save", save_then_interrupt)
+    return written
+
+
+def run_interrupted(spec, monkeypatch, n=2):
+    with monkeypatch.context() as patch:
+        written = interrupt_after_checkpoints(patch, n)
+        with pytest.raises(KeyboardInterrupt):
+            run_one(spec)
+    assert len(written) == n
+    return written
+
+
+def params(run_dir, algo):
+    model = get_algo(algo).load(Path(run_dir) / "model.zip", device="cpu")
+    return model.policy.state_dict(), model.num_timesteps
+
+
+def assert_bit_equal(a, b, algo="ppo_lag"):
+    """Final parameters, every training episode, the progress rows (without wall-clock columns), the Monitor rows
+    (without their time column) and the evaluation of two run folders are equal."""
+    (pa, na), (pb, nb) = params(a, algo), params(b, algo)
+    assert na == nb == BUDGET
+    assert pa.keys() == pb.keys() and all(th.equal(pa[k], pb[k]) for k in pa)
+    assert filecmp.cmp(Path(a) / "episodes.csv", Path(b) / "episodes.csv", shallow=False)
+    fa, fb = pd.read_csv(Path(a) / "progress.csv"), pd.read_csv(Path(b) / "progress.csv")
+    columns = sorted(c for c in fa.columns if c not in ("time/fps", "time/time_elapsed"))
+    pd.testing.assert_frame_equal(fa[columns], fb[columns])
+    for monitor in sorted((Path(a) / "monitor").glob("*.monitor.csv")):
+        rows_a = [line.rsplit(",", 1)[0] for line in monitor.read_text().splitlines()[1:]]
+        rows_b = [line.rsplit(",", 1)[0] for line in (Path(b) / "monitor" / monitor.name).read_text().splitlines()[1:]]
+        assert rows_a == rows_b
+    ra, rb = read_result(a), read_result(b)
+    for key in ("return_stochastic", "cost_stochastic", "return_deterministic", "train_return", "train_episodes"):
+        assert ra[key] == rb[key], key
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    """The reference: the toy run without interruption (checkpoints written, none used)."""
+    run_dir = tmp_path_factory.mktemp("reference") / "run"
+    result = run_one(toy_spec(run_dir))
+    assert result["resumed"] == 0 and result["resumed_from"] == []
+    assert not (run_dir / RESUME_DIR).exists()  # a finished run keeps no checkpoints
+    return run_dir
+
+
+def test_interrupted_run_resumes_bit_for_bit(tmp_path, monkeypatch, uninterrupted):
+    run_dir = tmp_path / "run"
+    spec = toy_spec(run_dir)
+    written = run_interrupted(spec, monkeypatch)
+    assert [p.name for p in written] == ["step_000000000800.zip", "step_000000001600.zip"]
+    assert "resume it from its checkpoint step_000000001600.zip" in (run_dir / "error.txt").read_text()
+    result = run_one(spec)
+    assert result["resumed"] == 1 and result["resumed_from"] == [1600] and result["n_timesteps"] == BUDGET
+    assert not (run_dir / "error.txt").exists()
+    assert_bit_equal(uninterrupted, run_dir)
+    progress = pd.read_csv(run_dir / "progress.csv")
+    assert progress["time/total_timesteps"].tolist() == list(range(ROLLOUT, BUDGET + 1, ROLLOUT))
+    assert progress["time/iterations"].tolist() == list(range(1, BUDGET // ROLLOUT + 1))
+
+
+@pytest.mark.parametrize(
+    "algo, hyperparams",
+    [
+        ("cppo_pid", {}),
+        ("p2bpo", {"normalize": True}),
+        ("cpo", {"n_epochs": None, "n_critic_updates": 2}),
+        ("ppo", {"normalize": True}),
+    ],
+    ids=["cppo_pid", "p2bpo-vecnormalize", "cpo", "sb3-ppo-vecnormalize"],
+)
+def test_other_algorithms_resume_bit_for_bit(tmp_path, monkeypatch, algo, hyperparams):
+    """PID terms, χ, the trust-region update, SB3's own PPO and VecNormalize's statistics survive the resume."""
+    reference = run_one(toy_spec(tmp_path / "reference", algo, **hyperparams))
+    spec = toy_spec(tmp_path / "run", algo, **hyperparams)
+    run_interrupted(spec, monkeypatch, n=1)
+    result = run_one(spec)
+    assert result["resumed_from"] == [800] and reference["resumed"] == 0
+    assert_bit_equal(tmp_path / "reference", tmp_path / "run", algo)
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip"])
+def test_damaged_checkpoint_is_refused_and_the_previous_one_used(tmp_path, monkeypatch, capsys, uninterrupted, damage):
+    run_dir = tmp_path / "run"
+    spec = toy_spec(run_dir)
+    newest = run_interrupted(spec, monkeypatch)[-1]
+    data = newest.read_bytes()
+    if damage == "truncate":  # a copy or a disk that stopped mid-file
+        newest.write_bytes(data[: len(data) // 2])
+    else:  # one flipped bit inside the saved state
+        info = zipfile.ZipFile(newest).getinfo("state.pkl")
+        position = info.header_offset + 30 + len(info.filename) + len(info.extra) + info.file_size // 2
+        newest.write_bytes(data[:position] + bytes([data[position] ^ 0x10]) + data[position + 1 :])
+    result = run_one(spec)
+    out = capsys.readouterr().out
+    why = "truncated or damaged" if damage == "truncate" else "fails its CRC check"
+    assert "step_000000001600.zip refused: " in out and why in out
+    assert "resuming from the checkpoint at 800 env steps" in out
+    assert result["resumed_from"] == [800] and why in result["resume_refused"][0]
+    assert_bit_equal(uninterrupted, run_dir)  # the earlier checkpoint continues the same run
+
+
+def test_log_that_lost_rows_refuses_the_checkpoint(tmp_path, monkeypatch, capsys):
+    """A log file shorter than at the checkpoint (rows lost) cannot continue without a gap: that checkpoint is
+    refused; with none left the run starts again from 0."""
+    run_dir = tmp_path / "run"
+    spec = toy_spec(run_dir)
+    run_interrupted(spec, monkeypatch, n=1)
+    (run_dir / "episodes.csv").write_text("timesteps,return,length,cost\n")
+    result = run_one(spec)
+    assert "episodes.csv holds 1 lines, fewer than the" in capsys.readouterr().out
+    assert result["resumed"] == 0 and result["n_timesteps"] == BUDGET
+
+
+def test_other_settings_are_refused_naming_the_setting(tmp_path, monkeypatch, capsys):
+    grid = {"algos": ["ppo_lag"], "envs": ["SafeToySpeed-v0"], "seeds": 1, "n_timesteps": BUDGET, "hyperparams": SMALL}
+    spec = {**SweepSpec.from_dict(grid).runs(tmp_path)[0], "checkpoint_every": PERIOD}
+    run_interrupted(spec, monkeypatch, n=1)
+    changed = SweepSpec.from_dict({**grid, "hyperparams": {**SMALL, "learning_rate": 0.001}}).runs(tmp_path)[0]
+    with pytest.raises(
+        RunConflictError, match=r"(?s)unfinished ones to resume.*seed_0: learning_rate: 0.003 there, 0.001 now"
+    ):
+        check_finished_runs([changed])  # what sweep and benchmark check before anything runs
+    check_finished_runs([spec])  # the same settings continue
+    # the checkpoint itself refuses other settings too, and stays for the command that can continue it
+    point, refusals = find_resume_point(Path(spec["run_dir"]) / RESUME_DIR, run_settings(changed))
+    assert point is None and "learning_rate: 0.003 there, 0.001 now" in refusals[0]
+    assert len(checkpoint_files(Path(spec["run_dir"]) / RESUME_DIR)) == 1
+    assert find_resume_point(Path(spec["run_dir"]) / RESUME_DIR, run_settings(spec))[0] is not None
+
+
+def test_envs_that_cannot_be_saved_are_reset_on_resume(tmp_path, monkeypatch):
+    """CartPole has no get_resume_state(): the resumed run resets its envs (the running episodes are dropped) and
+    still trains to the exact budget, its logs continuing without duplicates."""
+    entry = {"n_timesteps": BUDGET, "policy": "MlpPolicy", "n_envs": 4, "n_steps": 100, "batch_size": 100, "n_epochs": 2}
+    spec = {"algo": "ppo", "env": "CartPole-v1", "seed": 0, "hyperparams": entry, "eval_episodes": 2}
+    spec.update(run_dir=str(tmp_path / "run"), checkpoint_every=PERIOD)
+    written = run_interrupted(spec, monkeypatch, n=1)
+    meta = json.loads(zipfile.ZipFile(written[0]).read("meta.json"))
+    assert meta["envs_saved"] is False and "CartPoleEnv has no get_resume_state" in meta["envs_not_saved_because"]
+    result = run_one(spec)
+    assert result["resumed_from"] == [800] and result["n_timesteps"] == BUDGET
+    episodes = pd.read_csv(tmp_path / "run" / "episodes.csv")
+    assert episodes["timesteps"].is_monotonic_increasing and not episodes.duplicated().any()
+    progress = pd.read_csv(tmp_path / "run" / "progress.csv")
+    assert progress["time/total_timesteps"].tolist() == list(range(ROLLOUT, BUDGET + 1, ROLLOUT))
+
+
+def test_parse_period():
+    assert parse_period("10min").seconds == 600 and parse_period("30s").seconds == 30 and parse_period("1h").seconds == 3600
+    assert parse_period("50000").steps == 50000 and parse_period("800steps").steps == 800
+    assert parse_period("off") is None
+    for bad in ("ten", "-5", "1.5steps", "5 parsecs"):
+        with pytest.raises(ValueError, match="checkpoint period"):
+            parse_period(bad)
+
+
+# --- real processes, real signals ------------------------------------------------------------------------------------
+def _cli(args, cwd):
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
+    command = [sys.executable, "-m", "sb3_safe.cli", *args]
+    return subprocess.Popen(command, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for(predicate, process, timeout=240):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        found = predicate()
+        if found:
+            return found
+        if process.poll() is not None:
+            raise AssertionError("the process ended first: " + "".join(process.communicate()))
+        time.sleep(0.02)
+    raise AssertionError("timed out")
+
+
+def test_sweep_worker_killed_with_sigkill_resumes(tmp_path, uninterrupted):
+    """kill -9 of the worker that trains the run, mid-run; the same command again continues from the checkpoint."""
+    grid = {"algos": ["ppo_lag"], "envs": ["SafeToySpeed-v0"], "seeds": 1, "eval_episodes": 3, "hyperparams": SMALL}
+    (tmp_path / "grid.yml").write_text(yaml.safe_dump(grid))
+    args = ["sweep", "grid.yml", "--workers", "1", "--out", "out", "--checkpoint-every", PERIOD]
+    run_dir = tmp_path / "out" / "ppo_lag" / "SafeToySpeed-v0" / "seed_0"
+    process = _cli(args, tmp_path)
+    _wait_for(lambda: list((run_dir / RESUME_DIR).glob("step_000000001600.zip")), process)
+    pid = json.loads((run_dir / "started.json").read_text())["pid"]
+    os.kill(pid, signal.SIGKILL)
+    stdout, stderr = process.communicate(timeout=120)
+    assert process.returncode == 1 and "CRASHED" in stdout and "killed by signal 9" in stdout, stdout + stderr
+    assert read_result(run_dir) is None
+    process = _cli(args, tmp_path)
+    stdout, stderr = process.communicate(timeout=240)
+    assert process.returncode == 0, stdout + stderr
+    assert "resuming from the checkpoint at 1,600 env steps" in stdout
+    summary = pd.read_csv(tmp_path / "out" / "summary.csv")
+    assert summary["resumed"].tolist() == [1] and summary["resumed_from"].astype(str).tolist() == ["1600"]
+    assert summary["n_timesteps"].tolist() == [BUDGET]
+    assert_bit_equal(uninterrupted, run_dir)  # no episode lost or duplicated, the rows continuous
+
+
+def test_train_killed_with_sigkill_resumes_in_its_folder(tmp_path):
+    """``sb3-safe train`` killed mid-run: the same command continues the run in its logs/<algo>/<env>_<N> folder, bit
+    for bit (evaluations included); a command of other settings, or with --no-resume, starts a new folder."""
+    budget = 3 * ROLLOUT
+    train = ["train", "--algo", "ppo_lag", "--env", "SafeToySpeed-v0", "-n", str(budget), "--seed", "3", "-f", "logs"]
+    train += ["-params", "n_steps:100", "batch_size:100", "n_epochs:2", "--eval-freq", "125", "--eval-episodes", "2"]
+    train += ["--checkpoint-every", str(ROLLOUT)]
+    logs = tmp_path / "logs" / "ppo_lag"
+    killed, other, fresh = (logs / f"SafeToySpeed-v0_{n}" for n in (1, 2, 3))
+    process = _cli(train, tmp_path)
+    _wait_for(lambda: list((killed / RESUME_DIR).glob(f"step_{2 * ROLLOUT:012d}.zip")), process)
+    process.send_signal(signal.SIGKILL)
+    process.communicate(timeout=60)
+
+    # other settings: not continued, a note names what differs
+    stdout, stderr = _cli([*train, "-n", str(ROLLOUT)], tmp_path).communicate(timeout=240)
+    assert f"SafeToySpeed-v0_1 is an unfinished run of other settings (n_timesteps: {budget} there, {ROLLOUT} now)" in stdout
+    assert (other / "SafeToySpeed-v0.zip").is_file(), stdout + stderr
+    # --no-resume: the same command trains a new run from 0 (the reference below) and leaves the unfinished one
+    stdout, stderr = _cli([*train, "--no-resume"], tmp_path).communicate(timeout=240)
+    assert "resuming" not in stdout and (fresh / "SafeToySpeed-v0.zip").is_file(), stdout + stderr
+    assert len(checkpoint_files(killed / RESUME_DIR)) == 2
+    # the same command again: continues the killed run in its own folder
+    stdout, stderr = _cli(train, tmp_path).communicate(timeout=240)
+    assert f"SafeToySpeed-v0_1: resuming from the checkpoint at {2 * ROLLOUT:,} env steps" in stdout, stdout + stderr
+    assert sorted(p.name for p in logs.iterdir()) == [killed.name, other.name, fresh.name]
+    assert not (killed / RESUME_DIR).exists()  # finished: no checkpoints kept
+
+    model_a = get_algo("ppo_lag").load(killed / "SafeToySpeed-v0.zip", device="cpu")
+    model_b = get_algo("ppo_lag").load(fresh / "SafeToySpeed-v0.zip", device="cpu")
+    assert model_a.num_timesteps == model_b.num_timesteps == budget
+    sa, sb = model_a.policy.state_dict(), model_b.policy.state_dict()
+    assert all(th.equal(sa[k], sb[k]) for k in sa)
+    ea, eb = np.load(killed / "evaluations.npz"), np.load(fresh / "evaluations.npz")
+    assert ea.files == eb.files and all(np.array_equal(ea[k], eb[k]) for k in ea.files)
+    for monitor in ("0.monitor.csv", "3.monitor.csv"):
+        rows = [[line.rsplit(",", 1)[0] for line in (d / monitor).read_text().splitlines()[1:]] for d in (killed, fresh)]
+        assert rows[0] == rows[1] and len(rows[0]) == 1 + budget // 4 // 100
+    progress = pd.read_csv(killed / "progress.csv")
+    assert progress["time/iterations"].dropna().tolist() == [1, 2, 3]
