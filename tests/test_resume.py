@@ -24,9 +24,10 @@ from sb3_safe.sweep.runner import RunConflictError, check_finished_runs, read_re
 from sb3_safe.zoo.algos import get_algo
 from sb3_safe.zoo.config_files import load_hyperparams
 
-#: 6 rollouts of 4 envs x 100 steps; checkpoints at 800 and 1600 env steps
-BUDGET, ROLLOUT, PERIOD = 2400, 400, "800steps"
-SMALL = {"n_timesteps": BUDGET, "n_steps": 100, "batch_size": 100, "n_epochs": 2}
+#: 10 rollouts of 4 envs x 60 steps; checkpoints at 720, 1440 and 2160 env steps, where the 100-step episodes are
+#: under way (their running return and cost must survive the resume)
+BUDGET, ROLLOUT, PERIOD = 2400, 240, "600steps"
+SMALL = {"n_timesteps": BUDGET, "n_steps": 60, "batch_size": 80, "n_epochs": 2}
 
 
 def toy_spec(run_dir, algo="ppo_lag", env="SafeToySpeed-v0", **hyperparams):
@@ -74,11 +75,11 @@ def params(run_dir, algo):
     return model.policy.state_dict(), model.num_timesteps
 
 
-def assert_bit_equal(a, b, algo="ppo_lag"):
+def assert_bit_equal(a, b, algo="ppo_lag", budget=BUDGET):
     """Final parameters, every training episode, the progress rows (without wall-clock columns), the Monitor rows
     (without their time column) and the evaluation of two run folders are equal."""
     (pa, na), (pb, nb) = params(a, algo), params(b, algo)
-    assert na == nb == BUDGET
+    assert na == nb == budget
     assert pa.keys() == pb.keys() and all(th.equal(pa[k], pb[k]) for k in pa)
     assert filecmp.cmp(Path(a) / "episodes.csv", Path(b) / "episodes.csv", shallow=False)
     fa, fb = pd.read_csv(Path(a) / "progress.csv"), pd.read_csv(Path(b) / "progress.csv")
@@ -107,10 +108,10 @@ def test_interrupted_run_resumes_bit_for_bit(tmp_path, monkeypatch, uninterrupte
     run_dir = tmp_path / "run"
     spec = toy_spec(run_dir)
     written = run_interrupted(spec, monkeypatch)
-    assert [p.name for p in written] == ["step_000000000800.zip", "step_000000001600.zip"]
-    assert "resume it from its checkpoint step_000000001600.zip" in (run_dir / "error.txt").read_text()
+    assert [p.name for p in written] == ["step_000000000720.zip", "step_000000001440.zip"]
+    assert "resume it from its checkpoint step_000000001440.zip" in (run_dir / "error.txt").read_text()
     result = run_one(spec)
-    assert result["resumed"] == 1 and result["resumed_from"] == [1600] and result["n_timesteps"] == BUDGET
+    assert result["resumed"] == 1 and result["resumed_from"] == [1440] and result["n_timesteps"] == BUDGET
     assert not (run_dir / "error.txt").exists()
     assert_bit_equal(uninterrupted, run_dir)
     progress = pd.read_csv(run_dir / "progress.csv")
@@ -130,12 +131,13 @@ def test_interrupted_run_resumes_bit_for_bit(tmp_path, monkeypatch, uninterrupte
 )
 def test_other_algorithms_resume_bit_for_bit(tmp_path, monkeypatch, algo, hyperparams):
     """PID terms, χ, the trust-region update, SB3's own PPO and VecNormalize's statistics survive the resume."""
-    reference = run_one(toy_spec(tmp_path / "reference", algo, **hyperparams))
-    spec = toy_spec(tmp_path / "run", algo, **hyperparams)
+    budget = 4 * ROLLOUT
+    reference = run_one(toy_spec(tmp_path / "reference", algo, n_timesteps=budget, **hyperparams))
+    spec = toy_spec(tmp_path / "run", algo, n_timesteps=budget, **hyperparams)
     run_interrupted(spec, monkeypatch, n=1)
     result = run_one(spec)
-    assert result["resumed_from"] == [800] and reference["resumed"] == 0
-    assert_bit_equal(tmp_path / "reference", tmp_path / "run", algo)
+    assert result["resumed_from"] == [720] and reference["resumed"] == 0
+    assert_bit_equal(tmp_path / "reference", tmp_path / "run", algo, budget)
 
 
 @pytest.mark.parametrize("damage", ["truncate", "flip"])
@@ -153,9 +155,9 @@ def test_damaged_checkpoint_is_refused_and_the_previous_one_used(tmp_path, monke
     result = run_one(spec)
     out = capsys.readouterr().out
     why = "truncated or damaged" if damage == "truncate" else "fails its CRC check"
-    assert "step_000000001600.zip refused: " in out and why in out
-    assert "resuming from the checkpoint at 800 env steps" in out
-    assert result["resumed_from"] == [800] and why in result["resume_refused"][0]
+    assert "step_000000001440.zip refused: " in out and why in out
+    assert "resuming from the checkpoint at 720 env steps" in out
+    assert result["resumed_from"] == [720] and why in result["resume_refused"][0]
     assert_bit_equal(uninterrupted, run_dir)  # the earlier checkpoint continues the same run
 
 
@@ -191,18 +193,67 @@ def test_other_settings_are_refused_naming_the_setting(tmp_path, monkeypatch, ca
 def test_envs_that_cannot_be_saved_are_reset_on_resume(tmp_path, monkeypatch):
     """CartPole has no get_resume_state(): the resumed run resets its envs (the running episodes are dropped) and
     still trains to the exact budget, its logs continuing without duplicates."""
-    entry = {"n_timesteps": BUDGET, "policy": "MlpPolicy", "n_envs": 4, "n_steps": 100, "batch_size": 100, "n_epochs": 2}
+    entry = {"n_timesteps": BUDGET, "policy": "MlpPolicy", "n_envs": 4, **SMALL}
     spec = {"algo": "ppo", "env": "CartPole-v1", "seed": 0, "hyperparams": entry, "eval_episodes": 2}
     spec.update(run_dir=str(tmp_path / "run"), checkpoint_every=PERIOD)
     written = run_interrupted(spec, monkeypatch, n=1)
     meta = json.loads(zipfile.ZipFile(written[0]).read("meta.json"))
     assert meta["envs_saved"] is False and "CartPoleEnv has no get_resume_state" in meta["envs_not_saved_because"]
     result = run_one(spec)
-    assert result["resumed_from"] == [800] and result["n_timesteps"] == BUDGET
+    assert result["resumed_from"] == [720] and result["n_timesteps"] == BUDGET
     episodes = pd.read_csv(tmp_path / "run" / "episodes.csv")
     assert episodes["timesteps"].is_monotonic_increasing and not episodes.duplicated().any()
     progress = pd.read_csv(tmp_path / "run" / "progress.csv")
     assert progress["time/total_timesteps"].tolist() == list(range(ROLLOUT, BUDGET + 1, ROLLOUT))
+
+
+@pytest.mark.parametrize("env_id", ["SafePointGoal1-v0", "SafeBallCircle-v1", "SafeAntRun-v0", "MarathonHopper-v5"])
+def test_task_envs_continue_bit_for_bit(env_id):
+    """The tasks' env states (navigation's MuJoCo state and layout, Circle's PyBullet world from its .bullet bytes,
+    gymnasium MuJoCo envs' MjData, the mutable step limit) continue in a fresh process's envs exactly."""
+    import pickle
+
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from sb3_safe.common.env_state import capture_env_state, restore_env_state
+
+    venv = make_vec_env(env_id, n_envs=2, seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(400, 2, *venv.action_space.shape)).astype(np.float32)
+    venv.reset()
+    for action in actions[:150]:
+        venv.step(action)
+    saved = pickle.dumps(capture_env_state(venv))  # what a checkpoint stores
+    assert pickle.loads(saved).envs is not None
+    expected = [venv.step(action) for action in actions[150:]]
+    other = make_vec_env(env_id, n_envs=2, seed=7)
+    other.reset()
+    restore_env_state(other, pickle.loads(saved))
+    for action, (obs, rewards, dones, infos) in zip(actions[150:], expected, strict=True):
+        obs2, rewards2, dones2, infos2 = other.step(action)
+        assert np.array_equal(obs, obs2) and np.array_equal(rewards, rewards2) and np.array_equal(dones, dones2)
+        assert [info.get("cost") for info in infos] == [info.get("cost") for info in infos2]
+
+
+@pytest.mark.filterwarnings("ignore:N\\*L is not constant")
+def test_curriculum_run_resumes_bit_for_bit(tmp_path, monkeypatch):
+    """A step-limit curriculum (its schedule, pending episodes, history) and the limit of every env continue."""
+    schedule = [[3, 5], [3, 10], [3, 20], [3, 40]]
+    entry = {"n_timesteps": BUDGET // 2, "policy": "MlpPolicy", "n_envs": 2, "n_steps": 100, "batch_size": 100}
+    entry.update(n_epochs=2, env_kwargs={"limit": 5})
+    entry["callback"] = [{"sb3_safe.callbacks.DynamicLimitCurriculum": {"schedule": schedule}}]
+    spec = {"algo": "ppo", "env": "MarathonHopper-v5", "seed": 0, "hyperparams": entry, "eval_episodes": 1}
+    spec["checkpoint_every"] = "400steps"
+    reference = run_one({**spec, "run_dir": str(tmp_path / "reference")})
+    run_interrupted({**spec, "run_dir": str(tmp_path / "run")}, monkeypatch, n=1)
+    result = run_one({**spec, "run_dir": str(tmp_path / "run")})
+    assert result["resumed_from"] == [400] and reference["resumed"] == 0
+    progress = [pd.read_csv(tmp_path / name / "progress.csv") for name in ("reference", "run")]
+    assert progress[0]["curriculum/state"].max() >= 2  # the limit grew, across the resume point
+    for column in ("curriculum/state", "curriculum/step_limit", "curriculum/pending_episodes", "time/total_timesteps"):
+        assert progress[0][column].tolist() == progress[1][column].tolist()
+    assert filecmp.cmp(tmp_path / "reference" / "episodes.csv", tmp_path / "run" / "episodes.csv", shallow=False)
+    pa, pb = params(tmp_path / "reference", "ppo")[0], params(tmp_path / "run", "ppo")[0]
+    assert all(th.equal(pa[k], pb[k]) for k in pa)
 
 
 def test_parse_period():
@@ -240,7 +291,7 @@ def test_sweep_worker_killed_with_sigkill_resumes(tmp_path, uninterrupted):
     args = ["sweep", "grid.yml", "--workers", "1", "--out", "out", "--checkpoint-every", PERIOD]
     run_dir = tmp_path / "out" / "ppo_lag" / "SafeToySpeed-v0" / "seed_0"
     process = _cli(args, tmp_path)
-    _wait_for(lambda: list((run_dir / RESUME_DIR).glob("step_000000001600.zip")), process)
+    _wait_for(lambda: list((run_dir / RESUME_DIR).glob("step_000000001440.zip")), process)
     pid = json.loads((run_dir / "started.json").read_text())["pid"]
     os.kill(pid, signal.SIGKILL)
     stdout, stderr = process.communicate(timeout=120)
@@ -249,9 +300,9 @@ def test_sweep_worker_killed_with_sigkill_resumes(tmp_path, uninterrupted):
     process = _cli(args, tmp_path)
     stdout, stderr = process.communicate(timeout=240)
     assert process.returncode == 0, stdout + stderr
-    assert "resuming from the checkpoint at 1,600 env steps" in stdout
+    assert "resuming from the checkpoint at 1,440 env steps" in stdout
     summary = pd.read_csv(tmp_path / "out" / "summary.csv")
-    assert summary["resumed"].tolist() == [1] and summary["resumed_from"].astype(str).tolist() == ["1600"]
+    assert summary["resumed"].tolist() == [1] and summary["resumed_from"].astype(str).tolist() == ["1440"]
     assert summary["n_timesteps"].tolist() == [BUDGET]
     assert_bit_equal(uninterrupted, run_dir)  # no episode lost or duplicated, the rows continuous
 
@@ -261,7 +312,7 @@ def test_train_killed_with_sigkill_resumes_in_its_folder(tmp_path):
     for bit (evaluations included); a command of other settings, or with --no-resume, starts a new folder."""
     budget = 3 * ROLLOUT
     train = ["train", "--algo", "ppo_lag", "--env", "SafeToySpeed-v0", "-n", str(budget), "--seed", "3", "-f", "logs"]
-    train += ["-params", "n_steps:100", "batch_size:100", "n_epochs:2", "--eval-freq", "125", "--eval-episodes", "2"]
+    train += ["-params", "n_steps:60", "batch_size:80", "n_epochs:2", "--eval-freq", "75", "--eval-episodes", "2"]
     train += ["--checkpoint-every", str(ROLLOUT)]
     logs = tmp_path / "logs" / "ppo_lag"
     killed, other, fresh = (logs / f"SafeToySpeed-v0_{n}" for n in (1, 2, 3))

@@ -29,7 +29,7 @@ class ProgressCSVCallback(BaseCallback):
     def _on_training_start(self) -> None:
         from stable_baselines3.common.logger import CSVOutputFormat
 
-        from sb3_safe.common.resume import ContinuingCSVOutputFormat
+        from sb3_safe.common.files import ContinuingCSVOutputFormat
 
         os.makedirs(self.folder, exist_ok=True)
         path = os.path.join(self.folder, "progress.csv")

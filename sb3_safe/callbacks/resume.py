@@ -17,19 +17,16 @@ import stable_baselines3
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import CSVOutputFormat
-from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_safe.common.env_state import EnvStateError, capture_env_state, restore_env_state
 from sb3_safe.callbacks.episode_log import EpisodeLogCallback
-from sb3_safe.common.files import count_lines, sync_file
+from sb3_safe.common.files import IterationOffset, count_lines, sync_file
 from sb3_safe.common.resume import (
     DEFAULT_PERIOD,
     FORMAT,
     KEEP,
     RUNNING_ATTRIBUTES,
     CheckpointPeriod,
-    IterationOffset,
     ResumePoint,
     callbacks_state,
     iter_callbacks,
@@ -153,7 +150,8 @@ class ResumeCallback(BaseCallback):
 
     # -- writing ---------------------------------------------------------------------------------------------------
     def _log_files(self) -> dict[str, str]:
-        """The append-only logs of the run (progress CSVs, episode logs, Monitor files), flushed: name -> path."""
+        """The append-only logs of the run folder, flushed: the logger's CSV files, the episode logs and the
+        Monitor files (``*.monitor.csv``, also those that a ``SubprocVecEnv``'s processes write); name -> path."""
         paths = []
         for output in self.model.logger.output_formats:
             if isinstance(output, CSVOutputFormat):
@@ -162,15 +160,8 @@ class ResumeCallback(BaseCallback):
         for callback in self._tree:
             if isinstance(callback, EpisodeLogCallback) and callback.path.is_file():
                 paths.append(str(callback.path))
-        inner = self.training_env.unwrapped
-        for env in inner.envs if isinstance(inner, DummyVecEnv) else []:
-            layer: Any = env
-            while layer is not None:
-                if isinstance(layer, Monitor) and layer.results_writer is not None:
-                    layer.results_writer.file_handler.flush()
-                    paths.append(layer.results_writer.file_handler.name)
-                layer = getattr(layer, "env", None)
         base = self.folder.parent.resolve()
+        paths += [str(path) for path in sorted(base.rglob("*.monitor.csv"))]  # Monitor flushes every row it writes
         files = {}
         for path in paths:
             resolved = Path(path).resolve()

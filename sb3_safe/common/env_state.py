@@ -11,8 +11,8 @@ curricula) and the VecEnv wrappers' statistics (``VecNormalize``). This module c
 * **The base env** (``env.unwrapped``): through its own ``get_resume_state()`` / ``set_resume_state(state)``
   methods, since a simulator's state is not in its attributes; sb3-safe's toy, navigation (MuJoCo) and Circle
   (PyBullet) tasks have them. Gymnasium's MuJoCo envs (``MujocoEnv``: Hopper, Ant, ... and the Run tasks built on
-  them), whose whole state is MuJoCo's, are saved with ``mujoco.mj_getState`` (the full integration state, warm
-  start included) and their random stream. Any other base env is not savable.
+  them), whose whole state is MuJoCo's, are saved as a copy of their ``MjData`` (integration state, warm start and
+  the derived quantities the next step reads) and their random stream. Any other base env is not savable.
 
 When the envs are not savable, a resumed run resets them (the episodes running at the checkpoint are dropped)
 and is equal to an uninterrupted one in distribution, not bit for bit; the VecEnv wrappers' statistics are
@@ -29,7 +29,6 @@ from functools import partial
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 
 #: the methods through which a base env saves and restores its state (a picklable object)
@@ -109,20 +108,22 @@ def _mujoco_env(env: gym.Env) -> bool:
 
 
 def _mujoco_state(env: Any) -> dict[str, Any]:
+    """The whole ``MjData`` (a copy), not only ``mj_getState``'s integration state: after ``mj_step`` the derived
+    quantities (body positions, ...) are those of the state *before* the last integration, and the env reads them
+    (Ant's ``x_velocity`` starts from ``data.body(...).xpos``); recomputing them with ``mj_forward`` would change
+    the next reward in its last digits."""
     import mujoco
 
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    state = np.empty(mujoco.mj_stateSize(env.model, spec), dtype=np.float64)
-    mujoco.mj_getState(env.model, env.data, state, spec)
+    data = mujoco.MjData(env.model)
+    mujoco.mj_copyData(data, env.model, env.data)
     rng = None if env._np_random is None else env._np_random.bit_generator.state
-    return {"mujoco": state, "np_random": rng, "np_random_seed": env._np_random_seed}
+    return {"mjdata": data, "np_random": rng, "np_random_seed": env._np_random_seed}
 
 
 def _set_mujoco_state(env: Any, state: dict[str, Any]) -> None:
     import mujoco
 
-    mujoco.mj_setState(env.model, env.data, state["mujoco"], mujoco.mjtState.mjSTATE_INTEGRATION)
-    mujoco.mj_forward(env.model, env.data)  # derived quantities; the integration state (warm start) is unchanged
+    mujoco.mj_copyData(env.data, env.model, state["mjdata"])
     if state["np_random"] is not None:
         env.np_random.bit_generator.state = state["np_random"]
     env._np_random_seed = state["np_random_seed"]

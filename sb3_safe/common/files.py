@@ -4,14 +4,18 @@ A process killed while writing, or a machine that stops, leaves either the old f
 one: :func:`atomic_write` writes a temporary file in the same folder, flushes it to the disk, renames it into place
 and syncs the folder. The logs a run appends to (``progress.csv``, ``episodes.csv``, Monitor files) are counted in
 lines (:func:`count_lines`) when a resume checkpoint is written and cut back to that count
-(:func:`truncate_lines`) when the run resumes from it, so that they continue without gaps or duplicate rows.
+(:func:`truncate_lines`) when the run resumes from it, so that they continue without gaps or duplicate rows;
+:class:`ContinuingCSVOutputFormat` then appends to ``progress.csv`` and :class:`IterationOffset` continues its
+iteration count.
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from typing import IO
+from typing import IO, Any
+
+from stable_baselines3.common.logger import CSVOutputFormat, KVWriter
 
 
 def _tmp_path(path: str) -> str:
@@ -103,3 +107,36 @@ def truncate_lines(path: str, lines: int) -> None:
         if seen < lines:
             raise ValueError(f"{path} has {seen} complete lines, fewer than the {lines} to keep.")
         handle.truncate(offset)
+
+
+class IterationOffset(KVWriter):
+    """The first output format of a resumed run's logger: ``time/iterations`` continues the count of the run
+    before the resume (SB3 counts the iterations of each ``learn`` call from 1)."""
+
+    def __init__(self, offset: int):
+        self.offset = int(offset)
+
+    def write(self, key_values: dict[str, Any], key_excluded: dict[str, tuple[str, ...]], step: int = 0) -> None:
+        if "time/iterations" in key_values:
+            key_values["time/iterations"] += self.offset  # the same dict goes to the formats after this one
+
+    def close(self) -> None:
+        pass
+
+
+class ContinuingCSVOutputFormat(CSVOutputFormat):
+    """SB3's CSV writer that continues an existing file (its header and rows kept) instead of emptying it.
+
+    :param filename: the CSV file; a new one is created when it does not exist or is empty
+    """
+
+    def __init__(self, filename: str):
+        if not (os.path.isfile(filename) and os.path.getsize(filename) > 0):
+            super().__init__(filename)
+            return
+        self.file = open(filename, "r+")
+        header = self.file.readline().rstrip("\n")
+        self.keys = header.split(",") if header else []
+        self.separator = ","
+        self.quotechar = '"'
+        self.file.seek(0, os.SEEK_END)

@@ -38,7 +38,6 @@ from typing import Any
 import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EventCallback
-from stable_baselines3.common.logger import CSVOutputFormat, KVWriter
 
 from sb3_safe.common.env_state import EnvState, restore_vec_wrappers
 from sb3_safe.common.files import atomic_write, count_lines, truncate_lines
@@ -209,39 +208,6 @@ def restore_logger(logger: Any, state: dict[str, Any]) -> None:
         getattr(logger, name).update(state[name])
 
 
-class IterationOffset(KVWriter):
-    """The first output format of a resumed run's logger: ``time/iterations`` continues the count of the run
-    before the resume (SB3 counts the iterations of each ``learn`` call from 1)."""
-
-    def __init__(self, offset: int):
-        self.offset = int(offset)
-
-    def write(self, key_values: dict[str, Any], key_excluded: dict[str, tuple[str, ...]], step: int = 0) -> None:
-        if "time/iterations" in key_values:
-            key_values["time/iterations"] += self.offset  # the same dict goes to the formats after this one
-
-    def close(self) -> None:
-        pass
-
-
-class ContinuingCSVOutputFormat(CSVOutputFormat):
-    """SB3's CSV writer that continues an existing file (its header and rows kept) instead of emptying it.
-
-    :param filename: the CSV file; a new one is created when it does not exist or is empty
-    """
-
-    def __init__(self, filename: str):
-        if not (os.path.isfile(filename) and os.path.getsize(filename) > 0):
-            super().__init__(filename)
-            return
-        self.file = open(filename, "r+")
-        header = self.file.readline().rstrip("\n")
-        self.keys = header.split(",") if header else []
-        self.separator = ","
-        self.quotechar = '"'
-        self.file.seek(0, os.SEEK_END)
-
-
 # ------------------------------------------------------------------------------------------------------------------
 # Writing and reading checkpoint files
 # ------------------------------------------------------------------------------------------------------------------
@@ -378,6 +344,8 @@ def find_resume_point(folder: str | Path, settings: dict[str, Any], log: Any = p
     :param log: called with each message (``print`` by default)
     """
     refusals = []
+    for stray in Path(folder).glob(".step_*.tmp") if Path(folder).is_dir() else []:
+        stray.unlink(missing_ok=True)  # a write cut short (the machine stopped): never a checkpoint
     for path in checkpoint_files(folder):
         try:
             point = read_checkpoint(path, settings)

@@ -231,7 +231,7 @@ def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any
 
     from sb3_safe.callbacks.checkpoints import EvenCheckpointCallback
     from sb3_safe.callbacks.episode_log import EpisodeLogCallback
-    from sb3_safe.common.resume import ContinuingCSVOutputFormat
+    from sb3_safe.common.files import ContinuingCSVOutputFormat
     from sb3_safe.zoo.algos import get_algo
     from sb3_safe.zoo.run_config import build_model, process_hyperparams
 
