@@ -11,7 +11,7 @@ reports, in CPU time of this process (steadier than wall time on a shared machin
   counting and syncing the logs, writing the file), and its size;
 * the overhead at the default period: one checkpoint per 600 s of training, ``t_checkpoint / 600``.
 
-    python benchmarks/resume_overhead.py --env SafePointGoal1-v0 --algo p2bpo --rollouts 3 --repeats 2
+    python benchmarks/resume_overhead.py --env SafePointGoal1-v0 --algo p2bpo --config-set paper --rollouts 3 --repeats 2
 
 The default is the P2BPO paper profile on SafePointGoal1-v0 (10 envs x 3000 steps per rollout, the 10 navigation
 envs' MuJoCo states in every checkpoint); about 5 CPU-minutes in all (1,500 env steps per CPU second).
@@ -36,9 +36,9 @@ from sb3_safe.zoo.config_files import load_hyperparams
 from sb3_safe.zoo.run_config import build_model, process_hyperparams
 
 
-def train_once(algo: str, env_id: str, rollouts: int, checkpoints: bool, seed: int) -> dict[str, Any]:
+def train_once(algo: str, env_id: str, config_set: str, rollouts: int, checkpoints: bool, seed: int) -> dict[str, Any]:
     """One training run of ``rollouts`` rollouts; with ``checkpoints``, one at every rollout start after the first."""
-    entry, _ = load_hyperparams(algo, env_id)
+    entry, _ = load_hyperparams(algo, env_id, config_set=config_set)
     rollout = int(entry.get("n_steps", 1)) * int(entry.get("n_envs", 1))
     entry["n_timesteps"] = rollouts * rollout
     config = process_hyperparams(algo, env_id, entry, f"{algo} on {env_id}")
@@ -86,6 +86,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", default="SafePointGoal1-v0")
     parser.add_argument("--algo", default="p2bpo")
+    parser.add_argument("--config-set", default="paper", help="the packaged config set (default: the paper profile)")
     parser.add_argument("--rollouts", type=int, default=3, help="rollouts per run (checkpoints: one fewer)")
     parser.add_argument("--repeats", type=int, default=2, help="pairs of runs")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "resume_overhead.json"))
@@ -96,7 +97,7 @@ def main() -> None:
         order = (False, True) if repeat % 2 == 0 else (True, False)
         pair = {}
         for checkpoints in order:
-            run = train_once(args.algo, args.env, args.rollouts, checkpoints, seed=repeat)
+            run = train_once(args.algo, args.env, args.config_set, args.rollouts, checkpoints, seed=repeat)
             pair[checkpoints] = run
             print(
                 f"repeat {repeat} {'with' if checkpoints else 'without'} checkpoints: {run['cpu_seconds']:.1f} s CPU, "
@@ -113,6 +114,7 @@ def main() -> None:
     summary = {
         "env": args.env,
         "algo": args.algo,
+        "config_set": args.config_set,
         "rollouts": args.rollouts,
         "repeats": args.repeats,
         "env_steps_per_run": runs[0][False]["env_steps"],

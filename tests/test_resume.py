@@ -18,7 +18,7 @@ import torch as th
 import yaml
 
 import sb3_safe.callbacks.resume as resume_callback
-from sb3_safe.common.resume import RESUME_DIR, checkpoint_files, find_resume_point, parse_period
+from sb3_safe.common.resume import DEFAULT_PERIOD, RESUME_DIR, checkpoint_files, find_resume_point, parse_period
 from sb3_safe.sweep import SweepSpec, run_one
 from sb3_safe.sweep.runner import RunConflictError, check_finished_runs, read_result, run_settings
 from sb3_safe.zoo.algos import get_algo
@@ -207,7 +207,10 @@ def test_envs_that_cannot_be_saved_are_reset_on_resume(tmp_path, monkeypatch):
     assert progress["time/total_timesteps"].tolist() == list(range(ROLLOUT, BUDGET + 1, ROLLOUT))
 
 
-@pytest.mark.parametrize("env_id", ["SafePointGoal1-v0", "SafeBallCircle-v1", "SafeAntRun-v0", "MarathonHopper-v5"])
+@pytest.mark.parametrize(
+    "env_id",
+    ["SafePointGoal1-v0", "SafeCarButton1-v0", "SafeBallCircle-v1", "SafeCarCircle-v1", "SafeAntRun-v0", "MarathonHopper-v5"],
+)
 def test_task_envs_continue_bit_for_bit(env_id):
     """The tasks' env states (navigation's MuJoCo state and layout, Circle's PyBullet world from its .bullet bytes,
     gymnasium MuJoCo envs' MjData, the mutable step limit) continue in a fresh process's envs exactly."""
@@ -259,7 +262,7 @@ def test_curriculum_run_resumes_bit_for_bit(tmp_path, monkeypatch):
 def test_parse_period():
     assert parse_period("10min").seconds == 600 and parse_period("30s").seconds == 30 and parse_period("1h").seconds == 3600
     assert parse_period("50000").steps == 50000 and parse_period("800steps").steps == 800
-    assert parse_period("off") is None
+    assert parse_period("off") is None and parse_period("default") == DEFAULT_PERIOD and DEFAULT_PERIOD.seconds == 600
     for bad in ("ten", "-5", "1.5steps", "5 parsecs"):
         with pytest.raises(ValueError, match="checkpoint period"):
             parse_period(bad)
@@ -347,3 +350,27 @@ def test_train_killed_with_sigkill_resumes_in_its_folder(tmp_path):
         assert rows[0] == rows[1] and len(rows[0]) == 1 + budget // 4 // 100
     progress = pd.read_csv(killed / "progress.csv")
     assert progress["time/iterations"].dropna().tolist() == [1, 2, 3]
+
+
+def test_overhead_figures_are_the_measured_ones():
+    """benchmarks/README.md's figures of resume_overhead.py are those of its committed output, and within the
+    issue's bound of 2 % of training time at the default period."""
+    root = Path(__file__).resolve().parents[1] / "benchmarks"
+    data = json.loads((root / "results" / "resume_overhead.json").read_text())
+    readme = (root / "README.md").read_text()
+    section = readme[readme.index("## Resume checkpoints (resume_overhead.py)") :]
+    section = section[: section.index("\n## ", 3)] if "\n## " in section[3:] else section
+    assert (
+        f"| {data['ratio_cpu_checkpoint_every_rollout']:.3f} | {data['ratio_wall_checkpoint_every_rollout']:.3f} |" in section
+    )
+    assert f"| {data['checkpoint_cpu_seconds_median']:.2f} s | {data['checkpoint_wall_seconds_median']:.2f} s |" in section
+    assert f"{100 * data['overhead_at_default_period_wall']:.2f} %" in section
+    assert f"A checkpoint is {data['checkpoint_megabytes_median']:.1f} MB" in section
+    pairs = ", ".join(f"{p['with']['cpu_seconds'] / p['without']['cpu_seconds']:.3f}" for p in data["runs"])
+    assert f"in CPU time: {pairs.replace(', ', ' and ')})" in section
+    without = " and ".join(f"{p['without']['cpu_seconds']:.1f}" for p in data["runs"])
+    assert f"took {without} CPU-s" in section
+    assert f"{data['checkpoint_cpu_seconds_median']:.2f} s of CPU per checkpoint" in section
+    assert data["overhead_at_default_period_wall_worst"] <= 0.02
+    docs = (root.parent / "docs" / "tools" / "runs.rst").read_text()
+    assert f"{100 * data['overhead_at_default_period_wall']:.2f} % of training time at the default period" in docs

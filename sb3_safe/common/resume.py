@@ -55,8 +55,8 @@ _NAME = re.compile(r"step_(\d+)\.zip")
 class CheckpointPeriod:
     """How often a resume checkpoint is written: every ``seconds`` of training, or every ``steps`` env steps.
 
-    The default, 10 minutes, bounds the work a killed run loses to minutes while a checkpoint (a fraction of a
-    second for the MLP policies of the packaged configs) costs well under 1 % of the training time
+    The default, 10 minutes, bounds the work a killed run loses to minutes, while a checkpoint (about half a second
+    on the P2BPO paper profile of SafePointGoal1-v0, 10 envs) costs under 0.1 % of the training time
     (``benchmarks/README.md``, "Resume checkpoints").
     """
 
@@ -82,10 +82,12 @@ _PERIOD = re.compile(r"^\s*(\d+(?:\.\d*)?)\s*(s|sec|m|min|h|steps?)?\s*$")
 
 def parse_period(text: str) -> CheckpointPeriod | None:
     """A period from the command line: ``10min``, ``30s``, ``1h``, ``50000`` or ``50000steps`` (env steps);
-    ``off`` (or ``0``) writes no checkpoints (None).
+    ``default`` is :data:`DEFAULT_PERIOD`; ``off`` (or ``0``) writes no checkpoints (None).
 
     :raises ValueError: for anything else, saying what is accepted
     """
+    if text.strip().lower() == "default":
+        return DEFAULT_PERIOD
     if text.strip().lower() in ("off", "0", "never", "none"):
         return None
     match = _PERIOD.match(text.lower())
@@ -411,7 +413,7 @@ class ResumeSession:
     ):
         self.log = log or (lambda message: print(message, flush=True))
         if isinstance(period, str):
-            period = DEFAULT_PERIOD if period == "default" else parse_period(period)
+            period = parse_period(period)
         self.period: CheckpointPeriod | None = period
         self.run_dir = Path(run_dir)
         self.folder = self.run_dir / RESUME_DIR
