@@ -259,6 +259,50 @@ def test_curriculum_run_resumes_bit_for_bit(tmp_path, monkeypatch):
     assert all(th.equal(pa[k], pb[k]) for k in pa)
 
 
+def test_off_policy_replay_buffer_resumes_bit_for_bit(tmp_path):
+    """The machinery on its own, with an off-policy algorithm (SB3's SAC): the replay buffer is in the checkpoint,
+    and ``ResumePoint.load_model`` + ``ResumeCallback`` + ``learn(reset_num_timesteps=False)`` continue exactly."""
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from sb3_safe.callbacks.resume import ResumeCallback
+
+    settings = {"algo": "sac", "env": "SafeToySpeed-v0"}
+    kwargs = dict(learning_starts=100, buffer_size=2000, batch_size=32, train_freq=50, gradient_steps=5, seed=0)
+    kwargs.update(policy_kwargs=dict(net_arch=[16]), device="cpu")
+
+    def train(run_dir, point=None, stop_at=None):
+        if point is not None:
+            point.truncate_logs()
+        monitor = {"override_existing": point is None}
+        env = make_vec_env("SafeToySpeed-v0", n_envs=1, seed=0, monitor_dir=str(run_dir / "monitor"), monitor_kwargs=monitor)
+        model = SAC("MlpPolicy", env, **kwargs) if point is None else point.load_model(SAC, env)
+        callback = ResumeCallback(run_dir / RESUME_DIR, settings, parse_period("300steps"), point)
+        save = callback.save
+
+        def save_then_stop():
+            path = save()
+            if stop_at is not None and model.num_timesteps >= stop_at:
+                raise KeyboardInterrupt
+            return path
+
+        callback.save = save_then_stop
+        model.learn(1500 - model.num_timesteps, callback=[callback], reset_num_timesteps=point is None)
+        return model
+
+    reference = train(tmp_path / "reference")
+    with pytest.raises(KeyboardInterrupt):
+        train(tmp_path / "run", stop_at=600)
+    point, _ = find_resume_point(tmp_path / "run" / RESUME_DIR, settings)
+    assert point.num_timesteps == 600 and point.state["replay_buffer"].size() == 600
+    resumed = train(tmp_path / "run", point)
+    assert resumed.num_timesteps == reference.num_timesteps == 1500
+    sa, sb = reference.policy.state_dict(), resumed.policy.state_dict()
+    assert all(th.equal(sa[k], sb[k]) for k in sa)
+    rows = [(d / "monitor" / "0.monitor.csv").read_text().splitlines()[1:] for d in (tmp_path / "reference", tmp_path / "run")]
+    assert [r.rsplit(",", 1)[0] for r in rows[0]] == [r.rsplit(",", 1)[0] for r in rows[1]]
+
+
 def test_parse_period():
     assert parse_period("10min").seconds == 600 and parse_period("30s").seconds == 30 and parse_period("1h").seconds == 3600
     assert parse_period("50000").steps == 50000 and parse_period("800steps").steps == 800
