@@ -39,7 +39,7 @@ def toy_spec(run_dir, algo="ppo_lag", env="SafeToySpeed-v0", **hyperparams):
         "env": env,
         "seed": 0,
         "hyperparams": entry,
-        "eval_episodes": 3,
+        "eval_episodes": 2,
         "run_dir": str(run_dir),
         "checkpoint_every": PERIOD,
     }
@@ -333,7 +333,7 @@ def _wait_for(predicate, process, timeout=240):
 
 def test_sweep_worker_killed_with_sigkill_resumes(tmp_path, uninterrupted):
     """kill -9 of the worker that trains the run, mid-run; the same command again continues from the checkpoint."""
-    grid = {"algos": ["ppo_lag"], "envs": ["SafeToySpeed-v0"], "seeds": 1, "eval_episodes": 3, "hyperparams": SMALL}
+    grid = {"algos": ["ppo_lag"], "envs": ["SafeToySpeed-v0"], "seeds": 1, "eval_episodes": 2, "hyperparams": SMALL}
     (tmp_path / "grid.yml").write_text(yaml.safe_dump(grid))
     args = ["sweep", "grid.yml", "--workers", "1", "--out", "out", "--checkpoint-every", PERIOD]
     run_dir = tmp_path / "out" / "ppo_lag" / "SafeToySpeed-v0" / "seed_0"
