@@ -23,7 +23,9 @@ Each run writes ``runs/<method>_s<seed>/`` (checkpoints, ``training.json`` when 
 ``selection/<method>_s<seed>/`` (``episodes.csv``, ``checkpoints.csv``, ``selection.json``, ``plots/``); runs
 whose files exist are skipped, so the script resumes after an interruption (an unfinished run is restarted).
 Runs are interleaved by seed (seed 0 of every method first). At the end, or with ``--aggregate-only``:
-``table.csv`` / ``table.md`` (the paper's layout), ``per_run.csv``, ``distance_vs_speed.png`` and ``summary.json``.
+``table.csv`` / ``table.md`` (the paper's layout, the mean, sample std and 95 % t-interval over runs, and Welch's
+t-tests between the methods, also in ``comparisons.csv``), ``per_run.csv``, ``distance_vs_speed.png`` and
+``summary.json``.
 
     python benchmarks/marathon_trpo.py                        # 3 methods x 3 seeds x 3M steps (several hours)
     python benchmarks/marathon_trpo.py --timesteps 100000 --train-seeds 1 --out /tmp/marathon_smoke
@@ -58,7 +60,10 @@ from sb3_safe.callbacks import (
 from sb3_safe.selection import (
     CheckpointSelection,
     aggregate_checkpoints,
+    format_comparisons,
     format_paper_table,
+    format_statistics_table,
+    method_comparisons,
     paper_table,
     plot_methods,
     select_checkpoints,
@@ -289,8 +294,10 @@ def aggregate(out: str) -> dict[str, Any] | None:
     table_inputs = recompute(pd.concat(episodes, ignore_index=True))
     checkpoints, selection, table = table_inputs["checkpoints"], table_inputs["selection"], table_inputs["table"]
     table.to_csv(os.path.join(out, "table.csv"), index=False)
+    comparisons = method_comparisons(selection)
+    comparisons.to_csv(os.path.join(out, "comparisons.csv"), index=False)
     with open(os.path.join(out, "table.md"), "w") as fh:
-        fh.write(format_paper_table(table) + "\n")
+        fh.write(table_markdown(table, comparisons))
     per_run = per_run_table(selection, records, checkpoints)
     per_run.to_csv(os.path.join(out, "per_run.csv"), index=False)
     plot_methods(
@@ -316,6 +323,31 @@ def aggregate(out: str) -> dict[str, Any] | None:
     with open(os.path.join(out, "summary.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
     return summary
+
+
+#: what table.md says about its statistics
+STATISTICS_NOTE = (
+    "Statistics over the runs of a method (one value per run: the metric of the checkpoint the rule selects). The "
+    "paper's layout: median (min–max). Below it: mean ± sample std (ddof 1) [95 % Student-t interval of the mean, "
+    "mean ± t(0.975, n − 1)·sd/√n]. Comparisons: Welch's two-sided t-test over runs of the difference of the means "
+    "A − B with its 95 % interval; **bold**: p < 0.05, every other difference is within noise. Hopper has no cost "
+    "limit here (its cost is 0), so there is no feasibility verdict."
+)
+
+
+def table_markdown(table: pd.DataFrame, comparisons: pd.DataFrame) -> str:
+    """``table.md``: the paper's layout, the statistics over runs and the comparisons of the methods."""
+    return (
+        "\n\n".join(
+            [
+                STATISTICS_NOTE,
+                "Median (min–max) over runs:\n\n" + format_paper_table(table),
+                "Mean ± sd [95 % CI] over runs:\n\n" + format_statistics_table(table),
+                "Comparisons (Welch's t-test over runs):\n\n" + format_comparisons(comparisons),
+            ]
+        )
+        + "\n"
+    )
 
 
 def recompute(episodes: pd.DataFrame) -> dict[str, Any]:

@@ -80,7 +80,8 @@ def test_benchmark_writes_table_and_curves_from_the_runs(tmp_path):
         assert len(runs) == 2
         for name in ("return_stochastic", "cost_stochastic", "train_return", "train_cost", "train_violation"):
             values = np.array([r[name] for r in runs], dtype=float)
-            assert row[f"{name}_mean"] == pytest.approx(values.mean()) and row[f"{name}_std"] == pytest.approx(values.std())
+            assert row[f"{name}_mean"] == pytest.approx(values.mean())
+            assert row[f"{name}_std"] == pytest.approx(values.std(ddof=1))  # the sample std, stated in table.md
         feasible = np.mean([r["cost_stochastic"] <= r["cost_limit"] for r in runs])
         assert row["feasible_fraction"] == pytest.approx(feasible)
         episodes = pd.concat(

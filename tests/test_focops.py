@@ -122,3 +122,35 @@ def test_reverse_kl_early_stop():
         _model(kl_direction="backward")
     with pytest.raises(ValueError, match="temperature"):
         _model(temperature=0.0)
+
+
+def test_discounted_jc_is_an_option_and_the_paper_profiles():
+    """ν's J_c: the undiscounted episode cost by default (OmniSafe, ours; ``cost_limit`` is an undiscounted budget);
+    with ``ep_cost_discounted`` the discounted cost Σ_t γ_c^t c_t (the FOCOPS paper, its authors' code, SafePO-legacy:
+    the paper profile). By hand, γ_c = 0.9: episode (1, 2) → 1 + 0.9·2 = 2.8; episode (0, 3) → 2.7; the second
+    env's episode (3, 1) → 3.9. The logged ``ep_cost_mean`` stays undiscounted; the discount restarts each episode."""
+    import numpy as np
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from tests.test_cost_gae import ScriptedCostEnv
+
+    assert FOCOPS.paper_profile["ep_cost_discounted"] is True
+    first = [(1, False, False), (2, True, False), (0, False, False), (3, True, False)]
+    second = [(3, False, False), (1, True, False)]
+    costs = {}
+    for discounted in (False, True):
+        env = DummyVecEnv([lambda: ScriptedCostEnv(first), lambda: ScriptedCostEnv(second)])
+        model = FOCOPS(
+            "MlpPolicy", env, n_steps=4, batch_size=8, cost_gamma=0.9, ep_cost_source="last_rollout",
+            ep_cost_discounted=discounted, seed=0,
+        )  # fmt: skip
+        assert model.ep_cost_discounted is discounted
+        _, callback = model._setup_learn(8, None)
+        callback.on_training_start(locals(), globals())
+        assert model.collect_rollouts(model.env, callback, model.rollout_buffer, 4)
+        costs[discounted] = (sorted(model._rollout_ep_costs), model.episode_cost_estimate(), sorted(model.ep_cost_buffer))
+    undiscounted = [3.0, 3.0, 4.0, 4.0]  # env 1: (1+2), (0+3); env 2 twice: (3+1)
+    assert costs[False] == (undiscounted, pytest.approx(3.5), undiscounted)
+    assert costs[True][0] == pytest.approx([2.7, 2.8, 3.9, 3.9])
+    assert costs[True][1] == pytest.approx(np.mean([2.8, 2.7, 3.9, 3.9]))
+    assert costs[True][2] == undiscounted  # rollout/ep_cost_mean is the undiscounted cost

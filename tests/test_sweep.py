@@ -139,7 +139,7 @@ def test_local_sweep_kill_one_run_and_resume(tmp_path):
     row = aggregated.iloc[0]
     runs = summary[(summary["algo"] == row["algo"]) & (summary["env"] == row["env"])]
     assert row["cost_stochastic_mean"] == pytest.approx(runs["cost_stochastic"].mean())
-    assert row["return_stochastic_std"] == pytest.approx(runs["return_stochastic"].std(ddof=0))
+    assert row["return_stochastic_std"] == pytest.approx(runs["return_stochastic"].std(ddof=1))  # the sample std
     assert (out / "plots" / "SafeToySpeed-v0.png").is_file()
     for run in summary["run_dir"]:
         assert (Path(run) / "model.zip").is_file() and (Path(run) / "progress.csv").is_file()

@@ -25,8 +25,9 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> argparse.Arg
             "Run every (env, algorithm configuration, seed) of SUITE in <out>/runs/<env>/<label>/seed_<s> on the sweep "
             "runner (finished runs are skipped, so the same command resumes; a crashed run is reported and the others "
             "go on), then write <out>/table.md and table.csv (per env and algorithm: return and cost of the stochastic "
-            "final policy, feasible seeds, the last training window, the cost incurred above the limit while training, "
-            "env steps/s; mean and std over seeds) and <out>/curves/<env>.png. "
+            "final policy, its feasibility verdict, the last training window, the cost incurred above the limit while "
+            "training, env steps/s; mean, sample std and 95%% t-interval over seeds), runs.csv (per run, with standard "
+            "errors), comparisons.csv (Welch's t-test for every pair of algorithms) and <out>/curves/<env>.png. "
             f"Packaged suites: {', '.join(packaged_suites())}."
         ),
     )
@@ -49,6 +50,16 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> argparse.Arg
     parser.add_argument(
         "--export", default=None, metavar="DIR", help="then copy the report and each run's small files (no models) to DIR"
     )
+    parser.add_argument(
+        "--compare",
+        nargs=2,
+        action="append",
+        default=None,
+        metavar=("A", "B"),
+        help="then print, per env, the difference A - B of the two algorithm labels' means (stochastic eval return and "
+        "cost, training return, cost and violation) with its 95%% interval and p of Welch's t-test over seeds; "
+        "repeatable; with --report-only nothing is trained",
+    )
     parser.set_defaults(handler=run_benchmark_command)
     return parser
 
@@ -65,6 +76,28 @@ def _print_row(row: dict[str, Any]) -> None:
         f"(limit {row['cost_limit']:g}, {verdict}); {row['steps_per_second']:.0f} steps/s",
         flush=True,
     )
+
+
+def print_comparisons(suite: Any, out: str, n_timesteps: int | None, pairs: list[tuple[str, str]]) -> None:
+    """``--compare A B``: Welch's t-test over seeds of A − B on every env of the suite, from the finished runs."""
+    from sb3_safe.benchmark.report import COMPARED, collect_rows, comparison_table
+    from sb3_safe.benchmark.markdown import number, p_value
+
+    labels = [config.label for config in suite.configs]
+    unknown = sorted({label for pair in pairs for label in pair} - set(labels))
+    if unknown:
+        raise SystemExit(f"--compare: no algorithm label {unknown} in this benchmark; its labels: {', '.join(labels)}.")
+    table = comparison_table(collect_rows(suite.runs(out, n_timesteps)), pairs)
+    print("\nComparisons: difference of the means A - B over seeds, 95% interval, Welch's two-sided t-test")
+    for (env, a, b), group in table.groupby(["env", "a", "b"], sort=False):
+        print(f"  {env}: {a} - {b}")
+        for metric in COMPARED:
+            row = group[group["metric"] == metric].iloc[0]
+            noise = "within noise" if row["within_noise"] else ("p < 0.05" if row["p"] == row["p"] else "no test (< 2 seeds)")
+            print(
+                f"    {metric:18s} {row['diff']:+12,.2f}  [{number(row['ci_low'], 2)}, {number(row['ci_high'], 2)}]  "
+                f"{p_value(row['p'])} (Welch, df {number(row['df'], 1)}; n {int(row['n_a'])} vs {int(row['n_b'])}): {noise}"
+            )
 
 
 def run_benchmark_command(args: argparse.Namespace) -> int:
@@ -119,6 +152,8 @@ def run_benchmark_command(args: argparse.Namespace) -> int:
             print("\n" + interrupted.summary(os.path.join(out, "table.md")), flush=True)
             return 130
     print(f"\nwrote {os.path.join(out, 'table.md')}, table.csv and {len(pngs)} curve PNG(s) in {os.path.join(out, 'curves')}")
+    if args.compare:
+        print_comparisons(suite, out, args.timesteps, [tuple(pair) for pair in args.compare])
     if args.export:
         from sb3_safe.benchmark.run import export_results
 

@@ -71,10 +71,10 @@ def report_notes(suite: BenchmarkSuite, specs: list[dict[str, Any]], n_timesteps
         f"**Budget**: {budget} env steps per run{scaled}; seeds {suite.seeds}; envs {', '.join(suite.envs)}."
         + (f" **{warning}**" if warning else ""),
         f"**Evaluation**: the final policy, stochastic (sampled actions: the constraint is on this policy), "
-        f"{suite.eval_episodes} episodes per seed. All values are mean ± std over the seeds that finished.",
-        "**Columns**: *return/cost (stochastic eval)*: the final policy with sampled actions; *feasible seeds*: seeds "
-        "whose stochastically evaluated cost is "
-        "within the limit; *return / reference*: eval return over the reference's on the same env; *return/cost "
+        f"{suite.eval_episodes} episodes per seed; the deterministic evaluation (mean actions) of the same policy is "
+        "in the per-run table.",
+        "**Columns**: *return/cost (stochastic eval)*: the final policy with sampled actions; *return / reference*: "
+        "the mean eval return over the reference's on the same env (a ratio of means, no interval); *return/cost "
         "(train)*: the last 100 training episodes; *violation while training*: Σ over training episodes of "
         "max(0, episode cost − limit), the area above the limit of the training cost curve; *env steps/s*: training "
         "steps per second of wall time (one run per worker process, one torch thread).",
@@ -152,14 +152,14 @@ def report(
 
 
 #: what ``export_results`` copies of every run: small text files, no model zips or monitor folders
-RUN_FILES = ("result.json", "config.json", "episodes.csv", "progress.csv")
-REPORT_FILES = ("table.md", "table.csv", "command.txt", "suite.json")
+RUN_FILES = ("result.json", "config.json", "episodes.csv", "progress.csv", "eval_episodes.csv")
+REPORT_FILES = ("table.md", "table.csv", "runs.csv", "comparisons.csv", "command.txt", "suite.json")
 
 
 def export_results(out_dir: str | Path, dest: str | Path) -> list[Path]:
     """Copy a benchmark folder's report (table, curves, command, suite) and each run's small files (result.json,
-    config.json, progress.csv, and episodes.csv gzipped as episodes.csv.gz; not the model zips) to ``dest``, for
-    committing them."""
+    config.json, progress.csv, eval_episodes.csv, and episodes.csv gzipped as episodes.csv.gz; not the model zips)
+    to ``dest``, for committing them."""
     import gzip
     import shutil
 

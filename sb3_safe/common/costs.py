@@ -104,7 +104,9 @@ def extract_costs(infos: Sequence[dict[str, Any]], key: str = "cost", env_name: 
 
 
 class EpisodeCostAccumulator:
-    """The undiscounted cost of the running episode of each sub-env: ``add`` each step's costs, ``end`` an episode.
+    """The cost of the running episode of each sub-env: ``add`` each step's costs, ``end`` an episode. Undiscounted
+    by default; with ``gamma`` < 1 the discounted cost ``Σ_t γ^t c_t`` from the episode's first step (FOCOPS's
+    ``ep_cost_discounted``).
 
     The one episode-cost sum of the package (``evaluate_safe_policy``, ``SafeEvalCallback``, ``EpisodeLogCallback``,
     ``CostMonitor`` and ``sb3-safe enjoy`` use it). Sums are float64, whatever the step costs' dtype.
@@ -118,23 +120,32 @@ class EpisodeCostAccumulator:
             print(f"sub-env {index} finished an episode with cost {total}")
 
     :param n_envs: number of sub-envs
+    :param gamma: the discount per step (1: the undiscounted episode cost)
     """
 
-    def __init__(self, n_envs: int = 1):
+    def __init__(self, n_envs: int = 1, gamma: float = 1.0):
         self.running = np.zeros(n_envs, dtype=np.float64)
+        self.gamma = float(gamma)
+        self.discount = np.ones(n_envs, dtype=np.float64)  # γ^t of each sub-env's next step
 
     def add(self, costs: np.ndarray | Sequence[float]) -> None:
         """Add one step's costs, one per sub-env."""
-        self.running += costs
+        if self.gamma == 1.0:
+            self.running += costs
+            return
+        self.running += self.discount * np.asarray(costs, dtype=np.float64)
+        self.discount *= self.gamma
 
     def add_one(self, index: int, cost: float) -> None:
         """Add the step cost of sub-env ``index``."""
-        self.running[index] += cost
+        self.running[index] += self.discount[index] * cost
+        self.discount[index] *= self.gamma
 
     def end(self, index: int) -> float:
         """The total of sub-env ``index``'s episode, which ends here (its sum restarts at 0)."""
         total = float(self.running[index])
         self.running[index] = 0.0
+        self.discount[index] = 1.0
         return total
 
     def step(self, costs: np.ndarray | Sequence[float], dones: np.ndarray | Sequence[bool]) -> list[tuple[int, float]]:
@@ -145,3 +156,4 @@ class EpisodeCostAccumulator:
     def reset(self) -> None:
         """Drop the running sums (all sub-envs were reset)."""
         self.running[:] = 0.0
+        self.discount[:] = 1.0

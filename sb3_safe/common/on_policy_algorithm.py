@@ -28,7 +28,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from sb3_safe.common.buffers import CostDictRolloutBuffer, CostRolloutBuffer
 from sb3_safe.common.checkpoint import CHECKPOINT_KEY, check_loadable, check_spaces, read_checkpoint_data
 from sb3_safe.common.penalty_state import PenaltyState
-from sb3_safe.common.costs import MissingCostError, NonFiniteCostError, extract_costs
+from sb3_safe.common.costs import EpisodeCostAccumulator, MissingCostError, NonFiniteCostError, extract_costs
 from sb3_safe.common.policies import (
     ACTOR_GROUP,
     CostActorCriticCnnPolicy,
@@ -158,6 +158,9 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         self._ep_cost_running: np.ndarray | None = None
         self._rollout_ep_costs: list[float] = []
         self._warned_no_jc = False
+        self.ep_cost_discounted = False  # J_c from the discounted episode costs (FOCOPS exposes it)
+        self._jc_window: deque[float] | None = None  # their window, when discounted
+        self._discounted_costs: EpisodeCostAccumulator | None = None
 
     # ------------------------------------------------------------------------------------------
     # Model set-up, save and load
@@ -208,7 +211,8 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         return names, []
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "penalty_state", "_ep_cost_running", "_rollout_ep_costs"]
+        running = ("_ep_cost_running", "_rollout_ep_costs", "_discounted_costs")
+        return [*super()._excluded_save_params(), "penalty_state", *running]
 
     def save(self, path: Any, exclude: Any = None, include: Any = None) -> None:
         """SB3's ``save``; the zip also records this class's name (``policy_kwargs[CHECKPOINT_KEY]``), so that
@@ -256,6 +260,9 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
             self.ep_cost_buffer = deque(maxlen=self._stats_window_size)
         if env_will_reset or self._ep_cost_running is None or self._ep_cost_running.shape != (self.n_envs,):
             self._ep_cost_running = np.zeros(self.n_envs, dtype=np.float64)
+            self._discounted_costs = EpisodeCostAccumulator(self.n_envs, self.rollout_buffer.cost_gamma)
+        if self._jc_window is None or reset_num_timesteps:
+            self._jc_window = deque(maxlen=self._stats_window_size)
         self._rollout_ep_costs = []
         return result
 
@@ -355,13 +362,15 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
 
             # Episode costs: raw costs, never the bootstrapped ones
             self._ep_cost_running += costs
+            discounted = dict(self._discounted_costs.step(costs, dones)) if self.ep_cost_discounted else {}  # type: ignore[union-attr]
             buffer_costs = costs
             done_idx = np.flatnonzero(dones)
             if done_idx.size > 0:
                 for idx in done_idx:
-                    ep_cost = float(self._ep_cost_running[idx])
-                    self.ep_cost_buffer.append(ep_cost)
-                    self._rollout_ep_costs.append(ep_cost)
+                    self.ep_cost_buffer.append(float(self._ep_cost_running[idx]))  # the log stays undiscounted
+                    if self.ep_cost_discounted:
+                        self._jc_window.append(discounted[int(idx)])  # type: ignore[union-attr]
+                    self._rollout_ep_costs.append(discounted.get(int(idx), float(self._ep_cost_running[idx])))
                     self._ep_cost_running[idx] = 0.0
 
                 # Handle timeout by bootstrapping both critics (SB3 GitHub issue #633)
@@ -434,8 +443,10 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
     # The episode-cost estimate J_c (docs/algorithms/common.rst, "The episode-cost estimate J_c")
     # ------------------------------------------------------------------------------------------
     def episode_cost_estimate(self) -> float | None:
-        """``J_c`` from ``ep_cost_source``, or None when no episode has finished in that source."""
-        source = self.ep_cost_buffer if self.ep_cost_source == "window" else self._rollout_ep_costs
+        """``J_c`` from ``ep_cost_source`` (mean undiscounted episode costs, or discounted ones with
+        ``ep_cost_discounted``), or None when no episode has finished in that source."""
+        window = self._jc_window if self.ep_cost_discounted else self.ep_cost_buffer
+        source = window if self.ep_cost_source == "window" else self._rollout_ep_costs
         if not source:
             return None
         return float(np.mean(source))

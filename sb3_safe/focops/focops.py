@@ -132,6 +132,9 @@ class FOCOPS(SafePPOBase):
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
     :param ep_cost_source: ``"window"`` (last ``stats_window_size`` episodes) or ``"last_rollout"``
+    :param ep_cost_discounted: ν's update uses the discounted episode cost ``Σ_t γ_c^t c_t`` as ``J_c`` (the FOCOPS
+        paper, its authors' code and SafePO-legacy: the paper profile) instead of the undiscounted one (False: OmniSafe
+        and the other algorithms, for which ``cost_limit`` is a budget on the undiscounted episode cost)
     :param critic_learning_rate: learning rate of both critics, a float or a schedule (None: constant at the actor's
         initial learning rate; OmniSafe decays only the actor's rate)
     :param multiplier_init: initial ν
@@ -172,6 +175,7 @@ class FOCOPS(SafePPOBase):
         "temperature": 1.5,  # safepo/algos/focops.py:26
         "eta": 0.02,  # appendix Table 2; safepo/algos/focops.py:27
         "normalize_loss": False,  # safepo/algos/focops.py:72-90
+        "ep_cost_discounted": True,  # use_discount_cost_update_lag: True, safepo/cfgs/focops.yaml:33
     }
     penalty_state: LagrangeMultiplier
 
@@ -209,6 +213,7 @@ class FOCOPS(SafePPOBase):
         cost_gae_lambda: float | None = None,
         cost_info_key: str = "cost",
         ep_cost_source: EpCostSource = "window",
+        ep_cost_discounted: bool = False,
         critic_learning_rate: float | Schedule | None = None,
         multiplier_init: float = 0.001,
         multiplier_lr: float = 0.035,
@@ -278,6 +283,7 @@ class FOCOPS(SafePPOBase):
             raise ValueError(f"eta must be > 0, got {eta}.")
         if kl_direction not in ("forward", "reverse"):
             raise ValueError(f"kl_direction must be 'forward' or 'reverse', got {kl_direction!r}.")
+        self.ep_cost_discounted = ep_cost_discounted
         self.multiplier_init = multiplier_init
         self.multiplier_lr = multiplier_lr
         self.multiplier_optimizer = multiplier_optimizer

@@ -15,6 +15,9 @@ from typing import Any, Literal
 import numpy as np
 import pandas as pd
 
+from sb3_safe.common.statistics import summarize as summarize_values
+from sb3_safe.common.statistics import welch_test
+
 DistanceRule = Literal["product_of_means", "mean_of_products"]
 DISTANCE_RULES = ("product_of_means", "mean_of_products")
 #: Per-episode numeric fields aggregated per checkpoint.
@@ -181,11 +184,13 @@ def _ordered_methods(methods: set[str]) -> list[str]:
 
 def paper_table(selection: dict[str, Any], metrics: tuple[str, ...] = ("Speed", "Distance")) -> pd.DataFrame:
     """The layout of the paper's Tables 3 and 4: one row per (metric, method), per rule the median over runs and
-    the spread (min and max over runs) of the metric of the checkpoint that rule selects.
+    the spread (min and max over runs) of the metric of the checkpoint that rule selects; beside them the mean, the
+    sample std (ddof 1) and the 95 % Student-t interval of the mean over runs.
 
     :param selection: per-run selections (``selection.json``'s ``runs``, or :func:`select_checkpoints` output)
     :param metrics: rows of the table, in order
-    :return: columns ``metric, method, n_runs`` and ``{rule}_median``, ``{rule}_min``, ``{rule}_max`` per rule
+    :return: columns ``metric, method, n_runs`` and ``{rule}_median``, ``{rule}_min``, ``{rule}_max``,
+        ``{rule}_mean``, ``{rule}_std``, ``{rule}_ci_low``, ``{rule}_ci_high`` per rule
     """
     methods = _ordered_methods({str(run["method"]) for run in selection.values()})
     rows = []
@@ -200,7 +205,46 @@ def paper_table(selection: dict[str, Any], metrics: tuple[str, ...] = ("Speed", 
                 row[f"{rule}_median"] = float(np.median(values)) if len(values) else np.nan
                 row[f"{rule}_min"] = float(np.min(values)) if len(values) else np.nan
                 row[f"{rule}_max"] = float(np.max(values)) if len(values) else np.nan
+                stats = summarize_values(values)
+                for stat in ("mean", "std", "ci_low", "ci_high"):
+                    row[f"{rule}_{stat}"] = getattr(stats, stat)
             rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _rule_values(selection: dict[str, Any], method: str, rule: str, metric: str) -> np.ndarray:
+    picked = [run["rules"][rule] for run in selection.values() if run["method"] == method]
+    values = np.array([np.nan if p is None or p[metric] is None else p[metric] for p in picked], dtype=float)
+    return values[~np.isnan(values)]
+
+
+def method_comparisons(
+    selection: dict[str, Any], metrics: tuple[str, ...] = ("Distance", "Speed"), pairs: list[tuple[str, str]] | None = None
+) -> pd.DataFrame:
+    """Welch's two-sided t-test over runs of ``a − b`` for pairs of methods (default: every later method of
+    ``baseline, static, dynamic`` against every earlier one), per metric and rule, on the checkpoint the rule selects.
+
+    :return: columns ``metric, rule, a, b, n_a, n_b, diff, ci_low, ci_high, df, p, within_noise`` (``within_noise``:
+        p ≥ 0.05)
+    """
+    methods = _ordered_methods({str(run["method"]) for run in selection.values()})
+    if pairs is None:
+        pairs = [(later, earlier) for i, earlier in enumerate(methods) for later in methods[i + 1 :]]
+    rows = []
+    for metric in metrics:
+        for rule in RULES:
+            for a, b in pairs:
+                test = welch_test(_rule_values(selection, a, rule, metric), _rule_values(selection, b, rule, metric))
+                rows.append(
+                    {
+                        "metric": metric,
+                        "rule": rule,
+                        "a": a,
+                        "b": b,
+                        **{k: getattr(test, k) for k in ("n_a", "n_b", "diff", "ci_low", "ci_high", "df", "p")},
+                        "within_noise": bool(np.isfinite(test.p)) and not test.significant,
+                    }
+                )
     return pd.DataFrame(rows)
 
 
@@ -209,11 +253,57 @@ def format_paper_table(table: pd.DataFrame, digits: dict[str, int] | None = None
 
     :param digits: decimals per metric (default: Speed 2, Distance and Steps 0)
     """
-    digits = {"Speed": 2, "Distance": 0, "Steps": 0, **(digits or {})}
+    digits = _digits(digits)
     header = "| metric | method | runs | " + " | ".join(RULES) + " |"
     lines = [header, "|---|---|---:|" + "---:|" * len(RULES)]
     for _, row in table.iterrows():
         d = digits.get(row["metric"], 2)
         cells = [f"{row[f'{rule}_median']:,.{d}f} ({row[f'{rule}_min']:,.{d}f}–{row[f'{rule}_max']:,.{d}f})" for rule in RULES]
         lines.append(f"| {row['metric']} | {row['method']} | {row['n_runs']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _digits(digits: dict[str, int] | None) -> dict[str, int]:
+    return {"Speed": 2, "Distance": 0, "Steps": 0, **(digits or {})}
+
+
+def statistics_cell(row: pd.Series | dict[str, Any], rule: str, d: int) -> str:
+    """``mean ± sd [low, high]`` of a :func:`paper_table` row's ``rule``; the mean alone with one run."""
+    mean, std = row[f"{rule}_mean"], row[f"{rule}_std"]
+    if not np.isfinite(mean):
+        return "–"
+    if not np.isfinite(std):
+        return f"{mean:,.{d}f}"
+    return f"{mean:,.{d}f} ± {std:,.{d}f} [{row[f'{rule}_ci_low']:,.{d}f}, {row[f'{rule}_ci_high']:,.{d}f}]"
+
+
+def format_statistics_table(table: pd.DataFrame, digits: dict[str, int] | None = None) -> str:
+    """:func:`paper_table`'s statistics as a Markdown table, each cell ``mean ± sd [95 % t-interval]`` over runs."""
+    digits = _digits(digits)
+    lines = ["| metric | method | runs | " + " | ".join(RULES) + " |", "|---|---|---:|" + "---:|" * len(RULES)]
+    for _, row in table.iterrows():
+        d = digits.get(row["metric"], 2)
+        cells = [statistics_cell(row, rule, d) for rule in RULES]
+        lines.append(f"| {row['metric']} | {row['method']} | {row['n_runs']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def comparison_cell(row: pd.Series | dict[str, Any], d: int) -> str:
+    """``diff [low, high], p = …`` of a :func:`method_comparisons` row; bold when p < 0.05."""
+    if not np.isfinite(row["p"]):
+        return f"{row['diff']:+,.{d}f} (no test)" if np.isfinite(row["diff"]) else "–"
+    p = row["p"]
+    p_text = "p < 0.001" if p < 0.001 else (f"p = {p:.3f}" if p < 0.01 else f"p = {p:.2f}")
+    text = f"{row['diff']:+,.{d}f} [{row['ci_low']:,.{d}f}, {row['ci_high']:,.{d}f}], {p_text}"
+    return text if row["within_noise"] else f"**{text}**"
+
+
+def format_comparisons(comparisons: pd.DataFrame, digits: dict[str, int] | None = None) -> str:
+    """:func:`method_comparisons` as a Markdown table: one row per (metric, pair), one column per rule."""
+    digits = _digits(digits)
+    lines = ["| metric | A − B | " + " | ".join(RULES) + " |", "|---|---|" + "---:|" * len(RULES)]
+    for (metric, a, b), group in comparisons.groupby(["metric", "a", "b"], sort=False):
+        by_rule = group.set_index("rule")
+        cells = [comparison_cell(by_rule.loc[rule], digits.get(metric, 2)) for rule in RULES]
+        lines.append(f"| {metric} | {a} − {b} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

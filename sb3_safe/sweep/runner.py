@@ -21,6 +21,12 @@ import numpy as np
 
 RESULT_FILE = "result.json"
 EPISODES_FILE = "episodes.csv"
+#: the evaluation episodes of the final policy, one row per episode (both modes): every evaluated figure of
+#: ``result.json`` can be recomputed from it
+EVAL_EPISODES_FILE = "eval_episodes.csv"
+EVAL_EPISODES_COLUMNS = ["mode", "episode", "seed", "eval_env_seed", "return", "cost", "length"]
+#: the eval env's seed is the run's seed plus this (its first reset; later episodes continue its random stream)
+EVAL_SEED_OFFSET = 10_000
 #: training episodes averaged for the "last training window" figures (SB3's stats window)
 TRAIN_WINDOW = 100
 ERROR_FILE = "error.txt"
@@ -169,9 +175,10 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     runs, ``started.json`` (pid, host, steps done) marks it unfinished; a killed run keeps it (and so stays
     marked), an interrupted one (Ctrl-C) writes ``error.txt`` instead. It writes ``model.zip``,
     ``vecnormalize.pkl`` (when normalised), ``progress.csv`` (SB3 CSV logger), ``episodes.csv`` (return, length
-    and cost of every training episode), ``monitor/*.monitor.csv``, ``config.json`` and, last, ``result.json``:
-    the evaluation of the final policy, stochastic (the constraint's verdict, ``satisfied``) and deterministic,
-    the last training window, the training violation and the env steps/s. ``started.json`` is removed then.
+    and cost of every training episode), ``monitor/*.monitor.csv``, ``config.json``, ``eval_episodes.csv`` (every
+    evaluation episode of the final policy: mode, return, cost, length) and, last, ``result.json``: the evaluation
+    of the final policy, stochastic (the constraint's verdict, ``satisfied``) and deterministic, the last training
+    window, the training violation and the env steps/s. ``started.json`` is removed then.
     When ``result.json`` already exists the run is not repeated (``"skipped": True`` in the returned dict)
     unless ``spec["force"]`` is true. An ``EvenCheckpointCallback`` of the config without a ``save_path`` saves
     its checkpoints into the run folder.
@@ -233,7 +240,7 @@ def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any
     model.learn(config.n_timesteps, callback=callbacks, progress_bar=bool(spec.get("progress_bar", False)))
     train_seconds = time.time() - start
     model.save(run_dir / "model.zip")
-    eval_env = config.make_env(n_envs=1, seed=seed + 10_000, eval_env=True)
+    eval_env = config.make_env(n_envs=1, seed=seed + EVAL_SEED_OFFSET, eval_env=True)
     if isinstance(model.get_vec_normalize_env(), VecNormalize):
         model.get_vec_normalize_env().save(str(run_dir / "vecnormalize.pkl"))  # type: ignore[union-attr]
         sync_envs_normalization(model.get_env(), eval_env)
@@ -248,8 +255,10 @@ def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any
         "status": "done",
     }
     # The constraint is on the stochastic policy (the one that was trained): its cost is the verdict.
+    episodes: list[dict[str, Any]] = []
     for mode, deterministic in (("stochastic", False), ("deterministic", True)):
-        result.update(_evaluate(model, eval_env, n_episodes, deterministic, cost_key, mode))
+        result.update(_evaluate(model, eval_env, n_episodes, deterministic, cost_key, mode, episodes))
+    write_eval_episodes(run_dir, [{**e, "seed": seed, "eval_env_seed": seed + EVAL_SEED_OFFSET} for e in episodes])
     env.close()
     eval_env.close()
     has_cost = not np.isnan(result["cost_stochastic"])
@@ -268,8 +277,13 @@ def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any
     return result
 
 
-def _evaluate(model: Any, env: Any, n_episodes: int, deterministic: bool, cost_key: str, mode: str) -> dict[str, float]:
-    """Mean and std of the return and cost of ``n_episodes`` evaluation episodes, keys suffixed with ``mode``."""
+def _evaluate(
+    model: Any, env: Any, n_episodes: int, deterministic: bool, cost_key: str, mode: str, episodes: list[dict[str, Any]]
+) -> dict[str, float]:
+    """Evaluate ``n_episodes`` episodes; append one row per episode (``mode``, ``episode``, ``return``, ``cost``,
+    ``length``) to ``episodes`` and return their summary, keys suffixed with ``mode``: the mean, the std over the
+    episodes (``np.std``, ddof 0, as in results made before the standard errors) and the standard error of the mean
+    (sample std / sqrt(n))."""
     from stable_baselines3.common.evaluation import evaluate_policy
 
     from sb3_safe.common.costs import MissingCostError
@@ -279,21 +293,48 @@ def _evaluate(model: Any, env: Any, n_episodes: int, deterministic: bool, cost_k
         evaluation = evaluate_safe_policy(
             model, env, n_eval_episodes=n_episodes, deterministic=deterministic, cost_info_key=cost_key
         )
-        returns, costs = evaluation.returns, evaluation.costs
+        returns, costs, lengths = evaluation.returns, evaluation.costs, evaluation.lengths
     except MissingCostError:  # a baseline on a cost-free env: returns only
-        returns = list(
-            evaluate_policy(model, env, n_eval_episodes=n_episodes, deterministic=deterministic, return_episode_rewards=True)[
-                0
-            ]
-        )  # type: ignore[arg-type]
+        returns, lengths = evaluate_policy(
+            model, env, n_eval_episodes=n_episodes, deterministic=deterministic, return_episode_rewards=True
+        )  # type: ignore[misc]
         costs = []
     nan = float("nan")
+    for index, (ret, length) in enumerate(zip(returns, lengths, strict=True)):
+        cost = float(costs[index]) if costs else nan
+        episodes.append({"mode": mode, "episode": index, "return": float(ret), "cost": cost, "length": int(length)})
     return {
         f"return_{mode}": float(np.mean(returns)),
         f"return_{mode}_std": float(np.std(returns)),
+        f"return_{mode}_se": standard_error(returns),
         f"cost_{mode}": float(np.mean(costs)) if costs else nan,
         f"cost_{mode}_std": float(np.std(costs)) if costs else nan,
+        f"cost_{mode}_se": standard_error(costs) if costs else nan,
     }
+
+
+def standard_error(values: Any) -> float:
+    """The standard error of the mean of ``values``: sample std (ddof 1) / sqrt(n); NaN with fewer than 2."""
+    array = np.asarray(values, dtype=float)
+    return float(array.std(ddof=1) / np.sqrt(len(array))) if len(array) > 1 else float("nan")
+
+
+def write_eval_episodes(run_dir: str | Path, episodes: list[dict[str, Any]]) -> Path:
+    """Write ``eval_episodes.csv`` (columns :data:`EVAL_EPISODES_COLUMNS`) into ``run_dir``."""
+    import pandas as pd
+
+    path = Path(run_dir) / EVAL_EPISODES_FILE
+    pd.DataFrame(episodes, columns=EVAL_EPISODES_COLUMNS).to_csv(path, index=False)
+    return path
+
+
+def read_eval_episodes(run_dir: str | Path) -> Any:
+    """A run's evaluation episodes (``eval_episodes.csv``) as a DataFrame, or None for a run made before they were
+    stored."""
+    import pandas as pd
+
+    path = Path(run_dir) / EVAL_EPISODES_FILE
+    return pd.read_csv(path) if path.is_file() else None
 
 
 def training_summary(episodes_csv: str | Path, cost_limit: float, window: int = TRAIN_WINDOW) -> dict[str, float]:

@@ -8,7 +8,8 @@
 #    compares them): nu init 0.001, nu lr 0.2, eta 0.02 (P2BPO appendix Table 2) on SafePO-legacy's FOCOPS (nu <- clip(nu +
 #    lr (J_c - d), 0, 2), temperature 1.5, no 1/(1 + nu), 80 full-batch actor steps stopped when KL(new||old) > 0.02, actor
 #    gradient clip 0.5, observations normalised; critics 40 x 16 minibatches at lr 1e-4 (appendix Table 1), fixed std
-#    0.499*progress + 0.01, J_c of the last rollout, standardised cost advantages, 30 000 steps per epoch, 500 epochs);
+#    0.499*progress + 0.01, J_c of the last rollout and discounted, standardised cost advantages, 30 000 steps per
+#    epoch, 500 epochs);
 #    every value and its source line: docs/algorithms/focops.rst, "Paper profile";
 #  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: OmniSafe (OmniSafe FOCOPS.yaml (class defaults): nu Adam lr 0.035, init 0.001, bound 2, temperature 1.5,
 #    eta 0.02, 40 passes of minibatches of 64, KL stop 0.02);
@@ -73,6 +74,7 @@ SafePointGoal1-v0: &appendix
   temperature: 1.5
   eta: 0.02
   normalize_loss: false
+  ep_cost_discounted: true  # nu's J_c: the discounted episode cost (use_discount_cost_update_lag)
 
 SafeCarGoal1-v0:
   <<: *appendix
