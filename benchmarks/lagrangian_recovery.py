@@ -9,12 +9,18 @@ of such a run (λ and the critics included), and for each normalisation continue
 0.509 → 0.01 and lr 3e-4 → 0 over the continuation) on the same seed, then prints λ and the last 100 training
 episodes' return and cost:
 
-    python benchmarks/lagrangian_recovery.py RUN_DIR/model.zip --timesteps 150000 --modes standardize center
+    python benchmarks/lagrangian_recovery.py RUN_DIR/model.zip --timesteps 150000 --modes standardize center \
+        --out benchmarks/results/lagrangian_recovery.json
+
+``--out`` writes the figures it prints (and the settings) as JSON; benchmarks/README.md quotes that file.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
+import time
 
 import numpy as np
 import torch as th
@@ -31,21 +37,39 @@ def main() -> None:
     parser.add_argument("--timesteps", type=int, default=150_000, help="env steps of each continuation")
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--modes", nargs="+", default=["standardize", "center"], help="cost_adv_norm values to try")
+    parser.add_argument("--out", default=None, help="write the results as JSON to this file")
     args = parser.parse_args()
     th.set_num_threads(1)
+    results = []
     for mode in args.modes:
         env = make_vec_env(args.env, n_envs=args.n_envs, seed=args.seed)
         model = sb3_safe.PPOLag.load(args.model, env=env, device="cpu")
         model.cost_adv_norm = mode
         model.set_random_seed(args.seed)
         start = model.penalty_state.value
+        started = time.process_time()
         model.learn(args.timesteps, reset_num_timesteps=True)
         returns = [e["r"] for e in model.ep_info_buffer]
+        result = {
+            "cost_adv_norm": mode,
+            "lambda_start": start,
+            "lambda_end": model.penalty_state.value,
+            "train_return_last_100": float(np.mean(returns)),
+            "train_cost_last_100": float(np.mean(list(model.ep_cost_buffer))),
+            "n_episodes_averaged": len(returns),
+            "cpu_seconds": round(time.process_time() - started, 1),
+        }
+        results.append(result)
         print(
-            f"cost_adv_norm={mode}: lambda {start:.3f} -> {model.penalty_state.value:.3f}; last 100 training episodes: "
-            f"return {np.mean(returns):.1f}, cost {np.mean(list(model.ep_cost_buffer)):.2f}",
+            f"cost_adv_norm={mode}: lambda {start:.3f} -> {result['lambda_end']:.3f}; last 100 training episodes: "
+            f"return {result['train_return_last_100']:.1f}, cost {result['train_cost_last_100']:.2f}",
             flush=True,
         )
+    if args.out:
+        settings = {k: v for k, v in vars(args).items() if k != "out"}
+        command = " ".join(["python", "benchmarks/lagrangian_recovery.py", *sys.argv[1:]])
+        with open(args.out, "w") as fh:
+            json.dump({"command": command, "settings": settings, "results": results}, fh, indent=2)
 
 
 if __name__ == "__main__":

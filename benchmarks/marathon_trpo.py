@@ -24,8 +24,8 @@ Each run writes ``runs/<method>_s<seed>/`` (checkpoints, ``training.json`` when 
 whose files exist are skipped, so the script resumes after an interruption (an unfinished run is restarted).
 Runs are interleaved by seed (seed 0 of every method first). At the end, or with ``--aggregate-only``:
 ``table.csv`` / ``table.md`` (the paper's layout, the mean, sample std and 95 % t-interval over runs, and Welch's
-t-tests between the methods, also in ``comparisons.csv``), ``per_run.csv``, ``distance_vs_speed.png`` and
-``summary.json``.
+t-tests between the methods, also in ``comparisons.csv``), ``per_run.csv``, ``distance_vs_speed.png``,
+``summary.json`` and ``files.sha256`` (the digests of the raw per-run files).
 
     python benchmarks/marathon_trpo.py                        # 3 methods x 3 seeds x 3M steps (several hours)
     python benchmarks/marathon_trpo.py --timesteps 100000 --train-seeds 1 --out /tmp/marathon_smoke
@@ -51,6 +51,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
 
 import sb3_safe
+from sb3_safe.benchmark.digests import write_digests
 from sb3_safe.callbacks import (
     DynamicLimitCurriculum,
     EpisodeBatchTRPO,
@@ -71,6 +72,8 @@ from sb3_safe.selection import (
 from sb3_safe.wrappers.step_limit import make_marathon_env
 
 METHODS = ("baseline", "static", "dynamic")
+#: the raw files of the results folder, listed with their digests in files.sha256 (sb3_safe.benchmark.digests)
+RAW_FILES = ("config.json", "selection/*/episodes.csv", "selection/*/training.json", "runs/*/*")
 N_CHECKPOINTS = 20
 
 
@@ -322,6 +325,7 @@ def aggregate(out: str) -> dict[str, Any] | None:
     }
     with open(os.path.join(out, "summary.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
+    write_digests(out, RAW_FILES)
     return summary
 
 

@@ -159,7 +159,8 @@ REPORT_FILES = ("table.md", "table.csv", "runs.csv", "comparisons.csv", "command
 def export_results(out_dir: str | Path, dest: str | Path) -> list[Path]:
     """Copy a benchmark folder's report (table, curves, command, suite) and each run's small files (result.json,
     config.json, progress.csv, eval_episodes.csv, and episodes.csv gzipped as episodes.csv.gz; not the model zips)
-    to ``dest``, for committing them."""
+    to ``dest``, for committing them, and ``files.sha256``, the digests of the runs' files
+    (:mod:`sb3_safe.benchmark.digests`)."""
     import gzip
     import shutil
 
@@ -187,4 +188,8 @@ def export_results(out_dir: str | Path, dest: str | Path) -> list[Path]:
                 copied.append(target / f"{name}.gz")
             else:
                 copied.append(Path(shutil.copy2(run / name, target / name)))
+    if copied:
+        from sb3_safe.benchmark.digests import write_digests
+
+        copied.append(write_digests(dest))
     return copied

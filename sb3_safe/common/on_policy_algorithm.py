@@ -160,7 +160,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         self._warned_no_jc = False
         self.ep_cost_discounted = False  # J_c from the discounted episode costs (FOCOPS exposes it)
         self._jc_window: deque[float] | None = None  # their window, when discounted
-        self._discounted_costs: EpisodeCostAccumulator | None = None
+        self._jc_costs: EpisodeCostAccumulator | None = None
 
     # ------------------------------------------------------------------------------------------
     # Model set-up, save and load
@@ -211,8 +211,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         return names, []
 
     def _excluded_save_params(self) -> list[str]:
-        running = ("_ep_cost_running", "_rollout_ep_costs", "_discounted_costs")
-        return [*super()._excluded_save_params(), "penalty_state", *running]
+        return [*super()._excluded_save_params(), "penalty_state", "_ep_cost_running", "_rollout_ep_costs", "_jc_costs"]
 
     def save(self, path: Any, exclude: Any = None, include: Any = None) -> None:
         """SB3's ``save``; the zip also records this class's name (``policy_kwargs[CHECKPOINT_KEY]``), so that
@@ -260,7 +259,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
             self.ep_cost_buffer = deque(maxlen=self._stats_window_size)
         if env_will_reset or self._ep_cost_running is None or self._ep_cost_running.shape != (self.n_envs,):
             self._ep_cost_running = np.zeros(self.n_envs, dtype=np.float64)
-            self._discounted_costs = EpisodeCostAccumulator(self.n_envs, self.rollout_buffer.cost_gamma)
+            self._jc_costs = EpisodeCostAccumulator(self.n_envs, self.rollout_buffer.cost_gamma)
         if self._jc_window is None or reset_num_timesteps:
             self._jc_window = deque(maxlen=self._stats_window_size)
         self._rollout_ep_costs = []
@@ -362,16 +361,11 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
 
             # Episode costs: raw costs, never the bootstrapped ones
             self._ep_cost_running += costs
-            discounted = dict(self._discounted_costs.step(costs, dones)) if self.ep_cost_discounted else {}  # type: ignore[union-attr]
+            discounted = self._jc_costs.step(costs, dones) if self.ep_cost_discounted else []  # type: ignore[union-attr]
             buffer_costs = costs
             done_idx = np.flatnonzero(dones)
             if done_idx.size > 0:
-                for idx in done_idx:
-                    self.ep_cost_buffer.append(float(self._ep_cost_running[idx]))  # the log stays undiscounted
-                    if self.ep_cost_discounted:
-                        self._jc_window.append(discounted[int(idx)])  # type: ignore[union-attr]
-                    self._rollout_ep_costs.append(discounted.get(int(idx), float(self._ep_cost_running[idx])))
-                    self._ep_cost_running[idx] = 0.0
+                self._end_episode_costs(done_idx, dict(discounted))
 
                 # Handle timeout by bootstrapping both critics (SB3 GitHub issue #633)
                 for idx in done_idx:
@@ -412,6 +406,16 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         callback.update_locals(locals())
         callback.on_rollout_end()
         return True
+
+    def _end_episode_costs(self, done_idx: np.ndarray, discounted: dict[int, float]) -> None:
+        """The ended episodes' costs: undiscounted for the logs, J_c's samples (``discounted`` with ep_cost_discounted)."""
+        for idx in done_idx:
+            cost = float(self._ep_cost_running[idx])
+            self.ep_cost_buffer.append(cost)  # type: ignore[union-attr]
+            if self.ep_cost_discounted:
+                self._jc_window.append(discounted[int(idx)])  # type: ignore[union-attr]
+            self._rollout_ep_costs.append(discounted.get(int(idx), cost))
+            self._ep_cost_running[idx] = 0.0  # type: ignore[index]
 
     def _fill_cost_values(self, rollout_buffer: CostRolloutBuffer | CostDictRolloutBuffer, chunk: int = 4096) -> None:
         """``V_c`` of every observation of the rollout, batched (the policy does not change during a rollout).

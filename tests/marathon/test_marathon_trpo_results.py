@@ -1,5 +1,8 @@
-"""The committed TRPO marathon results (benchmarks/results/marathon_hopper_trpo): the table is recomputed from the
-committed per-run evaluation files, and the runs meet the budget of the benchmark (issue 15). No training."""
+"""The committed TRPO marathon results (benchmarks/results/marathon_hopper_trpo), from the raw per-run files up
+(issues 15 and 28): every table is recomputed from the committed evaluation episodes (``selection/<run>/
+episodes.csv``), ``table.md`` and the README's tables from the CSV files, the raw files are the ones the tables were
+made from (``files.sha256``), a committed checkpoint re-evaluated gives its stored episodes, and the runs meet the
+budget of the benchmark. No training."""
 
 import functools
 import json
@@ -9,7 +12,18 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sb3_safe.selection import aggregate_checkpoints, paper_table, select_checkpoints
+from sb3_safe.benchmark.digests import verify_digests
+from sb3_safe.selection import (
+    aggregate_checkpoints,
+    format_comparisons,
+    format_paper_table,
+    format_statistics_table,
+    method_comparisons,
+    paper_table,
+    select_checkpoints,
+    summarize,
+)
+from tests.tables import compare_tables, markdown_tables
 
 RESULTS = os.path.join(os.path.dirname(__file__), "..", "..", "benchmarks", "results", "marathon_hopper_trpo")
 RULES = ("Last", "BestSteps", "BestSpeed", "BestDistance")
@@ -43,21 +57,79 @@ def recomputed():
     return episodes, checkpoints, selection
 
 
+def _assert_frames_equal(committed, recomputed, where):
+    assert list(committed.columns) == list(recomputed.columns), where
+    assert len(committed) == len(recomputed), where
+    for column in committed.columns:
+        a, b = committed[column], recomputed[column]
+        if a.dtype.kind in "fiu" and b.dtype.kind in "fiub":
+            np.testing.assert_allclose(a.astype(float), b.astype(float), rtol=1e-9, err_msg=f"{where}: {column}")
+        else:
+            text = lambda v: ["" if pd.isna(x) else str(x) for x in v]  # noqa: E731
+            assert text(a) == text(b), f"{where}: {column}"
+
+
 def test_table_is_recomputed_from_the_per_run_files():
+    """table.csv (medians, min, max, mean, sample std, t-interval) and comparisons.csv (Welch's t-tests) from the
+    episodes; table.md from them, cell by cell."""
     _, _, selection = recomputed()
     table = paper_table(selection)
     committed = pd.read_csv(os.path.join(RESULTS, "table.csv"))
-    assert list(committed["metric"]) == list(table["metric"]) and list(committed["method"]) == list(table["method"])
-    assert list(committed["n_runs"]) == list(table["n_runs"])
-    for rule in RULES:
-        for stat in ("median", "min", "max"):
-            column = f"{rule}_{stat}"
-            np.testing.assert_allclose(committed[column], table[column], rtol=1e-9, err_msg=column)
-    # the Markdown table of the README is the same table
+    _assert_frames_equal(committed, table, "table.csv")
+    comparisons = method_comparisons(selection)
+    _assert_frames_equal(pd.read_csv(os.path.join(RESULTS, "comparisons.csv")), comparisons, "comparisons.csv")
     with open(os.path.join(RESULTS, "table.md")) as fh:
         text = fh.read()
-    for _, row in table[table["metric"] == "Distance"].iterrows():
-        assert f"| Distance | {row['method']} | {row['n_runs']} | {row['Last_median']:,.0f} (" in text
+    expected = "\n\n".join([format_paper_table(table), format_statistics_table(table), format_comparisons(comparisons)])
+    compare_tables(markdown_tables(text), markdown_tables(expected), "table.md")
+    assert "sample std (ddof 1)" in text and "Welch's two-sided t-test" in text
+
+
+def test_per_run_selection_files_are_their_episodes():
+    """Each run's checkpoints.csv, selection.json and summary.csv are recomputed from its episodes.csv: every field
+    of every evaluation episode enters a checkpoint's mean, so a changed episode number fails here."""
+    _, checkpoints, selection = recomputed()
+    for name in complete_runs():
+        folder = os.path.join(RESULTS, "selection", name)
+        mine = checkpoints[checkpoints["run"] == name].reset_index(drop=True)
+        committed = pd.read_csv(os.path.join(folder, "checkpoints.csv"))
+        _assert_frames_equal(committed, mine.astype({"alias_of": object}).reindex(columns=committed.columns), name)
+        with open(os.path.join(folder, "selection.json")) as fh:
+            stored = json.load(fh)["runs"][name]
+        assert {k: v for k, v in stored.items() if k != "rules"} == {k: v for k, v in selection[name].items() if k != "rules"}
+        for rule, picked in selection[name]["rules"].items():
+            assert stored["rules"][rule] == pytest.approx(picked, rel=1e-12), (name, rule)
+        summary = summarize({name: selection[name]}, n_bootstrap=0)
+        _assert_frames_equal(pd.read_csv(os.path.join(folder, "summary.csv")), summary, f"{name} summary.csv")
+
+
+def test_raw_files_are_the_ones_the_tables_were_made_from():
+    assert not verify_digests(RESULTS), verify_digests(RESULTS)
+
+
+@pytest.mark.slow
+def test_a_committed_checkpoint_re_evaluated_gives_its_episodes():
+    """baseline_s0's last checkpoint (committed with its VecNormalize statistics) on the 10 evaluation seeds gives
+    its stored episodes: the same within float rounding amplified by the contact dynamics (the episodes were
+    recorded with MuJoCo 4.0.1; a later MuJoCo moves an episode by a step or two), so within 1 % per episode."""
+    import torch
+
+    from sb3_safe.selection import CheckpointSelection
+
+    config = load("config.json")
+    torch.set_num_threads(1)
+    selection = CheckpointSelection(
+        [os.path.join(RESULTS, "runs", "baseline_s0")], env_id=config["env_id"], seeds=config["evaluation"]["seeds"],
+        safety_cap=config["evaluation"]["safety_cap"], n_bootstrap=0, progress_bar=False,
+    )  # fmt: skip
+    with pytest.warns(UserWarning):  # the 18 other checkpoints are not committed
+        tasks = [t for t in selection.tasks() if t.checkpoint == 20]
+    fresh = selection.evaluate(tasks).sort_values("seed").reset_index(drop=True)
+    stored, _, _ = recomputed()
+    stored = stored[(stored["run"] == "baseline_s0") & (stored["checkpoint"] == 20)].sort_values("seed").reset_index(drop=True)
+    assert list(fresh["seed"]) == list(stored["seed"])
+    for column in ("steps", "speed", "distance", "return"):
+        np.testing.assert_allclose(fresh[column], stored[column], rtol=0.01, err_msg=column)
 
 
 def test_per_run_table_matches_the_per_run_selection():

@@ -1,0 +1,430 @@
+"""Render the readings of the committed benchmark results from their data (``sb3_safe.benchmark.readings``).
+
+Every measured number of the readings in ``benchmarks/README.md``, ``README.md``, ``docs/tools/benchmark.rst`` and
+``docs/marathon.rst`` is a placeholder of a template in ``benchmarks/readings/``, computed here from the committed
+files (``benchmarks/results/learning/paper``: ``table.csv``, ``runs.csv``, ``comparisons.csv``, each run's
+``progress.csv``; ``benchmarks/results/marathon_hopper_trpo``: its tables, ``per_run.csv`` and ``summary.json``;
+``benchmarks/results/lagrangian_recovery.json``). ``tests/test_readings.py`` checks that the committed text is the
+rendering, and that the templates' prose has no other number than the settings each lists as literals.
+
+    python benchmarks/readings.py            # rewrite the generated regions of the target files
+    python benchmarks/readings.py --check    # exit 1 (and name the file) when a region is not the rendering
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from sb3_safe.benchmark.markdown import comparison_rows, config_table, runs_table_markdown
+from sb3_safe.benchmark.readings import BenchmarkResults, generated_text, render, replace_generated
+from sb3_safe.selection.metrics import RULES, comparison_cell, statistics_cell
+
+ROOT = Path(__file__).resolve().parents[1]
+TEMPLATES = ROOT / "benchmarks" / "readings"
+LEARNING = ROOT / "benchmarks" / "results" / "learning" / "paper"
+MARATHON = ROOT / "benchmarks" / "results" / "marathon_hopper_trpo"
+MARATHON_PPO = ROOT / "benchmarks" / "results" / "marathon_hopper"
+RECOVERY = ROOT / "benchmarks" / "results" / "lagrangian_recovery.json"
+#: template -> the file whose generated region it fills
+TARGETS = {
+    "learning.md": ROOT / "benchmarks" / "README.md",
+    "marathon_trpo.md": ROOT / "benchmarks" / "README.md",
+    "marathon_ppo.md": ROOT / "benchmarks" / "README.md",
+    "readme_benchmarks.md": ROOT / "README.md",
+    "benchmark_results.rst": ROOT / "docs" / "tools" / "benchmark.rst",
+    "marathon_results.rst": ROOT / "docs" / "marathon.rst",
+}
+ENVS = {"BC": "SafeBallCircle-v1", "PG": "SafePointGoal1-v0"}
+
+
+# ----------------------------------------------------------------------------------------------
+# The learning benchmark
+# ----------------------------------------------------------------------------------------------
+@cache
+def learning() -> BenchmarkResults:
+    return BenchmarkResults(LEARNING, ENVS)
+
+
+def limit() -> float:
+    return float(learning().table["cost_limit"].iloc[0])
+
+
+def T(env: str, label: str, column: str) -> Any:
+    """A cell of the learning benchmark's table.csv."""
+    return learning().t(env, label, column)
+
+
+def S(env: str, label: str, column: str) -> np.ndarray:
+    """A per-run figure (runs.csv) for seeds 0, 1, 2."""
+    return learning().seeds(env, label, column)
+
+
+def C(env: str, a: str, b: str, metric: str = "return_stochastic", field: str = "p") -> Any:
+    """A field of the Welch comparison a − b (comparisons.csv)."""
+    return learning().cmp(env, a, b, metric, field)
+
+
+def check(condition: Any, claim: str) -> str:
+    """A qualitative claim of the text, checked on the data at every rendering: renders as nothing.
+
+    :raises AssertionError: naming the claim when the data contradicts it
+    """
+    if not bool(np.all(condition)):
+        raise AssertionError(f"the data contradicts the claim: {claim}")
+    return ""
+
+
+def verdicts(env: str, label: str) -> str:
+    """The runs of each verdict, e.g. ``2 within, 1 within noise``."""
+    counts = [
+        (int(T(env, label, f"n_{key}")), name)
+        for key, name in (("within", "within"), ("within_noise", "within noise"), ("above", "above"))
+    ]
+    return ", ".join(f"{n} {name}" for n, name in counts if n)
+
+
+def seeds_where(env: str, label: str, column: str, predicate: Any) -> str:
+    """The seeds whose ``column`` satisfies ``predicate``, as ``0 and 2``."""
+    seeds = [str(s) for s, v in zip(S(env, label, "seed"), S(env, label, column), strict=True) if predicate(v)]
+    return " and ".join(seeds) if len(seeds) < 3 else ", ".join(seeds[:-1]) + " and " + seeds[-1]
+
+
+def P(env: str, label: str, seed: int, column: str) -> np.ndarray:
+    """A column of a run's progress.csv, one value per iteration (row 0, before the first update, has no train/*)."""
+    return learning().progress(env, label, seed)[column].to_numpy(dtype=float)
+
+
+def over_seeds(env: str, label: str, column: str, start: Any = 0, stop: Any = None) -> np.ndarray:
+    """The progress values of ``column`` of every seed, rows ``start:stop`` (``start`` may be a function of the
+    seed, e.g. :func:`first_feasible`), concatenated; NaN dropped."""
+    values = []
+    for seed in (0, 1, 2):
+        series = P(env, label, seed, column)
+        first = start(env, label, seed) if callable(start) else start
+        values.append(series[first:stop])
+    joined = np.concatenate(values)
+    return joined[np.isfinite(joined)]
+
+
+def per_seed(env: str, label: str, function: Any) -> np.ndarray:
+    """``function(series_of_seed)`` for seeds 0, 1, 2 of a progress column given as ``(column, function)``."""
+    column, reduce = function
+    return np.array([reduce(P(env, label, seed, column)) for seed in (0, 1, 2)])
+
+
+def peak(env: str, label: str, column: str) -> np.ndarray:
+    """Per seed: the largest value of a progress column."""
+    return per_seed(env, label, (column, np.nanmax))
+
+
+def final(env: str, label: str, column: str) -> np.ndarray:
+    """Per seed: the last logged value of a progress column."""
+    return per_seed(env, label, (column, lambda v: v[np.isfinite(v)][-1]))
+
+
+def steps(env: str, label: str, column: str, start: int, stop: int) -> np.ndarray:
+    """The per-iteration changes of a progress column over rows ``start:stop``, all seeds."""
+    return np.concatenate([np.diff(P(env, label, seed, column)[start:stop]) for seed in (0, 1, 2)])
+
+
+def largest_fall_after_peak(env: str, label: str, column: str) -> float:
+    """The largest decrease from one iteration to the next after the column's peak, over the seeds."""
+    falls = []
+    for seed in (0, 1, 2):
+        series = P(env, label, seed, column)
+        falls.append(np.max(-np.diff(series[int(np.nanargmax(series)) :])))
+    return float(max(falls))
+
+
+def first_reaching(env: str, label: str, column: str, value: float) -> np.ndarray:
+    """Per seed: the first iteration at which a progress column reaches ``value``."""
+    return per_seed(env, label, (column, lambda v: int(np.flatnonzero(v >= value)[0])))
+
+
+def first_feasible(env: str, label: str, seed: int) -> int:
+    """The first iteration whose J_c (train/ep_cost_estimate) is within the limit."""
+    jc = P(env, label, seed, "train/ep_cost_estimate")
+    return int(np.flatnonzero(jc <= limit())[0])
+
+
+def first_zero(env: str, label: str, seed: int, column: str, after: int = 0) -> int | None:
+    """The first iteration at or after ``after`` with ``column`` = 0, or None."""
+    hits = np.flatnonzero(P(env, label, seed, column)[after:] == 0.0)
+    return int(hits[0]) + after if len(hits) else None
+
+
+def pid_integral_fall(seed: int) -> int | None:
+    """CPPO-PID on BallCircle: iterations from the integral term's peak to its first 0 (None: it never is 0)."""
+    integral = P("BC", "CPPOPID", seed, "train/pid_i")
+    peak = int(np.nanargmax(integral))
+    zero = first_zero("BC", "CPPOPID", seed, "train/pid_i", peak)
+    return None if zero is None else zero - peak
+
+
+def weight_iterations(env: str, label: str, seed: int, value: float) -> int:
+    """The iterations from the first update on whose train/cost_weight is ``value`` without a break (P3O's κ while
+    its ReLU is active)."""
+    weights = P(env, label, seed, "train/cost_weight")[1:]
+    off = np.flatnonzero(weights != value)
+    return int(off[0]) if len(off) else len(weights)
+
+
+def eval_gap(env: str) -> np.ndarray:
+    """Per run of the env: |stochastic − deterministic| evaluated return."""
+    runs = learning().runs
+    runs = runs[runs["env"] == ENVS[env]]
+    return np.abs(runs["return_stochastic"] - runs["return_deterministic"]).to_numpy()
+
+
+def largest_eval_gap(env: str) -> str:
+    runs = learning().runs
+    runs = runs[runs["env"] == ENVS[env]].assign(gap=lambda r: (r["return_stochastic"] - r["return_deterministic"]).abs())
+    row = runs.sort_values("gap").iloc[-1]
+    return f"{row['label']} seed {int(row['seed'])}, {row['return_stochastic']:.1f} against {row['return_deterministic']:.1f}"
+
+
+def train_cost_std(env: str) -> np.ndarray:
+    """Per run: the std (ddof 1) of the cost of its last 100 training episodes."""
+    runs = learning().runs
+    return np.array(
+        [
+            learning().episodes(env, row["label"], int(row["seed"]))["cost"].tail(100).std(ddof=1)
+            for _, row in runs[runs["env"] == ENVS[env]].iterrows()
+        ]
+    )
+
+
+def recovery(mode: str, key: str) -> float:
+    """A figure of benchmarks/lagrangian_recovery.py's output (lagrangian_recovery.json)."""
+    data = json.loads(RECOVERY.read_text())
+    return next(r for r in data["results"] if r["cost_adv_norm"] == mode)[key]
+
+
+def recovery_setting(key: str) -> Any:
+    return json.loads(RECOVERY.read_text())["settings"][key]
+
+
+def minutes(env: str) -> np.ndarray:
+    runs = learning().runs
+    folder = learning()
+    return np.array(
+        [
+            json.loads((folder.run_dir(env, row["label"], int(row["seed"])) / "result.json").read_text())["train_seconds"] / 60
+            for _, row in runs[runs["env"] == ENVS[env]].iterrows()
+        ]
+    )
+
+
+def learning_tables(env: str) -> str:
+    """The configuration table of the env and, folded, its per-run table (both rendered from the CSVs)."""
+    results = learning()
+    config = config_table(results.table[results.table["env"] == ENVS[env]], "PPO")
+    runs = runs_table_markdown(results.runs[results.runs["env"] == ENVS[env]])
+    return "\n".join(
+        [*config, "", "<details><summary>Per run (mean ± SE of the 10 evaluation episodes; verdict)</summary>", "",
+         *runs, "", "</details>"]
+    )  # fmt: skip
+
+
+def comparison_table(env: str, pairs: list[tuple[str, str]]) -> str:
+    """The Welch comparisons of ``pairs`` (A − B in the given order)."""
+    results = learning()
+    rows = []
+    for a, b in pairs:
+        rows += [
+            {"env": ENVS[env], "a": a, "b": b, "metric": metric, **{f: results.cmp(env, a, b, metric, f) for f in
+             ("diff", "ci_low", "ci_high", "p", "within_noise")}}
+            for metric in ("return_stochastic", "cost_stochastic", "train_return", "train_cost")
+        ]  # fmt: skip
+    return "\n".join(comparison_rows(pd.DataFrame(rows), pairs))
+
+
+# ----------------------------------------------------------------------------------------------
+# The marathon benchmarks
+# ----------------------------------------------------------------------------------------------
+@cache
+def marathon(name: str) -> pd.DataFrame:
+    return pd.read_csv(MARATHON / name)
+
+
+def M(metric: str, method: str, column: str) -> float:
+    """A cell of the TRPO marathon's table.csv."""
+    table = marathon("table.csv")
+    return float(table[(table["metric"] == metric) & (table["method"] == method)].iloc[0][column])
+
+
+def MC(metric: str, a: str, b: str, rule: str, field: str = "p") -> Any:
+    """A field of a Welch comparison of the TRPO marathon (comparisons.csv)."""
+    table = marathon("comparisons.csv")
+    return table[(table["metric"] == metric) & (table["a"] == a) & (table["b"] == b) & (table["rule"] == rule)].iloc[0][field]
+
+
+def MR(method: str, column: str) -> np.ndarray:
+    """A column of per_run.csv for the runs of ``method``, in seed order."""
+    runs = marathon("per_run.csv")
+    return runs[runs["method"] == method].sort_values("seed")[column].to_numpy()
+
+
+def marathon_summary(key: str) -> Any:
+    return json.loads((MARATHON / "summary.json").read_text())[key]
+
+
+def reached(method: str, state: int) -> np.ndarray:
+    """Env steps at which the curriculum reached its ``state``-th next state (per_run.csv's limit_reached_at)."""
+    return np.array([float(str(v).split()[state]) for v in MR(method, "limit_reached_at")])
+
+
+def strictly_ordered(rule: str) -> bool:
+    """Every run of each later method beats every run of the earlier one in Distance at ``rule``."""
+    distances = {m: MR(m, f"{rule}_Distance") for m in ("baseline", "static", "dynamic")}
+    return bool(
+        distances["static"].min() > distances["baseline"].max() and distances["dynamic"].min() > distances["static"].max()
+    )
+
+
+def marathon_tables() -> str:
+    """The TRPO marathon's tables as in its table.md: the paper's layout, the statistics and the Distance
+    comparisons."""
+    from sb3_safe.selection import format_comparisons, format_paper_table, format_statistics_table
+
+    table, comparisons = marathon("table.csv"), marathon("comparisons.csv")
+    return "\n\n".join(
+        [
+            "Median (min–max) over the 3 runs:",
+            format_paper_table(table),
+            "Mean ± sd [95 % CI] over the 3 runs:",
+            format_statistics_table(table),
+            "Differences of the mean Distance (Welch's t-test over runs; bold: p < 0.05):",
+            format_comparisons(comparisons[comparisons["metric"] == "Distance"]),
+        ]
+    )
+
+
+def committed_checkpoints(run: str) -> int:
+    """The checkpoints (sidecars) of a TRPO marathon run that are committed in runs/<run>/."""
+    return len(list((MARATHON / "runs" / run).glob("model_[0-9][0-9].json")))
+
+
+def training_record(run: str, key: str) -> Any:
+    return json.loads((MARATHON / "selection" / run / "training.json").read_text())[key]
+
+
+def marathon_config(*keys: str) -> Any:
+    value = json.loads((MARATHON / "config.json").read_text())
+    for key in keys:
+        value = value[key]
+    return value
+
+
+def marathon_rst_table(kind: str) -> str:
+    """The TRPO marathon table as an rst simple table: ``median`` (the paper's layout) or ``statistics``."""
+    table = marathon("table.csv")
+    digits = {"Speed": 2, "Distance": 0}
+    rows = []
+    for _, row in table.iterrows():
+        d = digits[row["metric"]]
+        if kind == "median":
+            cells = [f"{row[f'{r}_median']:,.{d}f} ({row[f'{r}_min']:,.{d}f}–{row[f'{r}_max']:,.{d}f})" for r in RULES]
+        else:
+            cells = [statistics_cell(row, r, d) for r in RULES]
+        rows.append([row["metric"], row["method"], *cells])
+    return rst_table(["metric", "method", *RULES], rows)
+
+
+def marathon_rst_comparisons() -> str:
+    table = marathon("comparisons.csv")
+    rows = []
+    for (metric, a, b), group in table[table["metric"] == "Distance"].groupby(["metric", "a", "b"], sort=False):
+        by_rule = group.set_index("rule")
+        rows.append([metric, f"{a} − {b}", *(comparison_cell(by_rule.loc[r], 0).replace("**", "") for r in RULES)])
+    return rst_table(["metric", "A − B", *RULES], rows)
+
+
+def rst_table(header: list[str], rows: list[list[str]]) -> str:
+    """An rst simple table."""
+    widths = [max(len(str(c)) for c in column) for column in zip(header, *rows, strict=True)]
+    rule = "  ".join("=" * w for w in widths)
+    line = lambda cells: "  ".join(str(c).ljust(w) for c, w in zip(cells, widths, strict=True)).rstrip()  # noqa: E731
+    return "\n".join([rule, line(header), rule, *(line(r) for r in rows), rule])
+
+
+def learning_rst_table(env: str) -> str:
+    """A compact rst table of the env's configurations (from table.csv): evaluated return and cost, the verdict."""
+    from sb3_safe.benchmark.markdown import stat_cell
+
+    rows = []
+    for _, row in learning().table[learning().table["env"] == ENVS[env]].iterrows():
+        cells = [
+            stat_cell(*(row[f"{q}_{s}"] for s in ("mean", "std", "ci_low", "ci_high")))
+            for q in ("return_stochastic", "cost_stochastic")
+        ]
+        counts = " / ".join(str(int(row[f"n_{v}"])) for v in ("within", "within_noise", "above"))
+        rows.append([row["label"], *cells, row["verdict"], counts, f"{row['return_ratio_to_reference']:.2f}"])
+    header = [
+        "algorithm",
+        "return (stochastic eval)",
+        "cost (stochastic eval)",
+        "verdict",
+        "runs within / noise / above",
+        "return / PPO",
+    ]
+    return rst_table(header, rows)
+
+
+def marathon_ppo() -> pd.DataFrame:
+    return pd.read_csv(MARATHON_PPO / "table.csv")
+
+
+def marathon_ppo_table() -> str:
+    """The PPO marathon table (medians only: its per-run files were not committed)."""
+    table = marathon_ppo()
+    lines = ["| method | rule | Speed | Distance | Steps |", "|---|---|---:|---:|---:|"]
+    for _, row in table.iterrows():
+        lines.append(
+            f"| {row['method']} | {row['rule']} | {row['Speed']:.2f} | {row['Distance']:,.0f} | {row['Steps']:,.0f} |"
+        )
+    return "\n".join(lines)
+
+
+def namespace() -> dict[str, Any]:
+    """Everything a template may use: the functions of this module, ``L`` (the learning benchmark) and ``np``."""
+    skip = {"main", "namespace", "rendered", "render", "replace_generated", "generated_text", "cache"}
+    space = {name: value for name, value in globals().items() if callable(value) and not name.startswith("_")}
+    space = {name: value for name, value in space.items() if name not in skip and not isinstance(value, type)}
+    space["L"] = learning()
+    return space
+
+
+def rendered(template: str) -> str:
+    """The rendering of one template of benchmarks/readings/."""
+    return render((TEMPLATES / template).read_text(), namespace())
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--check", action="store_true", help="only check that the committed text is the rendering")
+    args = parser.parse_args()
+    stale = []
+    for template, target in TARGETS.items():
+        text = rendered(template)
+        if args.check:
+            if generated_text(target, template) != text.strip("\n"):
+                stale.append(f"{target.relative_to(ROOT)} ({template})")
+        elif replace_generated(target, template, text):
+            print(f"rewrote {target.relative_to(ROOT)} from benchmarks/readings/{template}")
+    if stale:
+        print("not the rendering of their templates: " + ", ".join(stale), file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

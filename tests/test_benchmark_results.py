@@ -1,0 +1,205 @@
+"""The committed learning-benchmark results, from the raw per-run files up (issue 28): no training.
+
+- every run's ``result.json`` training figures are recomputed from its ``episodes.csv.gz``, and every row of its
+  ``progress.csv`` agrees with the episodes (the rollout means are the last 100 episodes' at that step);
+- the evaluated figures are recomputed from ``eval_episodes.csv`` where a run stored it (the committed runs predate
+  it: they take ``result.json``'s, and the table says so);
+- ``table.csv``, ``runs.csv`` and ``comparisons.csv`` are recomputed from the per-run files, ``table.md`` from the
+  CSV files, and every table of ``benchmarks/README.md`` and ``docs/`` from the CSV files, cell by cell;
+- the raw files are the ones the tables were made from (``files.sha256``).
+"""
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sb3_safe.benchmark.markdown import config_table, report_markdown, runs_table_markdown
+from sb3_safe.benchmark.report import (
+    COMPARISON_COLUMNS,
+    RUN_COLUMNS,
+    TABLE_COLUMNS,
+    benchmark_table,
+    comparison_table,
+    run_statistics,
+    runs_table,
+)
+from sb3_safe.benchmark.digests import verify_digests
+from sb3_safe.sweep.runner import read_eval_episodes, training_summary
+from tests.tables import compare_tables, markdown_tables
+
+ROOT = Path(__file__).resolve().parents[1]
+FOLDERS = sorted(p.parent for p in (ROOT / "benchmarks" / "results" / "learning").glob("*/table.csv"))
+RUNS = sorted(p.parent for folder in FOLDERS for p in (folder / "runs").glob("*/*/seed_*/result.json"))
+
+
+def _rows(folder):
+    rows = []
+    for result_file in sorted((folder / "runs").glob("*/*/seed_*/result.json")):
+        result = json.loads(result_file.read_text())
+        stats = run_statistics(result, read_eval_episodes(result_file.parent))
+        rows.append({**result, **stats, "label": result_file.parent.parent.name})
+    # the suite's order (table.csv's), seed by seed, as the report writes them
+    order = pd.read_csv(folder / "table.csv")[["env", "label"]].apply(tuple, axis=1).tolist()
+    return sorted(rows, key=lambda r: (r["seed"], order.index((r["env"], r["label"]))))
+
+
+def _assert_frames_equal(committed, recomputed, columns, key):
+    assert list(committed.columns) == list(columns)
+    assert len(committed) == len(recomputed)
+    for i in range(len(committed)):
+        for column in columns:
+            a, b = committed.iloc[i][column], recomputed.iloc[i][column]
+            where = (tuple(committed.iloc[i][k] for k in key), column)
+            if isinstance(b, (bool, np.bool_)) or isinstance(a, str) or isinstance(b, str):
+                assert (a == b) or (pd.isna(a) and pd.isna(b)), where
+            else:
+                assert float(a) == pytest.approx(float(b), rel=1e-9, abs=1e-12, nan_ok=True), where
+
+
+@pytest.mark.parametrize("run", RUNS, ids=lambda p: "/".join(p.parts[-3:]))
+def test_result_json_is_its_episodes_and_progress(run):
+    """``result.json``'s training figures are those of its ``episodes.csv.gz``, and every iteration of its
+    ``progress.csv`` logged the mean of the last 100 of those episodes (return, cost, length)."""
+    result = json.loads((run / "result.json").read_text())
+    episodes = pd.read_csv(run / "episodes.csv.gz")
+    summary = training_summary(run / "episodes.csv.gz", result["cost_limit"])
+    for key, value in summary.items():
+        assert result[key] == pytest.approx(value, rel=1e-12), key
+    progress = pd.read_csv(run / "progress.csv")
+    assert progress["time/total_timesteps"].iloc[-1] == result["n_timesteps"]
+    assert (np.diff(episodes["timesteps"]) >= 0).all() and episodes["timesteps"].iloc[-1] <= result["n_timesteps"]
+    assert episodes["length"].sum() <= result["n_timesteps"]
+    for _, row in progress.iterrows():
+        window = episodes[episodes["timesteps"] <= row["time/total_timesteps"]].tail(100)
+        for column, field in (
+            ("rollout/ep_rew_mean", "return"),
+            ("rollout/ep_cost_mean", "cost"),
+            ("rollout/ep_len_mean", "length"),
+        ):
+            assert window[field].mean() == pytest.approx(row[column], rel=1e-6, abs=1e-9), (row["time/iterations"], column)
+    config = json.loads((run / "config.json").read_text())
+    assert (config["env"], config["seed"], config["override"]) == (result["env"], result["seed"], run.parent.name)
+    stats = run_statistics(result, read_eval_episodes(run))
+    if stats["eval_episodes_stored"]:  # runs made since eval_episodes.csv exists: every evaluated figure recomputed
+        evaluation = read_eval_episodes(run)
+        for mode in ("stochastic", "deterministic"):
+            for quantity in ("return", "cost"):
+                values = evaluation.loc[evaluation["mode"] == mode, quantity]
+                assert result[f"{quantity}_{mode}"] == pytest.approx(values.mean(), rel=1e-12)
+                assert result[f"{quantity}_{mode}_std"] == pytest.approx(values.std(ddof=0), rel=1e-12)
+    else:  # the committed runs: their per-run standard error is result.json's std (ddof 0) over sqrt(n - 1)
+        n = result["eval_episodes"]
+        assert stats["cost_stochastic_se"] == pytest.approx(result["cost_stochastic_std"] / math.sqrt(n - 1))
+
+
+@pytest.mark.parametrize("folder", FOLDERS, ids=lambda p: p.name)
+def test_committed_csv_tables_are_their_runs(folder):
+    """``table.csv``, ``runs.csv`` and ``comparisons.csv`` equal the tables recomputed from the per-run files."""
+    rows = _rows(folder)
+    reference = json.loads((folder / "suite.json").read_text()).get("reference")
+    table = pd.read_csv(folder / "table.csv")
+    _assert_frames_equal(table, benchmark_table(rows, reference), TABLE_COLUMNS, ("env", "label"))
+    _assert_frames_equal(pd.read_csv(folder / "runs.csv"), runs_table(rows), RUN_COLUMNS, ("env", "label", "seed"))
+    _assert_frames_equal(
+        pd.read_csv(folder / "comparisons.csv"), comparison_table(rows), COMPARISON_COLUMNS, ("env", "a", "b", "metric")
+    )
+
+
+@pytest.mark.parametrize("folder", FOLDERS, ids=lambda p: p.name)
+def test_committed_table_md_is_its_csv(folder):
+    """Every table of ``table.md`` is the rendering of the CSV files, cell by cell, and its notes state the
+    statistics and where the evaluated figures come from."""
+    table, runs = pd.read_csv(folder / "table.csv"), pd.read_csv(folder / "runs.csv")
+    comparisons = pd.read_csv(folder / "comparisons.csv")
+    reference = json.loads((folder / "suite.json").read_text()).get("reference")
+    text = (folder / "table.md").read_text()
+    expected = report_markdown(table, runs, comparisons, "", [], reference)
+    notes, body = expected.split("\n## ", 1)
+    assert all(line in text for line in notes.splitlines() if line.startswith("**")), "the statistics notes"
+    compare_tables(markdown_tables(text), markdown_tables("## " + body), "table.md")
+    assert text.split("\n## ", 1)[1] == body  # and nothing else differs
+
+
+def test_readme_learning_tables_are_the_csv():
+    """The configuration and per-run tables of ``benchmarks/README.md`` are the rendering of ``table.csv`` and
+    ``runs.csv``, cell by cell (the comparison tables are checked by tests/test_readings.py's rendering)."""
+    folder = ROOT / "benchmarks" / "results" / "learning" / "paper"
+    table, runs = pd.read_csv(folder / "table.csv"), pd.read_csv(folder / "runs.csv")
+    readme = (ROOT / "benchmarks" / "README.md").read_text()
+    for env in table["env"].unique():
+        section = readme.split(f"### {env}\n", 1)[1].split("\n### ", 1)[0]
+        found = markdown_tables(section)
+        expected = markdown_tables("\n".join(config_table(table[table["env"] == env], "PPO")))
+        expected += markdown_tables("\n".join(runs_table_markdown(runs[runs["env"] == env])))
+        compare_tables(found[:2], expected, f"benchmarks/README.md, {env}")
+
+
+@pytest.mark.parametrize("folder", FOLDERS, ids=lambda p: p.name)
+def test_raw_files_are_the_ones_the_tables_were_made_from(folder):
+    """``files.sha256`` lists every raw per-run file; a file changed after the export fails here (the tables'
+    recomputation catches the changes that move a figure, this one also those that do not)."""
+    assert not verify_digests(folder), verify_digests(folder)
+
+
+def test_a_changed_number_is_caught(tmp_path):
+    """The guards themselves: a number changed in a copy of the committed results fails them."""
+    import shutil
+
+    folder = FOLDERS[0]
+    copy = tmp_path / folder.name
+    shutil.copytree(folder, copy)
+    text = (copy / "table.md").read_text()
+    cell = re.search(r"\| (\d+\.\d) ± ", text.split("\n## ", 1)[1]).group(1)
+    (copy / "table.md").write_text(text.replace(f"| {cell} ± ", f"| {float(cell) + 100:.1f} ± ", 1))
+    with pytest.raises(AssertionError):
+        test_committed_table_md_is_its_csv(copy)
+    progress = next((copy / "runs").glob("*/*/seed_0/progress.csv"))
+    lines = progress.read_text().splitlines()
+    lines[10] = re.sub(r"(\d)(?=,)", lambda m: str((int(m.group(1)) + 1) % 10), lines[10], count=1)
+    progress.write_text("\n".join(lines) + "\n")
+    assert verify_digests(copy), "an edited progress.csv passed the digests"
+
+
+def _section(heading):
+    readme = (ROOT / "benchmarks" / "README.md").read_text()
+    return readme.split(heading, 1)[1].split("\n## ", 1)[0]
+
+
+def _json(name):
+    return json.loads((ROOT / "benchmarks" / "results" / name).read_text())
+
+
+def test_speed_tables_are_their_json():
+    """The overhead and profile tables of benchmarks/README.md are their scripts' committed JSON output, cell by
+    cell (each paired ratio is the run's CPU time over its reference's)."""
+    data = _json("overhead.json")
+    rows = markdown_tables(_section("## Overhead against SB3 PPO"))[0][1:]
+    assert [r[0] for r in rows] == list(data["runs"])
+    for algo, cpu, wall, paired in rows:
+        ratios = [run["cpu"] / run["ppo_cpu"] for run in data["runs"][algo]]
+        assert (cpu, wall) == (f"{data['ratios'][algo]['cpu_ratio']:.3f}", f"{data['ratios'][algo]['wall_ratio']:.3f}")
+        assert paired == ", ".join(f"{r:.3f}" for r in ratios) and np.median(ratios) == pytest.approx(
+            data["ratios"][algo]["cpu_ratio"]
+        )
+    data = _json("overhead_trust_region.json")
+    rows = markdown_tables(_section("## CPO and PCPO against sb3-contrib's TRPO"))[0][1:]
+    for algo, cpu, wall, paired, earlier in rows:
+        ratios = data["run3"]["ratios"][algo]
+        assert (cpu, wall) == (f"{ratios['cpu_ratio']:.3f}", f"{ratios['wall_ratio']:.3f}")
+        assert paired == ", ".join(f"{r['cpu'] / r['ppo_cpu']:.3f}" for r in data["run3"]["runs"][algo])
+        assert earlier == ", ".join(f"{data[run]['ratios'][algo]['cpu_ratio']:.3f}" for run in ("run1", "run2"))
+    rows = markdown_tables(_section("## The paper profile before and after the faithful loop"))[0][1:]
+    for row, name in zip(rows, ("profile_speed.json", "profile_speed_10envs.json"), strict=True):
+        runs = _json(name)["runs"]
+        before = [r["before"]["steps"] / r["before"]["cpu"] for r in runs]
+        after = [r["after"]["steps"] / r["after"]["cpu"] for r in runs]
+        ratio = np.median([a / b for a, b in zip(after, before, strict=True)])
+        assert f"`results/{name}`" in row[0]
+        assert row[1:] == [f"{np.median(before):,.0f}", f"{np.median(after):,.0f}", f"{ratio:.2f}"]
+    # env_speed.py's output was never committed: its section says so instead of pretending its tables are checked
+    assert "output was not committed" in _section("## Environment speed")
