@@ -90,8 +90,28 @@ def test_benchmark_writes_table_and_curves_from_the_runs(tmp_path):
         assert row["train_violation_mean"] * 2 == pytest.approx(np.clip(episodes["cost"] - 25.0, 0, None).sum())
         ppo = csv[(csv["env"] == row["env"]) & (csv["label"] == "PPO")].iloc[0]
         assert row["return_ratio_to_reference"] == pytest.approx(row["return_stochastic_mean"] / ppo["return_stochastic_mean"])
+    # every evaluation episode is stored, and every evaluated figure is recomputed from them (issue 28)
+    runs = pd.read_csv(tmp_path / "runs.csv")
+    assert len(runs) == 8 and runs["eval_episodes_stored"].all()
+    for _, run in runs.iterrows():
+        folder = tmp_path / "runs" / run["env"] / run["label"] / f"seed_{run['seed']}"
+        episodes = pd.read_csv(folder / "eval_episodes.csv")
+        assert list(episodes.columns) == ["mode", "episode", "seed", "eval_env_seed", "return", "cost", "length"]
+        assert sorted(episodes["mode"]) == ["deterministic"] * 2 + ["stochastic"] * 2 and (episodes["length"] == 100).all()
+        assert (episodes["seed"] == run["seed"]).all() and (episodes["eval_env_seed"] == run["seed"] + 10_000).all()
+        result = json.loads((folder / "result.json").read_text())
+        for mode in ("stochastic", "deterministic"):
+            for quantity in ("return", "cost"):
+                values = episodes.loc[episodes["mode"] == mode, quantity]
+                assert result[f"{quantity}_{mode}"] == pytest.approx(values.mean())
+                assert result[f"{quantity}_{mode}_se"] == pytest.approx(values.std(ddof=1) / np.sqrt(2))
+                assert run[f"{quantity}_{mode}_se"] == pytest.approx(values.std(ddof=1) / np.sqrt(2))
+    comparisons = pd.read_csv(tmp_path / "comparisons.csv")
+    assert len(comparisons) == 2 * 5 and set(comparisons["a"]) == {"PPO"} and comparisons["p"].notna().all()
     markdown = (tmp_path / "table.md").read_text()
     assert "## SafeToySpeed-v0" in markdown and "| P2BPO-R2 | 2/2 |" in markdown and "2,000 env steps per run" in markdown
+    assert "sample standard deviation (ddof 1)" in markdown and "every run's are in its `eval_episodes.csv`" in markdown
+    assert "### SafeToySpeed-v0: per run" in markdown and "Welch's t-test" in markdown
     assert "iteration(s)" not in markdown  # two rollouts: no smoke-test warning
     # the episode log: one row per training episode (100-step episodes)
     episodes = pd.read_csv(tmp_path / "runs" / "SafeToySpeed-v0" / "PPO" / "seed_0" / "episodes.csv")
@@ -135,8 +155,15 @@ def test_benchmark_command_line(tmp_path):
         refused = subprocess.run(again, capture_output=True, text=True, timeout=120)
         assert refused.returncode == 1 and "n_timesteps: 1000 there, 2000 now" in refused.stderr, refused.stderr
         assert "--out" in refused.stderr and (out / "table.md").read_text() == table
-    report = subprocess.run([*command, "--report-only"], capture_output=True, text=True, timeout=120)
+    report = subprocess.run(
+        [*command, "--report-only", "--compare", "P2BPO-R2", "PPO"], capture_output=True, text=True, timeout=120
+    )
     assert report.returncode == 0, report.stderr
+    # --compare: the difference, its interval and the test (one seed: no test can be made, and it says so)
+    assert "SafeToySpeed-v0: P2BPO-R2 - PPO" in report.stdout and "Welch" in report.stdout
+    assert "no test (< 2 seeds)" in report.stdout
+    unknown = subprocess.run([*command, "--report-only", "--compare", "P2BPO", "PPO"], capture_output=True, text=True)
+    assert unknown.returncode != 0 and "no algorithm label ['P2BPO']" in unknown.stderr
     into_itself = subprocess.run([*command, "--report-only", "--export", str(out / "copy")], capture_output=True, text=True)
     assert into_itself.returncode == 1 and "outside the benchmark folder" in into_itself.stderr
     empty = subprocess.run([*command[:-1], str(tmp_path / "none"), "--report-only"], capture_output=True, text=True)
@@ -191,7 +218,15 @@ def test_export_copies_the_report_and_small_run_files(tmp_path):
     run_benchmark(suite, tmp_path / "out", backend="serial", command="test")
     export_results(tmp_path / "out", tmp_path / "exported")
     files = {p.relative_to(tmp_path / "exported").as_posix() for p in (tmp_path / "exported").rglob("*") if p.is_file()}
-    assert {"table.md", "table.csv", "command.txt", "suite.json", "curves/SafeToySpeed-v0.png"} <= files
+    assert {"table.md", "table.csv", "runs.csv", "comparisons.csv", "command.txt", "suite.json"} <= files
+    assert {"curves/SafeToySpeed-v0.png", "files.sha256", "runs/SafeToySpeed-v0/PPO/seed_0/eval_episodes.csv"} <= files
+    from sb3_safe.benchmark.digests import verify_digests
+
+    assert verify_digests(tmp_path / "exported") == []
+    (tmp_path / "exported" / "runs" / "SafeToySpeed-v0" / "PPO" / "seed_0" / "eval_episodes.csv").write_text("changed")
+    assert verify_digests(tmp_path / "exported") == [
+        "runs/SafeToySpeed-v0/PPO/seed_0/eval_episodes.csv: changed since files.sha256 was written"
+    ]
     assert "runs/SafeToySpeed-v0/PPO/seed_0/episodes.csv.gz" in files and not any(f.endswith(".zip") for f in files)
     exported = pd.read_csv(tmp_path / "exported" / "runs" / "SafeToySpeed-v0" / "PPO" / "seed_0" / "episodes.csv.gz")
     assert exported.equals(pd.read_csv(tmp_path / "out" / "runs" / "SafeToySpeed-v0" / "PPO" / "seed_0" / "episodes.csv"))

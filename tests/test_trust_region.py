@@ -46,6 +46,51 @@ def test_cpo_feasible_both_constraints_active():
     assert float(-0.1 + b @ solution.step) == pytest.approx(0.0, abs=1e-6)
 
 
+def _references_dual(q, r, s, c, delta, project):
+    """The references' closed form in cases 1-2 as docs/algorithms/cpo.rst describes it (the paper's signs, for the
+    gradient of the loss, applied to the ascent direction's ``r``), with their projection of λ onto its branch's
+    interval: ``project(value, low, high)``. Returns λ*, ν* and the coefficients (1/λ*, −ν*/λ*) of ``x`` and ``p``."""
+    A, B = q - r * r / s, 2 * delta - c * c / s
+    lam_a, lam_b = math.sqrt(A / B), math.sqrt(q / (2 * delta))
+    bound = r / c
+    if c < 0:
+        lam_a, lam_b = project(lam_a, 0.0, bound), project(lam_b, bound, math.inf)
+    else:
+        lam_a, lam_b = project(lam_a, bound, math.inf), project(lam_b, 0.0, bound)
+    eps = 1e-8  # both references add it to the denominators
+    f_a = -0.5 * (A / (lam_a + eps) + B * lam_a) - r * c / s
+    f_b = -0.5 * (q / (lam_b + eps) + 2 * delta * lam_b)
+    lam = lam_a if f_a >= f_b else lam_b
+    nu = max(lam * c - r, 0.0) / s
+    return lam, nu, (1 / (lam + eps), -nu / (lam + eps))
+
+
+def test_the_references_dual_on_the_first_worked_example():
+    """docs/algorithms/cpo.rst, "What differs from the references": on g = (1, 0), b = (1, 1), c = −0.1, H = I, δ = ½
+    (r = 1, so r/c = −10 and f_a's interval [0, r/c] is empty), SafePO-legacy's Python ``max(low, min(t, high))``
+    gives λ* = 1, ν* = 0, the TRPO step (1, 0), which its line search's cost check shrinks to 0.8¹¹ of itself;
+    OmniSafe's and current SafePO's ``torch.clamp`` returns the upper bound −10 on an empty interval, f_a(−10) = 5.05
+    beats f_b(1) = −1, so λ* ≈ r/c = −10, ν* = 0 and the proposed step (−0.1, 0) lowers the reward surrogate: their
+    line search (which in case 2 requires an improvement) rejects every fraction, so nothing is updated. Ours is
+    the optimum on both boundaries (test above)."""
+    q, r, s, c = 1.0, 1.0, 2.0, -0.1
+    g, b = np.array([1.0, 0.0]), np.array([1.0, 1.0])
+    legacy = _references_dual(q, r, s, c, DELTA, lambda t, low, high: max(low, min(t, high)))
+    clamp = _references_dual(q, r, s, c, DELTA, lambda t, low, high: float(th.clamp(th.tensor(t), low, high)))
+    assert legacy[:2] == pytest.approx((1.0, 0.0))
+    step = legacy[2][0] * g  # x = H⁻¹g = g, ν* = 0
+    assert step.tolist() == pytest.approx([1.0, 0.0]) and c + b @ step > 0  # violates the linearised constraint
+    fractions = [0.8**k for k in range(25)]
+    accepted = next(f for f in fractions if b @ (f * step) <= max(-c, 0.0))  # the cost check: Δ cost ≤ max(−c, 0)
+    assert accepted == pytest.approx(0.8**11)
+    assert clamp[0] == pytest.approx(r / c) and clamp[1] == pytest.approx(0.0, abs=1e-7)
+    step = clamp[2][0] * g
+    assert step.tolist() == pytest.approx([-0.1, 0.0], abs=1e-7)
+    assert all(g @ (f * step) < 0 for f in fractions)  # every fraction lowers the reward surrogate: rejected
+    ours, _, _, _ = _solve([1.0, 0.0], [1.0, 1.0], c=-0.1)
+    assert g @ ours.step.numpy() > 0 and float(c + b @ ours.step.numpy()) == pytest.approx(0.0, abs=1e-6)
+
+
 def test_cpo_feasible_only_kl_active():
     """The reward step lowers the cost (r < 0): the TRPO step d = √(2δ/q)·H⁻¹g, the cost constraint inactive."""
     solution, *_ = _solve([1.0, 0.0], [-1.0, 1.0], c=-0.1)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import re
+import textwrap
 from collections.abc import Callable, Iterable
 from functools import cache
 from pathlib import Path
@@ -59,7 +60,57 @@ def render(template: str, namespace: dict[str, Any]) -> str:
             raise ValueError(f"placeholder {{{{{body}}}}}: {type(error).__name__}: {error}") from error
         return format_value(value, spec)
 
-    return PLACEHOLDER.sub(fill, LITERALS.sub("", template))
+    return reflow(PLACEHOLDER.sub(fill, LITERALS.sub("", template)))
+
+
+#: the width the rendered prose is wrapped to (the repository's line length, less a margin)
+WIDTH = 117
+_KEEP = "\x00"  # stands for a space inside a code span while wrapping (never broken there)
+
+
+def _verbatim(block: list[str]) -> bool:
+    first = block[0]
+    return (
+        first.startswith(("|", "    ", "#", "<", "![", ".. ", "   :"))
+        or re.fullmatch(r"=+( +=+)*", first.strip()) is not None
+        or any(line.startswith(("|", "    ")) for line in block)
+    )
+
+
+def reflow(text: str, width: int = WIDTH) -> str:
+    """Wrap the paragraphs and list items (``- `` or ``* ``) of rendered Markdown or rst to ``width``; tables, code
+    blocks, headings, directives and HTML are left as they are; code spans are never broken."""
+    blocks, current = [], []
+    for line in text.split("\n"):
+        if line.strip():
+            current.append(line)
+        else:
+            blocks.append(current)
+            current = []
+    blocks.append(current)
+    out = []
+    for block in filter(None, blocks):
+        if _verbatim(block):
+            out.append("\n".join(block))
+            continue
+        items: list[list[str]] = []
+        for line in block:
+            if line.startswith(("- ", "* ")) or not items:
+                items.append([line])
+            else:
+                items[-1].append(line.strip())
+        lines = []
+        for item in items:
+            bullet = item[0][:2] if item[0].startswith(("- ", "* ")) else ""
+            joined = " ".join([item[0][len(bullet) :].strip(), *item[1:]]).strip()
+            joined = re.sub(r"(``?)(.+?)\1", lambda m: m.group(0).replace(" ", _KEEP), joined)
+            wrapped = textwrap.fill(
+                joined, width, initial_indent=bullet, subsequent_indent=" " * len(bullet), break_long_words=False,
+                break_on_hyphens=False,
+            )  # fmt: skip
+            lines.append(wrapped.replace(_KEEP, " "))
+        out.append("\n".join(lines))
+    return "\n\n".join(out) + "\n"
 
 
 def prose_numbers(template: str) -> list[str]:
