@@ -26,6 +26,7 @@ import pandas as pd
 from sb3_safe.benchmark.markdown import comparison_rows, config_table, runs_table_markdown
 from sb3_safe.benchmark.readings import BenchmarkResults, generated_text, render, replace_generated
 from sb3_safe.selection.metrics import RULES, comparison_cell, statistics_cell
+from sb3_safe.common.statistics import t_ppf  # noqa: F401  (the templates use it)
 
 ROOT = Path(__file__).resolve().parents[1]
 TEMPLATES = ROOT / "benchmarks" / "readings"
@@ -206,6 +207,11 @@ def recovery(mode: str, key: str) -> float:
     """A figure of benchmarks/lagrangian_recovery.py's output (lagrangian_recovery.json)."""
     data = json.loads(RECOVERY.read_text())
     return next(r for r in data["results"] if r["cost_adv_norm"] == mode)[key]
+
+
+def recovery_run(key: str) -> Any:
+    """A figure of the result.json of lagrangian_recovery.py's input run (results/lagrangian_recovery/)."""
+    return json.loads((ROOT / "benchmarks" / "results" / "lagrangian_recovery" / "result.json").read_text())[key]
 
 
 def recovery_setting(key: str) -> Any:

@@ -61,10 +61,14 @@ def _assert_frames_equal(committed, recomputed, columns, key):
                 assert float(a) == pytest.approx(float(b), rel=1e-9, abs=1e-12, nan_ok=True), where
 
 
-@pytest.mark.parametrize("run", RUNS, ids=lambda p: "/".join(p.parts[-3:]))
+RECOVERY = ROOT / "benchmarks" / "results" / "lagrangian_recovery"
+
+
+@pytest.mark.parametrize("run", [*RUNS, RECOVERY], ids=lambda p: "/".join(p.parts[-3:]))
 def test_result_json_is_its_episodes_and_progress(run):
     """``result.json``'s training figures are those of its ``episodes.csv.gz``, and every iteration of its
-    ``progress.csv`` logged the mean of the last 100 of those episodes (return, cost, length)."""
+    ``progress.csv`` logged the mean of the last 100 of those episodes (return, cost, length); the input run of
+    lagrangian_recovery.py too, whose evaluation episodes are stored."""
     result = json.loads((run / "result.json").read_text())
     episodes = pd.read_csv(run / "episodes.csv.gz")
     summary = training_summary(run / "episodes.csv.gz", result["cost_limit"])
@@ -83,7 +87,8 @@ def test_result_json_is_its_episodes_and_progress(run):
         ):
             assert window[field].mean() == pytest.approx(row[column], rel=1e-6, abs=1e-9), (row["time/iterations"], column)
     config = json.loads((run / "config.json").read_text())
-    assert (config["env"], config["seed"], config["override"]) == (result["env"], result["seed"], run.parent.name)
+    label = "PPOLag" if run == RECOVERY else run.parent.name
+    assert (config["env"], config["seed"], config["override"]) == (result["env"], result["seed"], label)
     stats = run_statistics(result, read_eval_episodes(run))
     if stats["eval_episodes_stored"]:  # runs made since eval_episodes.csv exists: every evaluated figure recomputed
         evaluation = read_eval_episodes(run)
@@ -139,7 +144,7 @@ def test_readme_learning_tables_are_the_csv():
         compare_tables(found[:2], expected, f"benchmarks/README.md, {env}")
 
 
-@pytest.mark.parametrize("folder", FOLDERS, ids=lambda p: p.name)
+@pytest.mark.parametrize("folder", [*FOLDERS, RECOVERY], ids=lambda p: p.name)
 def test_raw_files_are_the_ones_the_tables_were_made_from(folder):
     """``files.sha256`` lists every raw per-run file; a file changed after the export fails here (the tables'
     recomputation catches the changes that move a figure, this one also those that do not)."""
@@ -203,3 +208,48 @@ def test_speed_tables_are_their_json():
         assert row[1:] == [f"{np.median(before):,.0f}", f"{np.median(after):,.0f}", f"{ratio:.2f}"]
     # env_speed.py's output was never committed: its section says so instead of pretending its tables are checked
     assert "output was not committed" in _section("## Environment speed")
+
+
+def test_lagrangian_recovery_output():
+    """benchmarks/lagrangian_recovery.py's committed output: both normalisations, continued from the committed
+    model's λ (its last logged value in progress.csv is the λ of the update before the last)."""
+    data = json.loads((ROOT / "benchmarks" / "results" / "lagrangian_recovery.json").read_text())
+    assert data["command"].startswith(
+        "python benchmarks/lagrangian_recovery.py benchmarks/results/lagrangian_recovery/model.zip"
+    )
+    assert [r["cost_adv_norm"] for r in data["results"]] == ["standardize", "center"]
+    assert data["results"][0]["lambda_start"] == data["results"][1]["lambda_start"] > 1
+    assert all(r["n_episodes_averaged"] == 100 for r in data["results"])
+
+
+def test_speed_readings_are_their_json():
+    """The figures the overhead and profile readings quote from their JSON files: the pooled paired ratios, the
+    reference's own CPU times and the profile's gains."""
+    overhead = _section("## Overhead against SB3 PPO")
+    data = _json("overhead.json")
+    ratios = [r["cpu"] / r["ppo_cpu"] for runs in data["runs"].values() for r in runs]
+    ppo = [r["ppo_cpu"] for runs in data["runs"].values() for r in runs]
+    assert (
+        f"All {len(ratios)} pairs pooled: median {np.median(ratios):.3f} (range {min(ratios):.2f}–{max(ratios):.2f}). "
+        f"PPO's own runs took {min(ppo):.1f}–{max(ppo):.1f} s of CPU" in overhead
+    )
+    trust = " ".join(_section("## CPO and PCPO against sb3-contrib's TRPO").split())
+    data = _json("overhead_trust_region.json")
+    pooled = {
+        a: [r["cpu"] / r["ppo_cpu"] for run in ("run1", "run2", "run3") for r in data[run]["runs"][a]] for a in ("CPO", "PCPO")
+    }
+    cpo, pcpo = pooled["CPO"], pooled["PCPO"]
+    assert (
+        f"All {len(cpo)} pairs of each pooled (three runs): CPO median {np.median(cpo):.2f} (range {min(cpo):.2f}–"
+        f"{max(cpo):.2f}), PCPO {np.median(pcpo):.2f} ({min(pcpo):.2f}–{max(pcpo):.2f})" in trust
+    )
+    trpo = [r["ppo_cpu"] for runs in data["run3"]["runs"].values() for r in runs]
+    assert f"TRPO's own runs took {min(trpo):.1f}–{max(trpo):.1f} s of CPU" in trust
+    profile = " ".join(_section("## The paper profile before and after the faithful loop").split())
+    gains = []
+    for name in ("profile_speed.json", "profile_speed_10envs.json"):
+        runs = _json(name)["runs"]
+        gains.append(
+            np.median([(r["after"]["steps"] / r["after"]["cpu"]) / (r["before"]["steps"] / r["before"]["cpu"]) for r in runs])
+        )
+    assert f"gains {100 * (gains[0] - 1):.0f} %" in profile and f"gains {100 * (gains[1] - 1):.0f} %" in profile

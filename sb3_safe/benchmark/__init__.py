@@ -1,7 +1,8 @@
 """Learning benchmarks: packaged suites of (algorithm, settings) × tasks × seeds, run on the sweep runner, and
-their results table (Markdown, CSV) and learning curves. ``sb3-safe benchmark SUITE`` is the command line."""
+their results tables (per configuration, per run, comparisons; Markdown and CSV) and learning curves.
+``sb3-safe benchmark SUITE`` is the command line."""
 
-from sb3_safe.benchmark.report import benchmark_table, collect_rows, write_report
+from sb3_safe.benchmark.report import benchmark_table, collect_rows, comparison_table, runs_table, write_report
 from sb3_safe.benchmark.run import export_results, report, run_benchmark
 from sb3_safe.benchmark.suite import BenchmarkSuite, SuiteConfig, packaged_suites
 
@@ -10,9 +11,11 @@ __all__ = [
     "SuiteConfig",
     "benchmark_table",
     "collect_rows",
+    "comparison_table",
     "export_results",
     "packaged_suites",
     "report",
     "run_benchmark",
+    "runs_table",
     "write_report",
 ]

@@ -39,6 +39,7 @@ SafePointGoal1-v0: &appendix
   temperature: 1.5
   eta: 0.02
   normalize_loss: false
+  ep_cost_discounted: true  # nu's J_c: the discounted episode cost (SafePO-legacy's use_discount_cost_update_lag)
 
 SafeCarGoal1-v0:
   <<: *appendix
