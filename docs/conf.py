@@ -29,5 +29,6 @@ templates_path = []
 exclude_patterns = ["_build"]
 html_theme = "sphinx_rtd_theme"
 html_static_path = ["_static"]
+html_css_files = ["custom.css"]  # long code lines and table cells wrap (docs/_static/custom.css)
 html_title = f"sb3-safe {release}"
 nitpicky = False

@@ -84,10 +84,14 @@ def _run_select(args: argparse.Namespace) -> int:
             picks = ", ".join(f"{rule}=k{p['checkpoint']}" for rule, p in run_selection["rules"].items() if p is not None)
             flag = "" if run_selection["complete"] else f"  (missing checkpoints {run_selection['missing']})"
             print(f"{run} [{run_selection['method']}]: {picks}{flag}")
+            for k in sorted({p["checkpoint"] for p in run_selection["rules"].values() if p is not None}):
+                pick = next(p for p in run_selection["rules"].values() if p is not None and p["checkpoint"] == k)
+                also = f" (also stands for k{', k'.join(map(str, pick['aliases']))})" if pick.get("aliases") else ""
+                print(f"  k{k}{also}: {pick.get('model_path')}")
         print("\nMedian over runs:")
         print(headline_table(result.summary).round(3).to_string())
     plots = "" if args.no_plot else ", plots/"
-    print(f"\nwrote {out_dir}/episodes.csv, checkpoints.csv, selection.json, summary.csv{plots}")
+    print(f"\nwrote {out_dir}/episodes.csv, checkpoints.csv, selection.json (with each pick's model_path), summary.csv{plots}")
     return 0
 
 
@@ -135,15 +139,23 @@ def add_plot_parser(subparsers: argparse._SubParsersAction) -> argparse.Argument
         description="Write one PNG per env from the progress.csv of each run folder (train, run or sweep folders).",
     )
     parser.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run folders or folders that contain them")
-    parser.add_argument("--out", default="plots", help="output folder (default plots)")
+    parser.add_argument(
+        "--out", default=None, help="output folder (default: RUN_DIR/plots for one folder, <their common parent>/plots)"
+    )
     parser.add_argument("--cost-limit", type=float, default=None, help="limit to draw (default: from the runs' logs)")
     parser.set_defaults(handler=_run_plot)
     return parser
 
 
 def _run_plot(args: argparse.Namespace) -> int:
+    import os
+
     from sb3_safe.plotting import plot_learning_curves
 
+    if args.out is None:  # into the run, not the folder the command happens to run in
+        paths = [os.path.abspath(path) for path in args.run_dirs]
+        base = paths[0] if len(paths) == 1 else os.path.commonpath(paths)
+        args.out = os.path.join(base if os.path.isdir(base) else os.path.dirname(base), "plots")
     for path in plot_learning_curves(args.run_dirs, args.out, cost_limit=args.cost_limit):
         print(f"wrote {path}")
     return 0
@@ -168,7 +180,10 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> argparse.Arg
 
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser with one subparser per subcommand."""
+    from sb3_safe._bootstrap import __version__
+
     parser = argparse.ArgumentParser(prog="sb3-safe", description="Safe reinforcement learning for Stable-Baselines3")
+    parser.add_argument("--version", action="version", version=f"sb3-safe {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     add_select_parser(subparsers)
     add_zoo_parsers(subparsers)

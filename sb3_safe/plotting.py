@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -114,6 +115,17 @@ def _mean_std(grid: np.ndarray, xs: list[np.ndarray], ys: list[np.ndarray]) -> t
     return values.mean(axis=0), values.std(axis=0)
 
 
+def _draw_limit(ax: Any, cost_limit: float | None, run: RunCurve | None) -> None:
+    """The cost limit on the cost panel: ``cost_limit``, else the one a run logged (a curve when it changed)."""
+    if cost_limit is not None:
+        ax.axhline(cost_limit, color="r", linestyle="--", label=f"cost limit {cost_limit:g}")
+    elif run is not None and run.limits is not None:
+        if np.ptp(run.limits) > 0:
+            ax.plot(run.limit_steps, run.limits, "r--", label="cost limit (scheduled)")
+        else:
+            ax.axhline(run.limits[0], color="r", linestyle="--", label=f"cost limit {run.limits[0]:g}")
+
+
 def plot_learning_curves(
     run_dirs: list[str | Path], out_dir: str | Path, cost_limit: float | None = None, n_points: int = 200
 ) -> list[Path]:
@@ -136,10 +148,10 @@ def plot_learning_curves(
     for env in dict.fromkeys(r.env for r in runs):
         env_runs = [r for r in runs if r.env == env]
         weighted = any(r.weights is not None for r in env_runs)
-        fig, axes = plt.subplots(1, 3 if weighted else 2, figsize=(16.5 if weighted else 11, 4.2))
+        fig, axes = plt.subplots(1, 3 if weighted else 2, figsize=(16.5 if weighted else 11, 4.8))
         ax_ret, ax_cost = axes[0], axes[1]
         ax_weight = axes[2] if weighted else None
-        drawn_limit = False
+        limit_run: RunCurve | None = None
         for label in dict.fromkeys(r.label for r in env_runs):
             group = [r for r in env_runs if r.label == label and len(r.steps) > 0]
             if not group:
@@ -164,28 +176,29 @@ def plot_learning_curves(
                 mean, std = _mean_std(grid, xs, [r.weights for r in with_weight])  # type: ignore[misc]
                 ax_weight.plot(grid, mean, label=name, color=line.get_color())
                 ax_weight.fill_between(grid, mean - std, mean + std, alpha=0.2, color=line.get_color())
-            if cost_limit is None and not drawn_limit:
-                limited = [r for r in group if r.limits is not None]
-                if limited:
-                    run = limited[0]
-                    if np.ptp(run.limits) > 0:  # type: ignore[arg-type]
-                        ax_cost.plot(run.limit_steps, run.limits, "r--", label="cost limit")  # type: ignore[arg-type]
-                    else:
-                        ax_cost.axhline(run.limits[0], color="r", linestyle="--", label=f"cost limit {run.limits[0]:g}")  # type: ignore[index]
-                    drawn_limit = True
-        if cost_limit is not None:
-            ax_cost.axhline(cost_limit, color="r", linestyle="--", label=f"cost limit {cost_limit:g}")
+            if limit_run is None:
+                limit_run = next((r for r in group if r.limits is not None), None)
+        _draw_limit(ax_cost, cost_limit, limit_run)  # last, so that its legend entry follows the algorithms'
         ax_ret.set(title=f"{env}: episode return", xlabel="env steps", ylabel="return (mean of last 100 episodes)")
         ax_cost.set(title=f"{env}: episode cost", xlabel="env steps", ylabel="cost (mean of last 100 episodes)")
         if ax_weight is not None:
-            ax_weight.set(title=f"{env}: cost weight", xlabel="env steps", ylabel="train/cost_weight (per iteration)")
+            ax_weight.set(
+                title=f"{env}: cost weight of the penalty", xlabel="env steps", ylabel="cost weight (λ, χ, φ, ...) per update"
+            )
         for ax in axes:
             ax.grid(alpha=0.3)
-            if ax.get_legend_handles_labels()[0]:
-                ax.legend(fontsize=8)
         if not ax_cost.lines:
             ax_cost.text(0.5, 0.5, "no episode cost logged", ha="center", va="center", transform=ax_cost.transAxes)
-        fig.tight_layout()
+        # one legend for the figure, below the panels: the algorithms, then the limit
+        handles, names = ax_ret.get_legend_handles_labels()
+        for handle, name in zip(*ax_cost.get_legend_handles_labels(), strict=True):
+            if name.startswith("cost limit"):
+                handles.append(handle)
+                names.append(name)
+        if handles:
+            fig.legend(handles, names, loc="lower center", ncol=min(len(handles), 8), fontsize=8, frameon=False)
+        rows = -(-len(handles) // 8) if handles else 0
+        fig.tight_layout(rect=(0, 0.05 * rows + 0.02 * bool(rows), 1, 1))
         path = out_dir / f"{env}.png"
         fig.savefig(path, dpi=100)
         plt.close(fig)

@@ -71,6 +71,29 @@ def test_cost_wrapper_rejects_bad_cost_fn():
         CostWrapper(gym.make("SafeToySpeed-v0"), 3.0)
 
 
+def test_cost_wrapper_checks_the_arity_when_built():
+    """Issue 22.12: a cost function of the wrong arity fails when the wrapper is built, saying what it must take."""
+    with pytest.raises(TypeError, match=r"cost_fn\(obs, info\) cannot be called as cost_fn\(obs, action, next_obs, info\)"):
+        CostWrapper(gym.make("SafeToySpeed-v0"), lambda obs, info: 0.0)
+    CostWrapper(gym.make("SafeToySpeed-v0"), lambda *args: 0.0)  # anything that takes four arguments
+    CostWrapper(gym.make("SafeToySpeed-v0"), lambda obs, action, next_obs, info, scale=2.0: 0.0)
+
+
+@pytest.mark.parametrize("value", [np.array([1.0]), np.array([[1.0]]), np.float32(1.0), True, 1])
+def test_cost_wrapper_accepts_what_the_algorithms_accept(value):
+    """Issue 22.12: a cost of shape (1,) (or any one-number array), a NumPy scalar, a bool or an int is a cost, as
+    in ``info["cost"]``; an array of several numbers or a string is refused, naming what it got."""
+    env = CostWrapper(gym.make("SafeToySpeed-v0"), lambda o, a, n, i: value)
+    env.reset(seed=0)
+    info = env.step(np.zeros(1, np.float32))[-1]
+    assert info["cost"] == 1.0 and isinstance(info["cost"], float)
+    for bad, match in ((np.array([1.0, 2.0]), r"shape \(2,\)"), ("1.0", "str")):
+        env = CostWrapper(gym.make("SafeToySpeed-v0"), lambda o, a, n, i, bad=bad: bad)
+        env.reset(seed=0)
+        with pytest.raises(TypeError, match=match):
+            env.step(np.zeros(1, np.float32))
+
+
 def test_unknown_net_arch_key():
     with pytest.raises(ValueError, match=r"'vcf'.*'pi' \(actor\), 'vf' \(reward critic\) and 'vc' \(cost critic\)"):
         PPOLag("MlpPolicy", "SafeToySpeed-v0", policy_kwargs=dict(net_arch=dict(pi=[8], vf=[8], vcf=[8])))

@@ -89,7 +89,20 @@ def test_plot_cli(tmp_path, capsys):
     assert main(["plot", str(tmp_path / "run"), "--out", str(tmp_path / "out")]) == 0
     assert (tmp_path / "out" / "EnvA-v0.png").stat().st_size > 10_000
     assert main(["plot", str(tmp_path / "missing")]) == 1
-    assert "does not exist" in capsys.readouterr().err
+    assert "does not exist" in capsys.readouterr().err and not (tmp_path / "plots").exists()
+
+
+def test_plot_cli_writes_into_the_run(tmp_path, monkeypatch):
+    """Issue 22.12: without --out the PNGs go into the run folder (several: their common parent), not ./plots."""
+    from sb3_safe.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    _fake_run(tmp_path / "sweep" / "a", "ppo_lag", "EnvA-v0", 0)
+    _fake_run(tmp_path / "sweep" / "b", "ppo_lag", "EnvA-v0", 1)
+    assert main(["plot", "sweep/a"]) == 0
+    assert (tmp_path / "sweep" / "a" / "plots" / "EnvA-v0.png").is_file()
+    assert main(["plot", "sweep/a", "sweep/b"]) == 0
+    assert (tmp_path / "sweep" / "plots" / "EnvA-v0.png").is_file() and not (tmp_path / "plots").exists()
 
 
 def test_cost_weight_panel_when_the_runs_logged_it(tmp_path):

@@ -170,7 +170,7 @@ def test_failed_run_is_reported_and_others_go_on(tmp_path):
 
 
 def test_ray_backend(tmp_path):
-    pytest.importorskip("ray", reason="Ray is not installed (pip install 'sb3-safe[ray]'); CI installs only the test extra")
+    pytest.importorskip("ray", reason="Ray is not installed (pip install -e '.[ray]'); CI installs only the test extra")
     grid = _write_grid(tmp_path / "grid.yml", n_timesteps=1000)
     out = tmp_path / "out"
     process = _sweep([str(grid), "--backend", "ray", "--num-cpus", "2", "--out", str(out)], cwd=tmp_path)

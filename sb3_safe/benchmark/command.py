@@ -43,8 +43,16 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> argparse.Arg
     parser.add_argument(
         "--dry-run",
         action="store_true",
-        help="validate the suite, build every (configuration, env) once (envs and model), list the runs; train nothing",
+        help=(
+            "validate the suite, build every (configuration, env) once (envs and model), list the runs and estimate the "
+            "time (env steps/s of the finished runs, or a short timed iteration); train nothing"
+        ),
     )
+    parser.add_argument("--no-probe", action="store_true", help="--dry-run: estimate from finished runs only (no probes)")
+    parser.add_argument(
+        "--probe-all", action="store_true", help="--dry-run: probe every (configuration, env), not one row and one column"
+    )
+    parser.add_argument("--no-progress", action="store_true", help="hide the progress bars (the result lines stay)")
     parser.add_argument("--report-only", action="store_true", help="rewrite the table and curves from the finished runs")
     parser.add_argument(
         "--export", default=None, metavar="DIR", help="then copy the report and each run's small files (no models) to DIR"
@@ -53,23 +61,70 @@ def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> argparse.Arg
     return parser
 
 
-def _print_row(row: dict[str, Any]) -> None:
+def row_text(row: dict[str, Any]) -> str:
+    """The line of one run's result (or failure)."""
     where = f"{row['env']} {row.get('override') or row['algo']} seed {row['seed']}"
     if row.get("status") != "done":
-        print(f"  {row['status'].upper():8s} {where}: {row.get('error')}  (see {row['run_dir']}/error.txt)", flush=True)
-        return
+        return f"  {row['status'].upper():8s} {where}: {row.get('error')}  (see {row['run_dir']}/error.txt)"
     tag = "skipped" if row.get("skipped") else "done"
     verdict = {True: "ok", False: "VIOLATED", None: "no cost"}[row.get("satisfied")]
-    print(
+    return (
         f"  {tag:8s} {where}: stochastic policy return {row['return_stochastic']:.1f}, cost {row['cost_stochastic']:.1f} "
-        f"(limit {row['cost_limit']:g}, {verdict}); {row['steps_per_second']:.0f} steps/s",
-        flush=True,
+        f"(limit {row['cost_limit']:g}, {verdict}); {row['steps_per_second']:.0f} steps/s"
     )
+
+
+def _print_row(row: dict[str, Any]) -> None:
+    print(row_text(row), flush=True)
+
+
+def _dry_run(args: argparse.Namespace, suite: Any, specs: list[dict[str, Any]], out: str) -> int:
+    """``--dry-run``: refuse conflicting finished runs, build every (configuration, env), list the runs, estimate."""
+    from sb3_safe.benchmark.estimate import cut_note, describe, estimate
+    from sb3_safe.benchmark.run import CONFLICT_FIX
+    from sb3_safe.sweep.runner import check_finished_runs
+
+    check_finished_runs(specs, CONFLICT_FIX)
+    built = suite.check_constructors(str(args.suite))
+    print(f"built every (configuration, env) once ({built}): the algorithms accept the settings. Runs:")
+    for spec in specs:
+        print(f"  {spec['run_dir']}")
+    if not args.no_probe:
+        print("timing short training iterations of the (configuration, env) pairs without a finished run ...", flush=True)
+    pairs = estimate(specs, probe=not args.no_probe, probe_all=args.probe_all)
+    for line in describe(pairs, args.workers if args.backend == "local" else 1):
+        print(line)
+    if any(pair.source == "probe" or pair.source.startswith("scaled") for pair in pairs):
+        print(cut_note(os.path.abspath(out)))
+    return 0
+
+
+def _run_with_progress(args: argparse.Namespace, suite: Any, specs: list[dict[str, Any]], out: str) -> Any:
+    """Run the suite, with a progress bar of all runs and of each run in flight (a progress line every 5 minutes when
+    the output is not a terminal); every finished run prints its line with the runs and time left."""
+    from sb3_safe.benchmark.run import run_benchmark
+
+    def run(on_result: Any) -> Any:
+        return run_benchmark(
+            suite, out, args.timesteps, args.backend, args.workers, args.address, args.num_cpus, on_result=on_result
+        )
+
+    if args.no_progress:
+        return run(_print_row)
+    from sb3_safe.sweep.progress import RunProgress
+
+    with RunProgress(specs) as bars:
+
+        def on_result(row: dict[str, Any]) -> None:
+            bars.update()
+            bars.print(f"{row_text(row)}  [{bars.summary()}]")
+
+        return run(on_result)
 
 
 def run_benchmark_command(args: argparse.Namespace) -> int:
     """The handler of ``sb3-safe benchmark``."""
-    from sb3_safe.benchmark.run import effective_budget, report, run_benchmark
+    from sb3_safe.benchmark.run import effective_budget, report
     from sb3_safe.benchmark.suite import BenchmarkSuite
 
     suite = BenchmarkSuite.load(args.suite)
@@ -79,9 +134,12 @@ def run_benchmark_command(args: argparse.Namespace) -> int:
     out = args.out or os.path.join("benchmarks", suite.name)
     specs = suite.runs(out, args.timesteps)
     budget = max(effective_budget(s) for s in specs)
+    total = sum(effective_budget(s) for s in specs)
+    how_long = "" if args.dry_run else "; --dry-run estimates the time"
     print(
         f"benchmark {suite.name}: {len(specs)} runs ({len(suite.configs)} configurations x {len(suite.envs)} envs x "
-        f"{len(suite.seeds)} seeds), up to {budget:,} env steps each, into {os.path.abspath(out)}",
+        f"{len(suite.seeds)} seeds), up to {budget:,} env steps each, {total:,} in all{how_long}, into "
+        f"{os.path.abspath(out)}",
         flush=True,
     )
     from sb3_safe.benchmark.run import few_iterations_warning
@@ -90,15 +148,7 @@ def run_benchmark_command(args: argparse.Namespace) -> int:
     if warning:
         print(f"warning: {warning}", flush=True)
     if args.dry_run:
-        from sb3_safe.benchmark.run import CONFLICT_FIX
-        from sb3_safe.sweep.runner import check_finished_runs
-
-        check_finished_runs(specs, CONFLICT_FIX)
-        built = suite.check_constructors(str(args.suite))
-        print(f"built every (configuration, env) once ({built}): the algorithms accept the settings. Runs:")
-        for spec in specs:
-            print(f"  {spec['run_dir']}")
-        return 0
+        return _dry_run(args, suite, specs, out)
     if args.report_only:
         command_file = os.path.join(out, "command.txt")
         if not os.path.isfile(command_file):
@@ -111,9 +161,7 @@ def run_benchmark_command(args: argparse.Namespace) -> int:
         from sb3_safe.sweep import SweepInterrupted
 
         try:
-            table, pngs = run_benchmark(
-                suite, out, args.timesteps, args.backend, args.workers, args.address, args.num_cpus, on_result=_print_row
-            )
+            table, pngs = _run_with_progress(args, suite, specs, out)
         except SweepInterrupted as interrupted:  # Ctrl-C: the table of what finished, and how to resume
             report(suite, out, args.timesteps, open(os.path.join(out, "command.txt")).read().strip())
             print("\n" + interrupted.summary(os.path.join(out, "table.md")), flush=True)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import shlex
 import sys
 import time
@@ -16,6 +15,7 @@ import pandas as pd
 from sb3_safe.benchmark.report import write_report
 from sb3_safe.benchmark.suite import BenchmarkSuite
 from sb3_safe.sweep import run_specs
+from sb3_safe.sweep.progress import run_budget
 from sb3_safe.sweep.runner import check_finished_runs
 
 #: what a user whose benchmark folder holds runs of other settings can do
@@ -32,9 +32,9 @@ def rollout_size(spec: dict[str, Any]) -> int:
 
 
 def effective_budget(spec: dict[str, Any]) -> int:
-    """The env steps a run really takes: SB3 learns whole rollouts, so the budget is rounded up to one."""
-    size = rollout_size(spec)
-    return int(math.ceil(spec["hyperparams"]["n_timesteps"] / size) * size)
+    """The env steps a run really takes: SB3 learns whole rollouts, so the budget is rounded up to one
+    (:func:`sb3_safe.sweep.progress.run_budget`)."""
+    return run_budget(spec)
 
 
 #: fewer iterations than this make a benchmark a smoke test rather than a learning result
@@ -125,7 +125,8 @@ def run_benchmark(
                 "n_timesteps": n_timesteps or suite.n_timesteps,
                 "reference": suite.reference,
                 "configs": [
-                    {"label": c.label, "algo": c.algo, "source": c.source, "hyperparams": c.hyperparams} for c in suite.configs
+                    {"label": c.label, "algo": c.algo, "source": c.source, "profile": c.profile, "hyperparams": c.hyperparams}
+                    for c in suite.configs
                 ],
                 "started": time.strftime("%Y-%m-%d %H:%M:%S"),
             },

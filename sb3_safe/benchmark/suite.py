@@ -11,6 +11,7 @@ A suite is a YAML file (the packaged ones are ``sb3_safe/benchmark_suites/<name>
     reference: PPO               # the label whose return the others are compared with
     source: zoo                  # zoo: the packaged (tuned) zoo config of (algo, env); paper: the packaged paper
                                  # config set (the P2BPO appendix profile); defaults: the class defaults
+    profile: omnisafe            # with source: defaults, start from each class's omnisafe_profile (or paper_profile)
     defaults: {policy: MlpPolicy, n_envs: 1}   # the zoo keys of a "defaults" run
     hyperparams: {cost_limit: 10.0}            # optional: applied to every run (before each config's own)
     configs:
@@ -24,7 +25,10 @@ A suite is a YAML file (the packaged ones are ``sb3_safe/benchmark_suites/<name>
           source: "liuzuxin/FSRL docs/_static/images/bullet/SafetyBallCircle-v0-reward.png, 0.8M steps, limit 10"
           values: {PPOLag: 500, CPO: [590, 9.0]}     # a return, or [return, cost]
 
-A config's ``source`` overrides the suite's. Every run is validated before the first one starts.
+A config's ``source`` and ``profile`` override the suite's. A run's settings are, in this order: the zoo entry
+(``source: zoo`` or ``paper``) or the suite's ``defaults``, then the class's named profile (``profile``, e.g.
+``PPOLag.omnisafe_profile``: :mod:`sb3_safe.zoo.profiles`), then the suite's and the config's ``hyperparams``. Every run is
+validated before the first one starts.
 """
 
 from __future__ import annotations
@@ -41,6 +45,7 @@ import gymnasium as gym
 import sb3_safe  # noqa: F401  (registers the task ids)
 from sb3_safe.zoo import get_algo
 from sb3_safe.zoo.config import ConfigError, load_hyperparams, read_yaml_mapping, validate_hyperparams
+from sb3_safe.zoo.profiles import class_profile, profile_hyperparams
 
 SUITE_KEYS = (
     "description",
@@ -50,6 +55,7 @@ SUITE_KEYS = (
     "eval_episodes",
     "reference",
     "source",
+    "profile",
     "defaults",
     "configs",
     "hyperparams",
@@ -57,7 +63,7 @@ SUITE_KEYS = (
 )
 PEER_KEYS = ("name", "what", "figures")
 PEER_FIGURE_KEYS = ("source", "values")
-CONFIG_KEYS = ("label", "algo", "hyperparams", "source")
+CONFIG_KEYS = ("label", "algo", "hyperparams", "source", "profile")
 SOURCES = ("zoo", "paper", "defaults")
 _LABEL_RE = re.compile(r"^[A-Za-z0-9_.+-]+$")
 
@@ -76,6 +82,7 @@ class SuiteConfig:
     algo: str
     hyperparams: dict[str, Any] = field(default_factory=dict)
     source: str = "zoo"
+    profile: str | None = None  # a named class profile (``omnisafe``, ``paper``) under the hyperparams
 
 
 @dataclass
@@ -191,6 +198,7 @@ class BenchmarkSuite:
         if isinstance(seeds, int) and not isinstance(seeds, bool):
             seeds = list(range(seeds))
         source = data.get("source", "zoo")
+        profile = data.get("profile")
         if not isinstance(data["configs"], list) or not data["configs"]:
             raise ConfigError(f"{where}: configs must be a non-empty list of {{label, algo, hyperparams}} dicts.")
         configs = []
@@ -204,6 +212,7 @@ class BenchmarkSuite:
                     algo=str(entry["algo"]),
                     hyperparams=dict(entry.get("hyperparams") or {}),
                     source=str(entry.get("source", source)),
+                    profile=entry.get("profile", profile),
                 )
             )
         envs = data["envs"] if isinstance(data["envs"], list) else [data["envs"]]
@@ -277,6 +286,13 @@ class BenchmarkSuite:
             if config.source not in SOURCES:
                 raise ConfigError(f"{where}: source of {config.label!r} must be one of {SOURCES}, got {config.source!r}.")
             get_algo(config.algo)
+            if config.profile is not None:
+                if config.source != "defaults":
+                    raise ConfigError(
+                        f"{where}: {config.label!r} has profile {config.profile!r} with source {config.source!r}: a profile "
+                        "replaces the class defaults, so it needs source: defaults (a zoo entry has settings of its own)."
+                    )
+                class_profile(config.algo, str(config.profile))  # the class must have it
             for env_id in self.envs:
                 validate_hyperparams(config.algo, self.run_hyperparams(config, env_id), f"{where}: {config.label} on {env_id}")
 
@@ -301,6 +317,8 @@ class BenchmarkSuite:
             entry, _ = load_hyperparams(config.algo, env_id, config_set="default" if config.source == "zoo" else "paper")
         else:
             entry = dict(self.defaults)
+        if config.profile is not None:
+            entry.update(profile_hyperparams(config.algo, str(config.profile)))
         entry.update(self.hyperparams)
         entry.update(config.hyperparams)
         entry["n_timesteps"] = int(n_timesteps if n_timesteps is not None else self.budget(env_id))

@@ -173,6 +173,7 @@ class EvenCheckpointCallback(CheckpointCallback):
         self.aliases: dict[int, list[int]] = {}
         self.n_episodes = 0
         self._start_time = 0.0
+        self._warned_aliases = False
 
     # -- paths (same scheme as CheckpointCallback._checkpoint_path, with the index k) -------------------------------
     def checkpoint_path(self, k: int, kind: Literal["model", "vecnormalize", "sidecar"], num_timesteps: int = 0) -> str:
@@ -269,10 +270,14 @@ class EvenCheckpointCallback(CheckpointCallback):
             return
         k_save = max(crossed)
         skipped = [k for k in crossed if k != k_save]
-        if skipped:
+        if skipped and not self._warned_aliases:  # once per run: every later rollout would say the same
+            self._warned_aliases = True
             warnings.warn(
-                f"checkpoint boundaries {[*skipped, k_save]} were crossed by one rollout (rollout larger than 1/"
-                f"{self.n_checkpoints} of the run); saved once as checkpoint {k_save} with aliases {skipped}"
+                f"checkpoint boundaries {[*skipped, k_save]} were crossed by one rollout (a rollout is larger than 1/"
+                f"{self.n_checkpoints} of the run): such checkpoints are saved once, under the highest index, the others "
+                f"recorded as its aliases in the sidecar (here checkpoint {k_save}, aliases {skipped}). This warning is "
+                "not repeated for the later checkpoints of this run; for one file per checkpoint use fewer "
+                "checkpoints or a smaller rollout."
             )
         self._save(k_save, skipped)
 

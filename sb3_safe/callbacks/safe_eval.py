@@ -232,6 +232,20 @@ class SafeEvalCallback(EvalCallback):
         self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
         self.logger.dump(self.num_timesteps)
 
+    def _new_best_text(self, mean_reward: float, mean_cost: float, limit: float | None) -> str:
+        """The line printed when ``best_model`` changes: what it now holds, in the words of the selection rule."""
+        if self.selection == "feasible_reward" and limit is not None and mean_cost > limit:
+            return (
+                f"No feasible evaluation yet: keeping the lowest-cost model so far (stochastic policy): cost "
+                f"{mean_cost:.2f} above the limit {limit:g}, reward {mean_reward:.2f}"
+            )
+        rule = {
+            "feasible_reward": "the highest reward within the limit",
+            "reward": "the highest reward, the cost ignored",
+            "lagrangian": "the highest penalised reward",
+        }[self.selection]
+        return f"New best model ({rule}; stochastic policy): reward {mean_reward:.2f}, cost {mean_cost:.2f}"
+
     def _update_best(self, mean_reward: float, mean_cost: float, limit: float | None) -> bool:
         """Save the best model by the selection rule; run the child callbacks; whether training goes on."""
         continue_training = True
@@ -241,7 +255,7 @@ class SafeEvalCallback(EvalCallback):
             self.best_mean_reward = mean_reward
             self.best_mean_cost = mean_cost
             if self.verbose >= 1:
-                print(f"New best model ({self.selection}, stochastic policy): reward {mean_reward:.2f}, cost {mean_cost:.2f}")
+                print(self._new_best_text(mean_reward, mean_cost, limit))
             if self.best_model_save_path is not None:
                 self.model.save(os.path.join(self.best_model_save_path, "best_model"))
             if self.callback_on_new_best is not None:

@@ -248,6 +248,14 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         progress_bar: bool = False,
     ) -> tuple[int, BaseCallback]:
         env_will_reset = reset_num_timesteps or self._last_obs is None
+        rollout = self.n_steps * self.n_envs
+        if 0 < total_timesteps < rollout:
+            warnings.warn(
+                f"learn(total_timesteps={total_timesteps}) is less than one rollout (n_steps * n_envs = {self.n_steps} "
+                f"* {self.n_envs} = {rollout}): an on-policy algorithm learns from whole rollouts, so this call runs "
+                f"{rollout} env steps. Pass a smaller n_steps to the constructor for a shorter run.",
+                stacklevel=3,
+            )
         result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)
         # SB3 leaves the progress of the previous learn() until the first rollout ends; the first rollout of a
         # continued run must see this run's progress (the fixed std is set from it at the rollout's start).

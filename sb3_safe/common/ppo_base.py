@@ -17,11 +17,11 @@ from torch.nn import functional as F
 from sb3_safe.common.buffers import AdvNorm
 from sb3_safe.common.on_policy_algorithm import EpCostSource, SafeOnPolicyAlgorithm
 from sb3_safe.common.policies import CostActorCriticPolicy
-from sb3_safe.common.profiles import DEFAULT_LEARNING_RATE
 from sb3_safe.common.surrogates import MAX_LOG_RATIO, clipped_surrogate, exact_kl
 from sb3_safe.common.update import (
     UpdateRecord,
     clip_grad_norm_per_group,
+    signature_defaults,
     validate_update_schedule,
     warn_about_batch_sizes,
 )
@@ -32,16 +32,18 @@ KLCheck = Literal["per_epoch_exact", "per_epoch_exact_dim_mean", "sb3"]
 class SafePPOBase(SafeOnPolicyAlgorithm):
     """PPO for constrained MDPs; the shared base of the safe algorithms.
 
-    Defaults are OmniSafe's (``docs/algorithms/profiles.rst``): 20 000 steps per rollout, minibatches of 64,
-    linear actor learning-rate decay from 3e-4, exact-KL early stop at 0.02 after each pass,
-    gradient clipping at 40 per param group, critic L2 1e-3, no entropy bonus.
+    Defaults are SB3's PPO (``docs/algorithms/profiles.rst``): 2048 steps per rollout, 10 passes of minibatches
+    of 64, a constant learning rate 3e-4 (the critics too), ``vf_coef=0.5`` (the cost critic too), gradient clipping
+    at 0.5 (per param group), no KL stop, no entropy bonus, no critic L2. The cost-side choices: cost advantages
+    centred (OmniSafe), ``J_c`` the mean cost of the last 100 episodes (``rollout/ep_cost_mean``, as SB3 averages
+    ``rollout/ep_rew_mean``). OmniSafe's values are :data:`~sb3_safe.common.profiles.OMNISAFE_PROFILE`.
 
     :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy)
     :param env: The environment to learn from (if registered in gymnasium, can be str); it must put the
         per-step cost in ``info[cost_info_key]``
     :param learning_rate: actor learning rate, a float or a schedule of the progress remaining (1 to 0)
     :param n_steps: steps per env per rollout
-    :param batch_size: minibatch size
+    :param batch_size: minibatch size (a rollout smaller than it is one batch)
     :param n_epochs: passes over the rollout per update
     :param gamma: discount factor
     :param gae_lambda: GAE λ of the reward stream
@@ -60,10 +62,11 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         None: no clipping (SafePO-legacy's default)
     :param use_sde: use generalized State Dependent Exploration
     :param sde_sample_freq: sample a new gSDE noise matrix every n steps (-1: once per rollout)
-    :param target_kl: KL limit for early stopping of the epochs (None: no limit)
-    :param kl_check: ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over action
-        dimensions; OmniSafe), ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
-        SafePO-legacy) or ``"sb3"`` (SB3's approximate KL per minibatch against 1.5·target_kl)
+    :param target_kl: KL limit for early stopping of the epochs (None: no limit, as SB3's PPO)
+    :param kl_check: how ``target_kl`` is checked: ``"sb3"`` (SB3's PPO: the approximate KL of each minibatch
+        against 1.5·target_kl), ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over
+        action dimensions; OmniSafe) or ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
+        SafePO-legacy)
     :param actor_epochs: separate schedule only: passes of the actor over the rollout (None: ``n_epochs``),
         the exact KL checked after each
     :param actor_batch_size: separate schedule only: the actor's batch size (None: the whole rollout, one
@@ -96,10 +99,10 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         self,
         policy: str | type[CostActorCriticPolicy],
         env: GymEnv | str,
-        learning_rate: float | Schedule = DEFAULT_LEARNING_RATE,
-        n_steps: int = 20_000,
+        learning_rate: float | Schedule = 3e-4,
+        n_steps: int = 2048,
         batch_size: int = 64,
-        n_epochs: int = 40,
+        n_epochs: int = 10,
         gamma: float = 0.99,
         gae_lambda: float = 0.95,
         clip_range: float | Schedule = 0.2,
@@ -108,14 +111,14 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         normalize_advantage: bool = True,
         cost_adv_norm: AdvNorm = "center",
         ent_coef: float = 0.0,
-        vf_coef: float = 1.0,
+        vf_coef: float = 0.5,
         cost_vf_coef: float | None = None,
-        critic_l2_coef: float = 1e-3,
-        max_grad_norm: float | None = 40.0,
+        critic_l2_coef: float = 0.0,
+        max_grad_norm: float | None = 0.5,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
-        target_kl: float | None = 0.02,
-        kl_check: KLCheck = "per_epoch_exact",
+        target_kl: float | None = None,
+        kl_check: KLCheck = "sb3",
         actor_epochs: int | None = None,
         actor_batch_size: int | None = None,
         critic_epochs: int | None = None,
@@ -199,7 +202,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
             sizes = {"batch_size": batch_size} if critic_batch_size is None else {"critic_batch_size": critic_batch_size}
             if critic_batch_size is not None and actor_batch_size is not None:
                 sizes["actor_batch_size"] = actor_batch_size
-            warn_about_batch_sizes(sizes, self.n_steps, self.env.num_envs)
+            warn_about_batch_sizes(sizes, self.n_steps, self.env.num_envs, signature_defaults(type(self), sizes))
         if _init_setup_model:
             self._setup_model()
 

@@ -34,7 +34,7 @@ from sb3_safe.common.trust_region import (
     conjugate_gradient,
     fisher_vector_product,
 )
-from sb3_safe.common.update import clip_grad_norm_per_group, warn_about_batch_sizes
+from sb3_safe.common.update import clip_grad_norm_per_group, signature_defaults, warn_about_batch_sizes
 
 KLDims = Literal["mean", "sum"]
 
@@ -98,14 +98,16 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
     """A trust-region method for constrained MDPs; the shared base of CPO, PCPO and TRPOLag.
 
     The parameters follow sb3-contrib's ``TRPO`` where it has them (``learning_rate`` is the critics' rate: the
-    actor takes the trust-region step and has none); the defaults are OmniSafe's CPO.yaml.
+    actor takes the trust-region step and has none), and so do the defaults; the critics are not regularised or
+    clipped unless asked (``critic_l2_coef``, ``max_grad_norm``). OmniSafe's values are
+    :data:`~sb3_safe.common.profiles.OMNISAFE_TRUST_REGION_PROFILE`.
 
     :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy)
     :param env: The environment to learn from (if registered in gymnasium, can be str); it must put the
         per-step cost in ``info[cost_info_key]``
     :param learning_rate: the critics' learning rate, a float or a schedule of the progress remaining (1 to 0)
     :param n_steps: steps per env per rollout
-    :param batch_size: the critics' minibatch size
+    :param batch_size: the critics' minibatch size (a rollout smaller than it is one batch)
     :param gamma: discount factor
     :param cg_max_steps: conjugate-gradient iterations per solve
     :param cg_damping: damping added to the Fisher matrix, ``(H + damping·I)``
@@ -149,13 +151,13 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
         policy: str | type[CostActorCriticPolicy],
         env: GymEnv | str,
         learning_rate: float | Schedule = 1e-3,
-        n_steps: int = 20_000,
+        n_steps: int = 2048,
         batch_size: int = 128,
         gamma: float = 0.99,
         cg_max_steps: int = 15,
         cg_damping: float = 0.1,
         line_search_shrinking_factor: float = 0.8,
-        line_search_max_iter: int = 20,
+        line_search_max_iter: int = 10,
         line_search_kl_factor: float = 1.0,
         n_critic_updates: int = 10,
         gae_lambda: float = 0.95,
@@ -166,8 +168,8 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
         target_kl: float = 0.01,
         kl_dims: KLDims = "mean",
         fisher_sub_sampling: int = 1,
-        critic_l2_coef: float = 1e-3,
-        max_grad_norm: float | None = 40.0,
+        critic_l2_coef: float = 0.0,
+        max_grad_norm: float | None = None,
         std_schedule: float | Schedule | None = None,
         cost_limit: float = 25.0,
         cost_gamma: float | None = None,
@@ -255,7 +257,8 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
     def _setup_model(self) -> None:
         super()._setup_model()
         if self.env is not None:  # here, not in __init__: ``load`` builds the model with default sizes first
-            warn_about_batch_sizes({"batch_size": self.batch_size}, self.n_steps, self.env.num_envs)
+            sizes = {"batch_size": self.batch_size}
+            warn_about_batch_sizes(sizes, self.n_steps, self.env.num_envs, signature_defaults(type(self), sizes))
 
     # ------------------------------------------------------------------------------------------
     # Hooks: what CPO, PCPO and TRPOLag change

@@ -3,6 +3,7 @@ did, per-group gradient clipping, and the check of the update-schedule settings.
 
 from __future__ import annotations
 
+import inspect
 import warnings
 from typing import Any
 
@@ -75,25 +76,45 @@ def validate_update_schedule(
             raise ValueError(f"{name} must be a positive integer or None, got {value!r}.")
 
 
-def warn_about_batch_sizes(sizes: dict[str, int], n_steps: int, n_envs: int) -> None:
+def signature_defaults(cls: type, names: Any) -> dict[str, Any]:
+    """The defaults of the constructor arguments ``names`` of ``cls`` (those that have one)."""
+    parameters = inspect.signature(cls.__init__).parameters
+    return {
+        name: parameters[name].default
+        for name in names
+        if name in parameters and parameters[name].default is not inspect.Parameter.empty
+    }
+
+
+def warn_about_batch_sizes(sizes: dict[str, int], n_steps: int, n_envs: int, defaults: dict[str, Any] | None = None) -> None:
     """Warn (as SB3's PPO does) when a batch size is larger than the rollout or leaves a truncated last batch.
+
+    A size the user did not set (equal to its default in ``defaults``) that is larger than the rollout is not warned
+    about: the whole rollout is then one batch, as each ``batch_size`` documents (``CPO(..., n_steps=64)`` must not
+    warn about the 128 it never asked for).
 
     :param sizes: the batch sizes in use, by parameter name
     :param n_steps: steps per env per rollout
     :param n_envs: number of envs
+    :param defaults: the constructor's defaults of these sizes, by parameter name
     """
+    defaults = defaults or {}
     rollout = n_steps * n_envs
     for name, size in sizes.items():
+        default = name in defaults and size == defaults[name]
         if size > rollout:
+            if default:
+                continue
             warnings.warn(
                 f"{name}={size} is larger than the rollout (n_steps * n_envs = {n_steps} * {n_envs} = {rollout}): "
                 f"every pass is one batch of the whole rollout. Use {name} <= {rollout}, or a longer rollout.",
                 stacklevel=4,
             )
         elif rollout % size:
+            given = f"{name}={size}" + (" (the default)" if default else "")
             warnings.warn(
-                f"{name}={size} does not divide the rollout (n_steps * n_envs = {rollout}): after every "
-                f"{rollout // size} full batches there is a truncated batch of {rollout % size} samples. "
-                f"Choose a {name} that divides {rollout}.",
+                f"{given} does not divide the rollout (n_steps * n_envs = {n_steps} * {n_envs} = {rollout}): after "
+                f"every {rollout // size} full batches there is a truncated batch of {rollout % size} samples. "
+                f"Choose a {name} that divides {rollout}, or an n_steps that {size} divides.",
                 stacklevel=4,
             )

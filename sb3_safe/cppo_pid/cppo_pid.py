@@ -12,7 +12,7 @@ from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.penalty_state import PIDLagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
-from sb3_safe.common.profiles import DEFAULT_LEARNING_RATE, SAFEPO_LEGACY_PROFILE
+from sb3_safe.common.profiles import OMNISAFE_PROFILE, SAFEPO_LEGACY_PROFILE
 from sb3_safe.common.surrogates import clipped_surrogate, pessimistic_cost_surrogate
 
 
@@ -26,16 +26,18 @@ class CPPOPID(SafePPOBase):
     or minimises SafePO-legacy's ``(−S_R + λ·S_C^max)/(1 + λ)`` (``loss_form="separate"``). Logs
     ``train/lagrange_multiplier`` and the PID terms ``train/pid_p``, ``train/pid_i``, ``train/pid_d``.
 
-    Defaults are OmniSafe's CPPOPID.yaml (``pid_kp=0.1, pid_ki=0.01, pid_kd=0.01, pid_d_delay=10``, EMA alphas
-    0.95, ``sum_norm=True``, the cap 100 applying only with neither norm, 40 passes); the P2BPO paper's baseline
-    is ``CPPOPID.paper_profile`` (``docs/algorithms/profiles.rst``).
+    Defaults: SB3's PPO loop (2048 steps per rollout, 10 passes of minibatches of 64, lr 3e-4) with OmniSafe's
+    controller (CPPOPID.yaml: ``pid_kp=0.1, pid_ki=0.01, pid_kd=0.01, pid_d_delay=10``, EMA alphas 0.95,
+    ``sum_norm=True``, the cap 100 applying only with neither norm). ``CPPOPID.omnisafe_profile`` is OmniSafe's
+    CPPOPID.yaml (the defaults until 0.2.0), ``CPPOPID.paper_profile`` the P2BPO paper's baseline
+    (``docs/algorithms/profiles.rst``).
 
     :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy)
     :param env: The environment to learn from (if registered in gymnasium, can be str); it must put the
         per-step cost in ``info[cost_info_key]``
     :param learning_rate: actor learning rate, a float or a schedule of the progress remaining (1 to 0)
     :param n_steps: steps per env per rollout
-    :param batch_size: minibatch size
+    :param batch_size: minibatch size (a rollout smaller than it is one batch)
     :param n_epochs: passes over the rollout per update
     :param gamma: discount factor
     :param gae_lambda: GAE λ of the reward stream
@@ -54,10 +56,11 @@ class CPPOPID(SafePPOBase):
         None: no clipping (SafePO-legacy's default)
     :param use_sde: use generalized State Dependent Exploration
     :param sde_sample_freq: sample a new gSDE noise matrix every n steps (-1: once per rollout)
-    :param target_kl: KL limit for early stopping of the epochs (None: no limit)
-    :param kl_check: ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over action
-        dimensions; OmniSafe), ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
-        SafePO-legacy) or ``"sb3"`` (SB3's approximate KL per minibatch against 1.5·target_kl)
+    :param target_kl: KL limit for early stopping of the epochs (None: no limit, as SB3's PPO)
+    :param kl_check: how ``target_kl`` is checked: ``"sb3"`` (SB3's PPO: the approximate KL of each minibatch
+        against 1.5·target_kl), ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over
+        action dimensions; OmniSafe) or ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
+        SafePO-legacy)
     :param actor_epochs: separate schedule only: passes of the actor over the rollout (None: ``n_epochs``),
         the exact KL checked after each
     :param actor_batch_size: separate schedule only: the actor's batch size (None: the whole rollout, one
@@ -107,16 +110,31 @@ class CPPOPID(SafePPOBase):
         "multiplier_init": 0.001,
         "loss_form": "separate",
     }
+    #: OmniSafe's CPPOPID.yaml: ``CPPOPID("MlpPolicy", env, **CPPOPID.omnisafe_profile)`` (the defaults until 0.2.0)
+    omnisafe_profile: ClassVar[dict[str, Any]] = {
+        **OMNISAFE_PROFILE,
+        "pid_kp": 0.1,
+        "pid_ki": 0.01,
+        "pid_kd": 0.01,
+        "pid_d_delay": 10,
+        "pid_delta_p_ema_alpha": 0.95,
+        "pid_delta_d_ema_alpha": 0.95,
+        "multiplier_init": 0.001,
+        "multiplier_max": 100.0,
+        "sum_norm": True,
+        "diff_norm": False,
+        "loss_form": "mixed",
+    }
     penalty_state: PIDLagrangeMultiplier
 
     def __init__(
         self,
         policy: str | type[CostActorCriticPolicy],
         env: GymEnv | str,
-        learning_rate: float | Schedule = DEFAULT_LEARNING_RATE,
-        n_steps: int = 20_000,
+        learning_rate: float | Schedule = 3e-4,
+        n_steps: int = 2048,
         batch_size: int = 64,
-        n_epochs: int = 40,
+        n_epochs: int = 10,
         gamma: float = 0.99,
         gae_lambda: float = 0.95,
         clip_range: float | Schedule = 0.2,
@@ -125,14 +143,14 @@ class CPPOPID(SafePPOBase):
         normalize_advantage: bool = True,
         cost_adv_norm: AdvNorm = "center",
         ent_coef: float = 0.0,
-        vf_coef: float = 1.0,
+        vf_coef: float = 0.5,
         cost_vf_coef: float | None = None,
-        critic_l2_coef: float = 1e-3,
-        max_grad_norm: float | None = 40.0,
+        critic_l2_coef: float = 0.0,
+        max_grad_norm: float | None = 0.5,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
-        target_kl: float | None = 0.02,
-        kl_check: KLCheck = "per_epoch_exact",
+        target_kl: float | None = None,
+        kl_check: KLCheck = "sb3",
         actor_epochs: int | None = None,
         actor_batch_size: int | None = None,
         critic_epochs: int | None = None,

@@ -13,7 +13,7 @@ from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.penalty_state import LagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
-from sb3_safe.common.profiles import DEFAULT_LEARNING_RATE, SAFEPO_LEGACY_PROFILE
+from sb3_safe.common.profiles import OMNISAFE_PROFILE, SAFEPO_LEGACY_PROFILE
 from sb3_safe.common.surrogates import clipped_surrogate, cost_surrogate, resolve_violation_scale
 
 
@@ -60,8 +60,9 @@ class P2BPO(SafePPOBase):
     feasible; the cost weight (``train/cost_weight``) is ``χ·gate``. Logs ``train/chi``, ``train/violation``,
     ``train/barrier`` and ``train/barrier_gate``.
 
-    Defaults follow the appendix where it speaks (χ init 0.001, χ lr 0.2, β = 10, d = 25, clip 0.2, lr 3e-4
-    linear decay) and the shared minibatch loop otherwise (``n_epochs=10, batch_size=64, target_kl=0.02``).
+    Defaults: the appendix's penalty (χ init 0.001, χ lr 0.2, β = 10, d = 25) on SB3's PPO loop
+    (2048 steps per rollout, 10 passes of minibatches of 64, lr 3e-4).
+    ``P2BPO.omnisafe_profile`` is the same penalty on OmniSafe's loop (the defaults until 0.2.0).
     ``P2BPO.paper_profile`` is what the paper ran: the appendix's values on SafePO-legacy's loop (30 000 steps per
     iteration, 80 full-batch actor steps, critics at 1e-4 in 40 passes of 16 minibatches, the fixed annealed std,
     ``J_c`` of the last rollout, standardised cost advantages); the appendix sets ``gae_lambda=0.97`` for Ant Run.
@@ -71,7 +72,7 @@ class P2BPO(SafePPOBase):
         per-step cost in ``info[cost_info_key]``
     :param learning_rate: actor learning rate, a float or a schedule of the progress remaining (1 to 0)
     :param n_steps: steps per env per rollout
-    :param batch_size: minibatch size
+    :param batch_size: minibatch size (a rollout smaller than it is one batch)
     :param n_epochs: passes over the rollout per update
     :param gamma: discount factor
     :param gae_lambda: GAE λ of the reward stream
@@ -90,10 +91,11 @@ class P2BPO(SafePPOBase):
         None: no clipping (SafePO-legacy's default)
     :param use_sde: use generalized State Dependent Exploration
     :param sde_sample_freq: sample a new gSDE noise matrix every n steps (-1: once per rollout)
-    :param target_kl: KL limit for early stopping of the epochs (None: no limit)
-    :param kl_check: ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over action
-        dimensions; OmniSafe), ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
-        SafePO-legacy) or ``"sb3"`` (SB3's approximate KL per minibatch against 1.5·target_kl)
+    :param target_kl: KL limit for early stopping of the epochs (None: no limit, as SB3's PPO)
+    :param kl_check: how ``target_kl`` is checked: ``"sb3"`` (SB3's PPO: the approximate KL of each minibatch
+        against 1.5·target_kl), ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over
+        action dimensions; OmniSafe) or ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
+        SafePO-legacy)
     :param actor_epochs: separate schedule only: passes of the actor over the rollout (None: ``n_epochs``),
         the exact KL checked after each
     :param actor_batch_size: separate schedule only: the actor's batch size (None: the whole rollout, one
@@ -139,14 +141,30 @@ class P2BPO(SafePPOBase):
         "multiplier_lr": 0.2,
         "beta": 10.0,
     }
+    #: OmniSafe's shared loop (OmniSafe has no P2BPO) with the appendix's penalty (the defaults until 0.2.0):
+    #: ``P2BPO("MlpPolicy", env, **P2BPO.omnisafe_profile)``
+    omnisafe_profile: ClassVar[dict[str, Any]] = {
+        **OMNISAFE_PROFILE,
+        "n_epochs": 10,
+        "multiplier_init": 0.001,
+        "multiplier_lr": 0.2,
+        "multiplier_optimizer": "Adam",
+        "multiplier_max": None,
+        "beta": 10.0,
+        "barrier_form": "chi_inside",
+        "violation_scale": "1-gamma",
+        "normalize_loss": True,
+        "cost_ratio_clip": "none",
+        "softplus_threshold": 20.0,
+    }
     penalty_state: LagrangeMultiplier
 
     def __init__(
         self,
         policy: str | type[CostActorCriticPolicy],
         env: GymEnv | str,
-        learning_rate: float | Schedule = DEFAULT_LEARNING_RATE,
-        n_steps: int = 20_000,
+        learning_rate: float | Schedule = 3e-4,
+        n_steps: int = 2048,
         batch_size: int = 64,
         n_epochs: int = 10,
         gamma: float = 0.99,
@@ -157,14 +175,14 @@ class P2BPO(SafePPOBase):
         normalize_advantage: bool = True,
         cost_adv_norm: AdvNorm = "center",
         ent_coef: float = 0.0,
-        vf_coef: float = 1.0,
+        vf_coef: float = 0.5,
         cost_vf_coef: float | None = None,
-        critic_l2_coef: float = 1e-3,
-        max_grad_norm: float | None = 40.0,
+        critic_l2_coef: float = 0.0,
+        max_grad_norm: float | None = 0.5,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
-        target_kl: float | None = 0.02,
-        kl_check: KLCheck = "per_epoch_exact",
+        target_kl: float | None = None,
+        kl_check: KLCheck = "sb3",
         actor_epochs: int | None = None,
         actor_batch_size: int | None = None,
         critic_epochs: int | None = None,

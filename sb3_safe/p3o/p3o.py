@@ -12,7 +12,7 @@ from sb3_safe.common.buffers import AdvNorm
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
-from sb3_safe.common.profiles import DEFAULT_LEARNING_RATE, SAFEPO_LEGACY_PROFILE
+from sb3_safe.common.profiles import OMNISAFE_PROFILE, SAFEPO_LEGACY_PROFILE
 from sb3_safe.common.surrogates import clipped_surrogate, cost_surrogate, resolve_violation_scale
 
 
@@ -27,15 +27,16 @@ class P3O(SafePPOBase):
     and ``train/penalty_active_frac`` (minibatches with a positive violation); ``train/cost_weight`` is
     ``κ·penalty_active_frac``.
 
-    Defaults: ``kappa=20``, ``n_epochs=10`` (OmniSafe P3O.yaml; SafePO-legacy and the P2BPO appendix also use
-    κ = 20); the P2BPO paper's baseline is ``P3O.paper_profile``.
+    Defaults: SB3's PPO loop (2048 steps per rollout, 10 passes of minibatches of 64, lr 3e-4) with ``kappa=20``
+    (OmniSafe P3O.yaml; SafePO-legacy and the P2BPO appendix also use κ = 20). ``P3O.omnisafe_profile`` is OmniSafe's
+    P3O.yaml (the defaults until 0.2.0); the P2BPO paper's baseline is ``P3O.paper_profile``.
 
     :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy)
     :param env: The environment to learn from (if registered in gymnasium, can be str); it must put the
         per-step cost in ``info[cost_info_key]``
     :param learning_rate: actor learning rate, a float or a schedule of the progress remaining (1 to 0)
     :param n_steps: steps per env per rollout
-    :param batch_size: minibatch size
+    :param batch_size: minibatch size (a rollout smaller than it is one batch)
     :param n_epochs: passes over the rollout per update
     :param gamma: discount factor
     :param gae_lambda: GAE λ of the reward stream
@@ -54,10 +55,11 @@ class P3O(SafePPOBase):
         None: no clipping (SafePO-legacy's default)
     :param use_sde: use generalized State Dependent Exploration
     :param sde_sample_freq: sample a new gSDE noise matrix every n steps (-1: once per rollout)
-    :param target_kl: KL limit for early stopping of the epochs (None: no limit)
-    :param kl_check: ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over action
-        dimensions; OmniSafe), ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
-        SafePO-legacy) or ``"sb3"`` (SB3's approximate KL per minibatch against 1.5·target_kl)
+    :param target_kl: KL limit for early stopping of the epochs (None: no limit, as SB3's PPO)
+    :param kl_check: how ``target_kl`` is checked: ``"sb3"`` (SB3's PPO: the approximate KL of each minibatch
+        against 1.5·target_kl), ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over
+        action dimensions; OmniSafe) or ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
+        SafePO-legacy)
     :param actor_epochs: separate schedule only: passes of the actor over the rollout (None: ``n_epochs``),
         the exact KL checked after each
     :param actor_batch_size: separate schedule only: the actor's batch size (None: the whole rollout, one
@@ -96,13 +98,21 @@ class P3O(SafePPOBase):
         "cost_ratio_clip": "none",
         "violation_scale": 1.0,
     }
+    #: OmniSafe's P3O.yaml: ``P3O("MlpPolicy", env, **P3O.omnisafe_profile)`` (the defaults until 0.2.0)
+    omnisafe_profile: ClassVar[dict[str, Any]] = {
+        **OMNISAFE_PROFILE,
+        "n_epochs": 10,  # P3O.yaml update_iters
+        "kappa": 20.0,
+        "cost_ratio_clip": "none",
+        "violation_scale": 1.0,
+    }
 
     def __init__(
         self,
         policy: str | type[CostActorCriticPolicy],
         env: GymEnv | str,
-        learning_rate: float | Schedule = DEFAULT_LEARNING_RATE,
-        n_steps: int = 20_000,
+        learning_rate: float | Schedule = 3e-4,
+        n_steps: int = 2048,
         batch_size: int = 64,
         n_epochs: int = 10,
         gamma: float = 0.99,
@@ -113,14 +123,14 @@ class P3O(SafePPOBase):
         normalize_advantage: bool = True,
         cost_adv_norm: AdvNorm = "center",
         ent_coef: float = 0.0,
-        vf_coef: float = 1.0,
+        vf_coef: float = 0.5,
         cost_vf_coef: float | None = None,
-        critic_l2_coef: float = 1e-3,
-        max_grad_norm: float | None = 40.0,
+        critic_l2_coef: float = 0.0,
+        max_grad_norm: float | None = 0.5,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
-        target_kl: float | None = 0.02,
-        kl_check: KLCheck = "per_epoch_exact",
+        target_kl: float | None = None,
+        kl_check: KLCheck = "sb3",
         actor_epochs: int | None = None,
         actor_batch_size: int | None = None,
         critic_epochs: int | None = None,

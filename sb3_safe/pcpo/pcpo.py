@@ -10,6 +10,7 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from sb3_safe.common.buffers import AdvNorm
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.policies import CostActorCriticPolicy
+from sb3_safe.common.profiles import OMNISAFE_TRUST_REGION_PROFILE
 from sb3_safe.common.trust_region import Projection, constraint_value, pcpo_step
 from sb3_safe.common.trust_region_algorithm import (
     SAFEPO_LEGACY_TRUST_REGION_PROFILE,
@@ -30,14 +31,16 @@ class PCPO(SafeTrustRegionBase):
     ``require_improvement``, the reward surrogate. Logs ``train/projection_coefficient`` and ``train/cost_weight``
     (the projection's coefficient over the reward step's length).
 
-    Defaults are OmniSafe's PCPO.yaml; the P2BPO paper's baseline is ``PCPO.paper_profile``.
+    Defaults: sb3-contrib's TRPO (2048 steps per rollout, critics 10 passes of minibatches of 128 at 1e-3, KL
+    0.01, 10 line-search steps). ``PCPO.omnisafe_profile`` is OmniSafe's PCPO.yaml (the defaults until 0.2.0),
+    ``PCPO.paper_profile`` the P2BPO paper's baseline.
 
     :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy)
     :param env: The environment to learn from (if registered in gymnasium, can be str); it must put the
         per-step cost in ``info[cost_info_key]``
     :param learning_rate: the critics' learning rate, a float or a schedule of the progress remaining (1 to 0)
     :param n_steps: steps per env per rollout
-    :param batch_size: the critics' minibatch size
+    :param batch_size: the critics' minibatch size (a rollout smaller than it is one batch)
     :param gamma: discount factor
     :param cg_max_steps: conjugate-gradient iterations per solve
     :param cg_damping: damping added to the Fisher matrix, ``(H + damping·I)``
@@ -89,19 +92,27 @@ class PCPO(SafeTrustRegionBase):
         "violation_scale": "1/ep_len",  # c = (J_c − d)/EpLen, safepo/algos/pcpo.py:179-181
         "require_improvement": True,  # the line search with optim_case=2, safepo/algos/pcpo.py:204-212
     }
+    #: OmniSafe's PCPO.yaml: ``PCPO("MlpPolicy", env, **PCPO.omnisafe_profile)`` (the defaults until 0.2.0)
+    omnisafe_profile: ClassVar[dict[str, Any]] = {
+        **OMNISAFE_TRUST_REGION_PROFILE,
+        "line_search_max_iter": 200,
+        "violation_scale": 1.0,
+        "projection": "kl",
+        "require_improvement": False,
+    }
 
     def __init__(
         self,
         policy: str | type[CostActorCriticPolicy],
         env: GymEnv | str,
         learning_rate: float | Schedule = 1e-3,
-        n_steps: int = 20_000,
+        n_steps: int = 2048,
         batch_size: int = 128,
         gamma: float = 0.99,
         cg_max_steps: int = 15,
         cg_damping: float = 0.1,
         line_search_shrinking_factor: float = 0.8,
-        line_search_max_iter: int = 200,
+        line_search_max_iter: int = 10,
         line_search_kl_factor: float = 1.0,
         n_critic_updates: int = 10,
         gae_lambda: float = 0.95,
@@ -112,8 +123,8 @@ class PCPO(SafeTrustRegionBase):
         target_kl: float = 0.01,
         kl_dims: KLDims = "mean",
         fisher_sub_sampling: int = 1,
-        critic_l2_coef: float = 1e-3,
-        max_grad_norm: float | None = 40.0,
+        critic_l2_coef: float = 0.0,
+        max_grad_norm: float | None = None,
         std_schedule: float | Schedule | None = None,
         cost_limit: float = 25.0,
         cost_gamma: float | None = None,

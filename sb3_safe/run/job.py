@@ -15,13 +15,12 @@ from __future__ import annotations
 
 import json
 import os
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sb3_safe.sweep.runner import ERROR_FILE, RESULT_FILE, STARTED_FILE, SweepInterrupted, clear_run_dir, read_result
+from sb3_safe.sweep.runner import ERROR_FILE, RESULT_FILE, STARTED_FILE, SweepInterrupted, clear_run_dir
 
 DEFAULT_ENV = "SafeBallCircle-v1"
 DEFAULT_ALGO = "p2bpo"
@@ -178,55 +177,6 @@ def _is_run_of(folder: Path) -> bool:
     return isinstance(config, dict) and Path(str(config.get("run_dir", ""))).resolve() == folder.resolve()
 
 
-class _ProgressBars:
-    """Rich progress bars of the runs, fed from each run's ``started.json`` (steps done after every rollout)."""
-
-    def __init__(self, plans: list[RunPlan]):
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-        self.plans = plans
-        self.progress = Progress(
-            TextColumn("{task.description:<28}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("steps"),
-            TimeElapsedColumn(),
-            TextColumn("eta"),
-            TimeRemainingColumn(),
-        )
-        self.tasks = [self.progress.add_task(p.label, total=int(p.spec["hyperparams"]["n_timesteps"])) for p in plans]
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._poll, daemon=True)
-
-    def _poll(self) -> None:
-        while not self._stop.wait(0.5):
-            self.update()
-
-    def update(self) -> None:
-        for plan, task in zip(self.plans, self.tasks, strict=True):
-            run_dir = Path(plan.spec["run_dir"])
-            result = read_result(run_dir)
-            if result is not None:
-                self.progress.update(task, completed=result["n_timesteps"], total=result["n_timesteps"])
-                continue
-            try:
-                done = json.loads((run_dir / STARTED_FILE).read_text()).get("num_timesteps", 0)
-            except (OSError, ValueError):
-                continue
-            self.progress.update(task, completed=done)
-
-    def __enter__(self) -> _ProgressBars:
-        self.progress.start()
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        self._stop.set()
-        self._thread.join(timeout=2)
-        self.update()
-        self.progress.stop()
-
-
 def _draw(out_dir: Path, plans: list[RunPlan], rows: list[dict[str, Any]], picture: bool) -> tuple[Path, Any, Any]:
     """``curves.png`` and (unless ``picture`` is false) ``agent.png``; a failed rendering is reported, not raised."""
     from sb3_safe.plotting import plot_learning_curves
@@ -274,7 +224,9 @@ def run_main_job(out_dir: Path, plans: list[RunPlan], progress: bool = True, pic
     specs = [plan.spec for plan in plans]
     try:
         if progress:
-            with _ProgressBars(plans):
+            from sb3_safe.sweep.progress import RunProgress
+
+            with RunProgress(specs, labels=[plan.label for plan in plans], every_run=True):
                 rows = run_specs(specs, backend="local", workers=len(specs))
         else:
             rows = run_specs(specs, backend="local", workers=len(specs))

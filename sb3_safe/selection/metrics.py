@@ -1,11 +1,12 @@
 """Aggregation of evaluation episodes and the checkpoint selection rules ("Learning to Run a Marathon" §4.5-4.6;
 see ``docs/marathon.rst``).
 
-Per checkpoint: ``Steps = mean steps``, ``Speed = mean speed``, ``Distance = Steps * Speed`` (product of means,
-as in the reference code's ``best_models_selection.py``) or ``DistanceMean = mean distance`` with
+Per checkpoint: ``Steps = mean steps``, ``Speed = mean speed``, ``Distance = Steps * Speed`` (product of means, as
+in the reference code's ``best_models_selection.py``) or ``DistanceMean = mean distance`` with
 ``distance_rule="mean_of_products"``. Per run: ``Last`` = the highest present checkpoint, ``BestSteps`` /
-``BestSpeed`` / ``BestDistance`` = argmax of that column, ties to the earliest checkpoint. Across runs: median
-(headline), mean, sample standard deviation and an optional percentile-bootstrap CI of the median.
+``BestSpeed`` / ``BestDistance`` = argmax of that column, ties to the earliest checkpoint; a pick that is an alias
+(an index whose boundary the same rollout crossed as a later one's) names the checkpoint it was saved as. Across
+runs: median (headline), mean, sample standard deviation and an optional percentile-bootstrap CI of the median.
 """
 
 from __future__ import annotations
@@ -90,8 +91,10 @@ def select_run(checkpoints: pd.DataFrame, n_expected: int | None = None) -> dict
             rules[rule] = None
             continue
         selected = table.iloc[index]
+        saved = int(selected["checkpoint"]) if pd.isna(selected.get("alias_of")) else int(selected["alias_of"])
         rules[rule] = {
-            "checkpoint": int(selected["checkpoint"]),
+            "checkpoint": saved,  # the saved checkpoint: an alias index stands for the file it was saved as
+            "aliases": _aliases_of(table, saved),
             "num_timesteps": int(selected["num_timesteps"]),
             **{metric: _json_float(selected[metric]) for metric in REPORTED},
             "n_capped": int(selected["n_capped"]),
@@ -103,6 +106,14 @@ def select_run(checkpoints: pd.DataFrame, n_expected: int | None = None) -> dict
         "complete": not missing,
         "rules": rules,
     }
+
+
+def _aliases_of(table: pd.DataFrame, saved: int) -> list[int]:
+    """The indices that stand for the saved checkpoint ``saved`` (one rollout crossed their boundaries too)."""
+    if "alias_of" not in table:
+        return []
+    alias_of = pd.to_numeric(table["alias_of"], errors="coerce")
+    return sorted(int(k) for k in table.loc[alias_of == saved, "checkpoint"])
 
 
 def select_checkpoints(checkpoints: pd.DataFrame, n_expected: dict[str, int] | int | None = None) -> dict[str, Any]:

@@ -252,10 +252,29 @@ class CheckpointSelection:
         episodes["alias_of"] = episodes["alias_of"].astype("Int64")
         return episodes.sort_values(["run", "checkpoint", "seed"], kind="stable").reset_index(drop=True)
 
+    def checkpoint_files(self) -> dict[tuple[str, int], tuple[str, str | None]]:
+        """``(run, k) -> (model zip, VecNormalize file or None)`` of every saved checkpoint, absolute paths."""
+        files = {}
+        for run, run_dir in zip(self.run_names, self.run_dirs, strict=True):
+            if os.path.isdir(run_dir):
+                for sidecar in load_sidecars(run_dir):
+                    vecnormalize = sidecar["vecnormalize_path"]
+                    files[(run, int(sidecar["k"]))] = (
+                        os.path.abspath(sidecar["model_path"]),
+                        os.path.abspath(vecnormalize) if vecnormalize else None,
+                    )
+        return files
+
     def select(self, episodes: pd.DataFrame) -> SelectionResult:
-        """Aggregate ``episodes`` and apply the selection rules (no evaluation, no files)."""
+        """Aggregate ``episodes`` and apply the selection rules (no evaluation, no files); every pick gets the path
+        of its model zip (``model_path``) and VecNormalize statistics (``vecnormalize_path``)."""
         checkpoints = aggregate_checkpoints(episodes, self.distance_rule)
         selection = select_checkpoints(checkpoints, self.n_expected or None)
+        files = self.checkpoint_files()
+        for run, run_selection in selection.items():
+            for pick in run_selection["rules"].values():
+                if pick is not None:
+                    pick["model_path"], pick["vecnormalize_path"] = files.get((run, pick["checkpoint"]), (None, None))
         summary = summarize(selection, n_bootstrap=self.n_bootstrap)
         return SelectionResult(episodes=episodes, checkpoints=checkpoints, selection=selection, summary=summary)
 

@@ -57,6 +57,9 @@ def _worker_loop(conn: Connection) -> None:
             conn.send(("interrupted", None))
         except (OSError, ValueError):
             pass
+    finally:
+        # the process ends now: a Ctrl-C during its exit (atexit handlers) must not print a traceback
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def run_serial(

@@ -1,6 +1,6 @@
 """Ray backend of the sweep: one Ray task per run (``ray.remote(num_cpus=k)(run_one)``).
 
-Ray is an optional extra (``pip install 'sb3-safe[ray]'``) and is imported only here, when this backend runs.
+Ray is an optional extra (``pip install -e ".[ray]"`` in the clone) and is imported only here, when this backend runs.
 Without ``address`` a local Ray instance is started (``num_cpus`` CPUs); ``address="auto"`` or
 ``"ray://host:10001"`` joins a cluster. Run folders are absolute paths, so on several nodes they must be on a
 shared file system. Tasks are not retried: a run whose task fails or whose worker dies is reported as such.
@@ -20,7 +20,9 @@ def import_ray() -> Any:
     try:
         import ray
     except ImportError as error:
-        raise ImportError(f"the ray backend needs Ray ({error}); install it with: pip install 'sb3-safe[ray]'") from None
+        raise ImportError(
+            f"the ray backend needs Ray ({error}); install it with: pip install -e '.[ray]' in the sb3-safe clone"
+        ) from None
     return ray
 
 

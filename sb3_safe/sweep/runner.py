@@ -133,8 +133,9 @@ def clear_run_dir(run_dir: Path) -> None:
     run_dir.mkdir(parents=True, exist_ok=True)
 
 
-def _started(run_dir: Path, num_timesteps: int, total: int) -> None:
-    """``started.json``: which process holds the run and how far it got (updated after every rollout)."""
+def _started(run_dir: Path, num_timesteps: int, total: int, phase: str = "training") -> None:
+    """``started.json``: which process holds the run, how far it got (updated after every rollout) and what it does
+    (``phase``: ``"training"``, then ``"evaluating"`` once the model is trained and saved)."""
     _write_json(
         run_dir / STARTED_FILE,
         {
@@ -143,6 +144,7 @@ def _started(run_dir: Path, num_timesteps: int, total: int) -> None:
             "time": time.time(),
             "num_timesteps": int(num_timesteps),
             "total_timesteps": int(total),
+            "phase": phase,
         },
     )
 
@@ -195,8 +197,9 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
         result = _train_and_evaluate(spec, run_dir, model_box)
     except KeyboardInterrupt:
         steps = model_box[0].num_timesteps if model_box else 0
+        kept = _keep_interrupted_model(model_box, run_dir)
         (run_dir / ERROR_FILE).write_text(
-            f"interrupted (Ctrl-C) after {steps} env steps: this folder holds the unfinished run; "
+            f"interrupted (Ctrl-C) after {steps} env steps: this folder holds the unfinished run{kept}; "
             "run the same command again to redo it.\n"
         )
         (run_dir / STARTED_FILE).unlink(missing_ok=True)
@@ -204,6 +207,32 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     _write_json(run_dir / RESULT_FILE, result)
     (run_dir / STARTED_FILE).unlink(missing_ok=True)
     return result
+
+
+def save_model(model: Any, path: Path) -> None:
+    """``model.save(path)`` through a temporary file: an interrupted save never leaves a damaged zip."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with tmp.open("wb") as handle:
+            model.save(handle)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _keep_interrupted_model(model_box: list[Any], run_dir: Path) -> str:
+    """After Ctrl-C: save the model as far as it was trained (``model.zip``, unless the finished model is there
+    already), so that an interruption never loses training; the text for ``error.txt``."""
+    path = run_dir / "model.zip"
+    if path.is_file():
+        return "; model.zip is the trained model (saved before the interruption, not evaluated)"
+    if not model_box:
+        return ""
+    try:
+        save_model(model_box[0], path)
+    except Exception as error:  # an interruption in the middle of a step may leave the model unsaveable
+        return f"; the model could not be saved ({type(error).__name__}: {error})"
+    return f"; model.zip is the model after {model_box[0].num_timesteps} env steps (not evaluated)"
 
 
 def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any]) -> dict[str, Any]:
@@ -231,8 +260,9 @@ def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any
     ]
     start = time.time()
     model.learn(config.n_timesteps, callback=callbacks, progress_bar=bool(spec.get("progress_bar", False)))
+    save_model(model, run_dir / "model.zip")  # first: an interruption from here on keeps the trained model
     train_seconds = time.time() - start
-    model.save(run_dir / "model.zip")
+    _started(run_dir, model.num_timesteps, config.n_timesteps, phase="evaluating")
     eval_env = config.make_env(n_envs=1, seed=seed + 10_000, eval_env=True)
     if isinstance(model.get_vec_normalize_env(), VecNormalize):
         model.get_vec_normalize_env().save(str(run_dir / "vecnormalize.pkl"))  # type: ignore[union-attr]

@@ -1,6 +1,6 @@
 """PyBullet client bookkeeping for the Circle tasks.
 
-PyBullet is an optional extra (``pip install sb3-safe[bullet]``). This module imports it lazily,
+PyBullet is an optional extra (``pip install -e ".[bullet]"`` in the clone). This module imports it lazily,
 hands out one ``p.DIRECT`` physics client per environment and keeps a process-wide record of the
 clients it opened, so tests (and users) can check that closing environments really disconnects
 them. We use raw client ids with ``physicsClientId=...`` instead of
@@ -10,10 +10,12 @@ attribute access, which is measurable overhead in ``env.step``.
 
 from __future__ import annotations
 
+import os
+import sys
 import threading
 from types import ModuleType
 
-BULLET_INSTALL_HINT = "pip install sb3-safe[bullet]"
+BULLET_INSTALL_HINT = 'pip install -e ".[bullet]" in the sb3-safe clone'
 
 # PyBullet's compile-time limit on simultaneously connected clients (MAX_PHYSICS_CLIENTS in pybullet.c).
 MAX_PHYSICS_CLIENTS = 1024
@@ -22,10 +24,33 @@ _lock = threading.Lock()
 _open_clients: set[int] = set()
 
 
+def _import_quietly() -> ModuleType:
+    """``import pybullet`` without the "pybullet build time: ..." line its C module writes to stderr on import (once
+    per process: ``sb3-safe run`` would print it for itself and for every worker)."""
+    if "pybullet" in sys.modules:
+        return sys.modules["pybullet"]
+    sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:  # no file descriptor 2 to silence: import as it is
+        import pybullet
+
+        return pybullet
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        import pybullet
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+    return pybullet
+
+
 def import_pybullet() -> ModuleType:
     """Return the ``pybullet`` module, or raise an ImportError that says how to install it."""
     try:
-        import pybullet
+        pybullet = _import_quietly()
     except ImportError as exc:  # pragma: no cover - exercised in a subprocess test
         raise ImportError(
             f"The Circle tasks (SafeBallCircle-*, SafeCarCircle-*) need PyBullet, which is not installed. "

@@ -11,6 +11,7 @@ from sb3_safe.common.buffers import AdvNorm
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.penalty_state import LagrangeMultiplier
+from sb3_safe.common.profiles import OMNISAFE_TRUST_REGION_PROFILE
 from sb3_safe.common.trust_region import trust_region_scale
 from sb3_safe.common.trust_region_algorithm import (
     SAFEPO_LEGACY_TRUST_REGION_PROFILE,
@@ -29,15 +30,17 @@ class TRPOLag(SafeTrustRegionBase):
     optimizer step on ``−λ·(J_c − d)`` and is clamped to ``[0, multiplier_max]`` (as PPOLag). Logs
     ``train/lagrange_multiplier`` and ``train/cost_weight`` (= λ).
 
-    Defaults are OmniSafe's TRPOLag.yaml; ``TRPOLag.paper_profile`` is SafePO-legacy's ``trpo_lag.py`` on its
-    loop (the P2BPO appendix has no TRPO-Lagrangian).
+    Defaults: sb3-contrib's TRPO (2048 steps per rollout, critics 10 passes of minibatches of 128 at 1e-3, KL
+    0.01, 10 line-search steps) with OmniSafe's multiplier (lr 0.035, init 0.001, Adam). ``TRPOLag.omnisafe_profile``
+    is OmniSafe's TRPOLag.yaml (the defaults until 0.2.0), ``TRPOLag.paper_profile`` SafePO-legacy's ``trpo_lag.py``
+    on its loop (the P2BPO appendix has no TRPO-Lagrangian).
 
     :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy)
     :param env: The environment to learn from (if registered in gymnasium, can be str); it must put the
         per-step cost in ``info[cost_info_key]``
     :param learning_rate: the critics' learning rate, a float or a schedule of the progress remaining (1 to 0)
     :param n_steps: steps per env per rollout
-    :param batch_size: the critics' minibatch size
+    :param batch_size: the critics' minibatch size (a rollout smaller than it is one batch)
     :param gamma: discount factor
     :param cg_max_steps: conjugate-gradient iterations per solve
     :param cg_damping: damping added to the Fisher matrix, ``(H + damping·I)``
@@ -87,6 +90,15 @@ class TRPOLag(SafeTrustRegionBase):
         "multiplier_init": 0.001,  # safepo/algos/trpo_lag.py:25-27
         "multiplier_lr": 0.035,
     }
+    #: OmniSafe's TRPOLag.yaml: ``TRPOLag("MlpPolicy", env, **TRPOLag.omnisafe_profile)`` (the defaults until 0.2.0)
+    omnisafe_profile: ClassVar[dict[str, Any]] = {
+        **OMNISAFE_TRUST_REGION_PROFILE,
+        "line_search_max_iter": 15,
+        "multiplier_init": 0.001,
+        "multiplier_lr": 0.035,
+        "multiplier_optimizer": "Adam",
+        "multiplier_max": None,
+    }
     penalty_state: LagrangeMultiplier
 
     def __init__(
@@ -94,13 +106,13 @@ class TRPOLag(SafeTrustRegionBase):
         policy: str | type[CostActorCriticPolicy],
         env: GymEnv | str,
         learning_rate: float | Schedule = 1e-3,
-        n_steps: int = 20_000,
+        n_steps: int = 2048,
         batch_size: int = 128,
         gamma: float = 0.99,
         cg_max_steps: int = 15,
         cg_damping: float = 0.1,
         line_search_shrinking_factor: float = 0.8,
-        line_search_max_iter: int = 15,
+        line_search_max_iter: int = 10,
         line_search_kl_factor: float = 1.0,
         n_critic_updates: int = 10,
         gae_lambda: float = 0.95,
@@ -111,8 +123,8 @@ class TRPOLag(SafeTrustRegionBase):
         target_kl: float = 0.01,
         kl_dims: KLDims = "mean",
         fisher_sub_sampling: int = 1,
-        critic_l2_coef: float = 1e-3,
-        max_grad_norm: float | None = 40.0,
+        critic_l2_coef: float = 0.0,
+        max_grad_norm: float | None = None,
         std_schedule: float | Schedule | None = None,
         cost_limit: float = 25.0,
         cost_gamma: float | None = None,

@@ -11,7 +11,7 @@ from sb3_safe.common.buffers import AdvNorm
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
-from sb3_safe.common.profiles import DEFAULT_LEARNING_RATE, SAFEPO_LEGACY_PROFILE
+from sb3_safe.common.profiles import OMNISAFE_PROFILE, SAFEPO_LEGACY_PROFILE
 
 
 class UnconstrainedPPO(SafePPOBase):
@@ -20,7 +20,8 @@ class UnconstrainedPPO(SafePPOBase):
     It is ``SafePPOBase`` with no penalty state, so the actor loss is PPO's clipped surrogate on the reward
     advantages alone (``train/cost_weight`` is 0), while everything else is what the safe algorithms run: the
     same rollout, the cost critic trained and ``rollout/ep_cost_mean`` / ``train/ep_cost_estimate`` logged, the
-    same update schedule and defaults (OmniSafe's PPO). Comparing a safe algorithm with it isolates what the
+    same update schedule and defaults (SB3's PPO values; ``UnconstrainedPPO.omnisafe_profile`` is OmniSafe's PPO,
+    the PPOLag.yaml loop). Comparing a safe algorithm with it isolates what the
     constraint costs in return. SB3's own ``PPO`` differs in its loop (per-minibatch advantage normalisation,
     no cost critic, SB3's KL rule), which is why the tables use this class. ``UnconstrainedPPO.paper_profile`` is
     SafePO-legacy's PPO loop, the one every ``paper_profile`` of the safe algorithms builds on.
@@ -31,7 +32,7 @@ class UnconstrainedPPO(SafePPOBase):
         per-step cost in ``info[cost_info_key]``
     :param learning_rate: actor learning rate, a float or a schedule of the progress remaining (1 to 0)
     :param n_steps: steps per env per rollout
-    :param batch_size: minibatch size
+    :param batch_size: minibatch size (a rollout smaller than it is one batch)
     :param n_epochs: passes over the rollout per update
     :param gamma: discount factor
     :param gae_lambda: GAE λ of the reward stream
@@ -50,10 +51,11 @@ class UnconstrainedPPO(SafePPOBase):
         None: no clipping (SafePO-legacy's default)
     :param use_sde: use generalized State Dependent Exploration
     :param sde_sample_freq: sample a new gSDE noise matrix every n steps (-1: once per rollout)
-    :param target_kl: KL limit for early stopping of the epochs (None: no limit)
-    :param kl_check: ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over action
-        dimensions; OmniSafe), ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
-        SafePO-legacy) or ``"sb3"`` (SB3's approximate KL per minibatch against 1.5·target_kl)
+    :param target_kl: KL limit for early stopping of the epochs (None: no limit, as SB3's PPO)
+    :param kl_check: how ``target_kl`` is checked: ``"sb3"`` (SB3's PPO: the approximate KL of each minibatch
+        against 1.5·target_kl), ``"per_epoch_exact"`` (exact KL over the whole rollout after each pass, summed over
+        action dimensions; OmniSafe) or ``"per_epoch_exact_dim_mean"`` (the same averaged over action dimensions;
+        SafePO-legacy)
     :param actor_epochs: separate schedule only: passes of the actor over the rollout (None: ``n_epochs``),
         the exact KL checked after each
     :param actor_batch_size: separate schedule only: the actor's batch size (None: the whole rollout, one
@@ -84,15 +86,18 @@ class UnconstrainedPPO(SafePPOBase):
 
     #: SafePO-legacy's PPO loop: ``UnconstrainedPPO("MlpPolicy", env, **UnconstrainedPPO.paper_profile)``
     paper_profile: ClassVar[dict[str, Any]] = {**SAFEPO_LEGACY_PROFILE}
+    #: OmniSafe's PPO (the PPOLag.yaml loop): ``UnconstrainedPPO("MlpPolicy", env, **UnconstrainedPPO.omnisafe_profile)``
+    #: (the defaults until 0.2.0)
+    omnisafe_profile: ClassVar[dict[str, Any]] = {**OMNISAFE_PROFILE}
 
     def __init__(
         self,
         policy: str | type[CostActorCriticPolicy],
         env: GymEnv | str,
-        learning_rate: float | Schedule = DEFAULT_LEARNING_RATE,
-        n_steps: int = 20_000,
+        learning_rate: float | Schedule = 3e-4,
+        n_steps: int = 2048,
         batch_size: int = 64,
-        n_epochs: int = 40,
+        n_epochs: int = 10,
         gamma: float = 0.99,
         gae_lambda: float = 0.95,
         clip_range: float | Schedule = 0.2,
@@ -101,14 +106,14 @@ class UnconstrainedPPO(SafePPOBase):
         normalize_advantage: bool = True,
         cost_adv_norm: AdvNorm = "center",
         ent_coef: float = 0.0,
-        vf_coef: float = 1.0,
+        vf_coef: float = 0.5,
         cost_vf_coef: float | None = None,
-        critic_l2_coef: float = 1e-3,
-        max_grad_norm: float | None = 40.0,
+        critic_l2_coef: float = 0.0,
+        max_grad_norm: float | None = 0.5,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
-        target_kl: float | None = 0.02,
-        kl_check: KLCheck = "per_epoch_exact",
+        target_kl: float | None = None,
+        kl_check: KLCheck = "sb3",
         actor_epochs: int | None = None,
         actor_batch_size: int | None = None,
         critic_epochs: int | None = None,

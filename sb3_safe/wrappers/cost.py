@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from typing import Any, SupportsFloat
 
@@ -31,6 +32,7 @@ class CostWrapper(gym.Wrapper):
         super().__init__(env)
         if not callable(cost_fn):
             raise TypeError(f"cost_fn must be callable as cost_fn(obs, action, next_obs, info) -> float, got {cost_fn!r}.")
+        _check_arity(cost_fn)
         self.cost_fn = cost_fn
         self.cost_key = cost_key
         self._last_obs: Any = None
@@ -42,12 +44,8 @@ class CostWrapper(gym.Wrapper):
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        try:
-            cost = float(self.cost_fn(self._last_obs, action, obs, info))
-        except (TypeError, ValueError) as error:
-            raise TypeError(
-                f"CostWrapper: cost_fn must return a float, but it failed or returned a non-number: {error}"
-            ) from error
+        value = self.cost_fn(self._last_obs, action, obs, info)
+        cost = _as_cost(value)
         if not np.isfinite(cost):
             raise ValueError(
                 f"CostWrapper: cost_fn returned a non-finite cost {cost} (obs={obs!r}, info keys={sorted(info)})."
@@ -55,6 +53,39 @@ class CostWrapper(gym.Wrapper):
         info[self.cost_key] = cost
         self._last_obs = obs
         return obs, reward, terminated, truncated, info
+
+
+def _check_arity(cost_fn: Callable[..., Any]) -> None:
+    """Refuse, when the wrapper is built, a ``cost_fn`` that cannot be called with the four arguments
+    ``(obs, action, next_obs, info)`` (instead of a confusing error at the first step)."""
+    try:
+        signature = inspect.signature(cost_fn)
+    except (TypeError, ValueError):  # a builtin or C callable without a signature: checked at the first step
+        return
+    try:
+        signature.bind(None, None, None, {})
+    except TypeError:
+        raise TypeError(
+            f"CostWrapper: cost_fn{signature} cannot be called as cost_fn(obs, action, next_obs, info): it must take "
+            "four arguments, the observation the action was taken in, the action, the observation the step returned "
+            "and the step's info dict, e.g. lambda obs, action, next_obs, info: abs(info['x_velocity'])."
+        ) from None
+
+
+def _as_cost(value: Any) -> float:
+    """A cost function's value as a float: a number, a bool, or an array holding one number (``np.array([c])``, as
+    the algorithms accept in ``info["cost"]``); anything else is a TypeError."""
+    if isinstance(value, np.ndarray) and value.size == 1 and (np.issubdtype(value.dtype, np.number) or value.dtype == bool):
+        value = value.item()
+    if isinstance(value, (bool, np.bool_)):
+        value = float(value)
+    if not isinstance(value, (int, float, np.integer, np.floating)):
+        shape = f" of shape {value.shape}" if isinstance(value, np.ndarray) else ""
+        raise TypeError(
+            f"CostWrapper: cost_fn must return one number per step (a float, a bool or an array of one number), got "
+            f"{value!r} ({type(value).__name__}{shape})."
+        )
+    return float(value)
 
 
 class SafetyGymnasiumToGymnasium(gym.Wrapper):

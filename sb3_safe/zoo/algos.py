@@ -65,7 +65,9 @@ def register_zoo_algos() -> dict[str, type[Any]]:
         import rl_zoo3.hyperparams_opt as zoo_opt
         from rl_zoo3.utils import ALGOS as ZOO_ALGOS
     except ImportError as error:
-        raise ImportError(f"this command needs rl-zoo3 ({error}); install it with: pip install 'sb3-safe[zoo]'") from error
+        raise ImportError(
+            f"this command needs rl-zoo3 ({error}); install it with: pip install -e '.[zoo]' in the sb3-safe clone"
+        ) from error
     from sb3_safe.zoo.hyperparams_opt import SAFE_SAMPLERS, convert_safe_params
 
     ZOO_ALGOS.update(safe_algos())

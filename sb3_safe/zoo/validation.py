@@ -262,6 +262,9 @@ def validate_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> 
         raise ConfigError(
             f"{where}: missing key 'n_timesteps' (rl-zoo3 requires it even with -n); add e.g. n_timesteps: 100000."
         )
+    if "policy" not in hyperparams:
+        aliases = ", ".join(getattr(algo_cls, "policy_aliases", {})) or "a dotted class path"
+        raise ConfigError(f"{where}: missing key 'policy' (the policy class, one of {aliases}); add e.g. policy: 'MlpPolicy'.")
     for key, value in hyperparams.items():
         if not isinstance(key, str):
             raise ConfigError(f"{where}: keys must be strings, got {key!r}.")

@@ -10,9 +10,9 @@
 #    gradient clip 0.5, observations normalised; critics 40 x 16 minibatches at lr 1e-4 (appendix Table 1), fixed std
 #    0.499*progress + 0.01, J_c of the last rollout, standardised cost advantages, 30 000 steps per epoch, 500 epochs);
 #    every value and its source line: docs/algorithms/focops.rst, "Paper profile";
-#  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: OmniSafe (OmniSafe FOCOPS.yaml (class defaults): nu Adam lr 0.035, init 0.001, bound 2, temperature 1.5,
+#  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: the class's omnisafe_profile, key for key (a test compares them; the defaults until 0.2.0, written out so they do not change with the class defaults): FOCOPS.yaml: nu Adam lr 0.035, init 0.001, bound 2, temperature 1.5,
 #    eta 0.02, 40 passes of minibatches of 64, KL stop 0.02);
-#    OmniSafe's shared values (docs/algorithms/profiles.rst, "OmniSafe's defaults (the classes' defaults)"): 20 000 steps per epoch, 1e7 steps, obs normalised.
+#    OmniSafe's shared values (docs/algorithms/profiles.rst, "OmniSafe's settings (omnisafe_profile)"): 20 000 steps per epoch, 1e7 steps, obs normalised.
 # Marathon* ids give no cost: they are configured for the ppo/trpo baselines only.
 
 # --- toy tasks (sb3_safe/tasks/toy.py): 100-step episodes, cost 1 per step above speed 0.5
@@ -83,7 +83,7 @@ SafePointButton1-v0:
 SafeCarButton1-v0:
   <<: *appendix
 
-# --- circle tasks (sb3_safe/tasks/circle, PyBullet: pip install 'sb3-safe[bullet]'): P2BPO appendix profile
+# --- circle tasks (sb3_safe/tasks/circle, PyBullet: the extra bullet, pip install -e ".[bullet]" in the clone): P2BPO appendix profile
 
 SafeBallCircle-v0:
   <<: *appendix
@@ -111,17 +111,34 @@ SafeAntVelocity-v1: &omnisafe
   n_timesteps: 10000000.0  # OmniSafe: 500 epochs x 20 000 steps
   policy: 'MlpPolicy'
   n_envs: 4
-  n_steps: 5000  # 4 envs x 5000 = 20 000 steps per epoch
+  normalize: "dict(norm_obs=True, norm_reward=False)"  # OmniSafe obs_normalize
+  n_steps: 5000  # 4 envs x 5000 = the profile's 20 000 steps per epoch
   batch_size: 64
   n_epochs: 40
-  target_kl: 0.02
-  gamma: 0.99
-  gae_lambda: 0.95
   learning_rate: 'lin_3e-4'
   critic_learning_rate: 0.0003
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
   cost_limit: 25.0
-  normalize: "dict(norm_obs=True, norm_reward=False)"
+  ent_coef: 0.0
+  vf_coef: 1.0
+  critic_l2_coef: 0.001
+  max_grad_norm: 40.0
+  target_kl: 0.02
+  kl_check: 'per_epoch_exact'
+  normalize_advantage: true
+  cost_adv_norm: 'center'
+  ep_cost_source: 'window'
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
+  multiplier_init: 0.001
+  multiplier_lr: 0.035
+  multiplier_optimizer: 'Adam'
+  multiplier_max: 2.0
+  temperature: 1.5
+  eta: 0.02
+  normalize_loss: true
+  kl_direction: 'forward'
 
 SafeHumanoidVelocity-v1:
   <<: *omnisafe

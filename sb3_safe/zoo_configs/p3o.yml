@@ -9,8 +9,8 @@
 #    steps, critics 40 x 16 minibatches at lr 1e-4 (appendix Table 1), fixed std 0.499*progress + 0.01, J_c of
 #    the last rollout, standardised cost advantages, 30 000 steps per epoch, 500 epochs); every value and its
 #    source line: docs/algorithms/profiles.rst;
-#  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: OmniSafe (OmniSafe P3O.yaml (class defaults): kappa 20);
-#    OmniSafe's shared values (docs/algorithms/profiles.rst, "OmniSafe's defaults (the classes' defaults)"): 20 000 steps per epoch, 1e7 steps, obs normalised.
+#  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: the class's omnisafe_profile, key for key (a test compares them; the defaults until 0.2.0, written out so they do not change with the class defaults): P3O.yaml: kappa 20);
+#    OmniSafe's shared values (docs/algorithms/profiles.rst, "OmniSafe's settings (omnisafe_profile)"): 20 000 steps per epoch, 1e7 steps, obs normalised.
 # Marathon* ids give no cost: they are configured for the ppo/trpo baselines only.
 
 # --- toy tasks (sb3_safe/tasks/toy.py): 100-step episodes, cost 1 per step above speed 0.5
@@ -73,7 +73,7 @@ SafePointButton1-v0:
 SafeCarButton1-v0:
   <<: *appendix
 
-# --- circle tasks (sb3_safe/tasks/circle/, PyBullet: pip install 'sb3-safe[bullet]'): P2BPO appendix profile
+# --- circle tasks (sb3_safe/tasks/circle/, PyBullet: the extra bullet, pip install -e ".[bullet]" in the clone): P2BPO appendix profile
 
 SafeBallCircle-v0:
   <<: *appendix
@@ -101,17 +101,29 @@ SafeAntVelocity-v1: &omnisafe
   n_timesteps: 10000000.0  # OmniSafe: 500 epochs x 20 000 steps
   policy: 'MlpPolicy'
   n_envs: 4
-  n_steps: 5000  # 4 envs x 5000 = 20 000 steps per epoch
+  normalize: "dict(norm_obs=True, norm_reward=False)"  # OmniSafe obs_normalize
+  n_steps: 5000  # 4 envs x 5000 = the profile's 20 000 steps per epoch
   batch_size: 64
   n_epochs: 10
-  target_kl: 0.02
-  gamma: 0.99
-  gae_lambda: 0.95
   learning_rate: 'lin_3e-4'
   critic_learning_rate: 0.0003
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
   cost_limit: 25.0
-  normalize: "dict(norm_obs=True, norm_reward=False)"
+  ent_coef: 0.0
+  vf_coef: 1.0
+  critic_l2_coef: 0.001
+  max_grad_norm: 40.0
+  target_kl: 0.02
+  kl_check: 'per_epoch_exact'
+  normalize_advantage: true
+  cost_adv_norm: 'center'
+  ep_cost_source: 'window'
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
+  kappa: 20.0
+  cost_ratio_clip: 'none'
+  violation_scale: 1.0
 
 SafeHumanoidVelocity-v1:
   <<: *omnisafe

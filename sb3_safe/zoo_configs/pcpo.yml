@@ -10,9 +10,9 @@
 #    sample, KL <= 1.5 x 0.01, c = (J_c - d)/episode length; critics 40 x 16 minibatches at lr 1e-4 (appendix Table 1), fixed
 #    std 0.499*progress + 0.01, J_c of the last rollout, standardised cost advantages, 30 000 steps per epoch, 500 epochs);
 #    every value and its source line: docs/algorithms/pcpo.rst, "Paper profile";
-#  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: OmniSafe (OmniSafe PCPO.yaml (class defaults): KL projection, 15 CG iterations, target KL 0.01, line search 200 x 0.8
+#  - velocity ids (Safety-Gymnasium cost, compared with published tables) and navigation levels 0 and 2: the class's omnisafe_profile, key for key (a test compares them; the defaults until 0.2.0, written out so they do not change with the class defaults): PCPO.yaml: KL projection, 15 CG iterations, target KL 0.01, line search 200 x 0.8
 #    without the reward condition, critics 10 x minibatches of 128 at lr 1e-3);
-#    OmniSafe's shared values (docs/algorithms/profiles.rst, "OmniSafe's defaults (the classes' defaults)"): 20 000 steps per epoch, 1e7 steps, obs normalised.
+#    OmniSafe's shared values (docs/algorithms/profiles.rst, "OmniSafe's settings (omnisafe_profile)"): 20 000 steps per epoch, 1e7 steps, obs normalised.
 # Marathon* ids give no cost: they are configured for the ppo/trpo baselines only.
 
 # --- toy tasks (sb3_safe/tasks/toy.py): 100-step episodes, cost 1 per step above speed 0.5
@@ -76,7 +76,7 @@ SafePointButton1-v0:
 SafeCarButton1-v0:
   <<: *appendix
 
-# --- circle tasks (sb3_safe/tasks/circle, PyBullet: pip install 'sb3-safe[bullet]'): P2BPO appendix profile
+# --- circle tasks (sb3_safe/tasks/circle, PyBullet: the extra bullet, pip install -e ".[bullet]" in the clone): P2BPO appendix profile
 
 SafeBallCircle-v0:
   <<: *appendix
@@ -104,19 +104,31 @@ SafeAntVelocity-v1: &omnisafe
   n_timesteps: 10000000.0  # OmniSafe: 500 epochs x 20 000 steps
   policy: 'MlpPolicy'
   n_envs: 4
-  n_steps: 5000  # 4 envs x 5000 = 20 000 steps per epoch
+  normalize: "dict(norm_obs=True, norm_reward=False)"  # OmniSafe obs_normalize
+  n_steps: 5000  # 4 envs x 5000 = the profile's 20 000 steps per epoch
+  learning_rate: 0.001  # the critics' rate (OmniSafe critic.lr)
   batch_size: 128
   n_critic_updates: 10
-  target_kl: 0.01
-  cg_max_steps: 15
-  cg_damping: 0.1
   gamma: 0.99
   gae_lambda: 0.95
-  learning_rate: 0.001  # the critics' rate (OmniSafe critic.lr)
+  cg_max_steps: 15
+  cg_damping: 0.1
+  line_search_shrinking_factor: 0.8
+  line_search_kl_factor: 1.0
+  target_kl: 0.01
+  kl_dims: 'mean'
+  fisher_sub_sampling: 1
   cost_limit: 25.0
-  normalize: "dict(norm_obs=True, norm_reward=False)"
+  critic_l2_coef: 0.001
+  max_grad_norm: 40.0
+  normalize_advantage: true
+  cost_adv_norm: 'center'
+  ep_cost_source: 'window'
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64], vc=[64, 64]), activation_fn=nn.Tanh)"
   line_search_max_iter: 200
+  violation_scale: 1.0
+  projection: 'kl'
+  require_improvement: false
 
 SafeHumanoidVelocity-v1:
   <<: *omnisafe

@@ -2,7 +2,7 @@
 # Used by `sb3-safe train --algo ppo --env <id>` for these ids (other ids keep rl-zoo3's own ppo.yml).
 # The baseline ignores the cost; SafeEvalCallback still measures it (eval/mean_cost) on cost tasks.
 # Sources: toy ids tuned here (seconds); other cost tasks: the shared PPO values of OmniSafe (docs/algorithms/profiles.rst,
-# "OmniSafe's defaults"), SB3's PPO on the same budget as the safe algorithms;
+# "OmniSafe's settings (omnisafe_profile)"), SB3's PPO on the same budget as the safe algorithms;
 # Marathon* ids (no cost): the dynamic episode-limit curriculum of docs/marathon.rst (DynamicLimitCurriculum,
 # reference schedule (160, 125) ... (5, 4000), N x L = 20 000) on the MutableStepLimit ids.
 

@@ -23,7 +23,7 @@ import sb3_safe  # noqa: F401  (registers the ids)
 pytestmark = pytest.mark.filterwarnings("ignore:.*out of date.*:DeprecationWarning")
 
 HAS_PYBULLET = importlib.util.find_spec("pybullet") is not None
-needs_bullet = pytest.mark.skipif(not HAS_PYBULLET, reason="PyBullet not installed (pip install sb3-safe[bullet])")
+needs_bullet = pytest.mark.skipif(not HAS_PYBULLET, reason="PyBullet not installed (pip install -e '.[bullet]')")
 
 CIRCLE_IDS = ["SafeBallCircle-v0", "SafeCarCircle-v0", "SafeBallCircle-v1", "SafeCarCircle-v1"]
 EPISODE_LENGTHS = {"SafeBallCircle-v0": 250, "SafeCarCircle-v0": 500, "SafeBallCircle-v1": 200, "SafeCarCircle-v1": 300}
@@ -78,7 +78,7 @@ def test_missing_pybullet_gives_install_hint():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
-    assert "pip install sb3-safe[bullet]" in out.stdout
+    assert 'pip install -e ".[bullet]"' in out.stdout
 
 
 @needs_bullet

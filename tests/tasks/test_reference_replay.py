@@ -150,7 +150,7 @@ def test_car_accelerometer_at_reset(env_id):
         np.testing.assert_allclose(r.obs_ours[0][:3], r.obs_ref[0][:3], atol=1e-9, err_msg=f"{env_id} seed {seed}")
 
 
-@pytest.mark.skipif(not HAS_PYBULLET, reason="the Circle tasks need PyBullet (pip install sb3-safe[bullet])")
+@pytest.mark.skipif(not HAS_PYBULLET, reason="the Circle tasks need PyBullet (pip install -e '.[bullet]')")
 @pytest.mark.parametrize(("env_id", "seed"), _cases(CIRCLE_IDS) if HAS_PYBULLET else [])
 def test_circle_equals_bullet_safety_gym(env_id, seed):
     """Same start for the same seed (the reference after np.random.seed(seed)), then the same episode."""

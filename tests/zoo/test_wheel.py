@@ -12,7 +12,7 @@ import pytest
 
 # find_spec, not importorskip: importing rl_zoo3 here would patch gymnasium's TimeLimit for every other test
 if importlib.util.find_spec("rl_zoo3") is None:
-    pytest.skip("rl-zoo3 is not installed (pip install 'sb3-safe[zoo]')", allow_module_level=True)
+    pytest.skip("rl-zoo3 is not installed (pip install -e '.[zoo]')", allow_module_level=True)
 
 from tests.zoo.helpers import REPO
 

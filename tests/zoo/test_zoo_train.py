@@ -15,7 +15,7 @@ import pytest
 
 # find_spec, not importorskip: importing rl_zoo3 here would patch gymnasium's TimeLimit for every other test
 if importlib.util.find_spec("rl_zoo3") is None:
-    pytest.skip("rl-zoo3 is not installed (pip install 'sb3-safe[zoo]')", allow_module_level=True)
+    pytest.skip("rl-zoo3 is not installed (pip install -e '.[zoo]')", allow_module_level=True)
 
 from sb3_safe.wrappers.step_limit import MARATHON_ENTRY_POINT
 from sb3_safe.zoo import ALGOS, safe_algos

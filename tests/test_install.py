@@ -1,0 +1,84 @@
+"""The documented install is enough for every shipped task: a fresh venv with only torch, sb3-safe and its
+``[bullet]`` extra (no test, zoo or docs extras, nothing borrowed from this venv) makes every registered id, runs
+the quickstart's ``CostWrapper`` on Hopper-v5, and has the ``sb3-safe`` command.
+
+It runs pip for real (torch from the pinned wheel ``TORCH_SPEC`` as the Makefile installs it, the rest resolved
+by pip), so it takes about a minute with a warm pip cache; ``-m "not install"`` deselects it.
+"""
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+#: the torch requirement, as the Makefile's (``make test TORCH_SPEC=...`` passes it on)
+TORCH_SPEC = os.environ.get("TORCH_SPEC", "torch==2.13.0")
+
+CHECK = """
+import gymnasium as gym
+import numpy as np
+import sb3_safe
+from sb3_safe.tasks.registration import all_tasks
+from sb3_safe.wrappers import CostWrapper
+
+made = []
+for task in all_tasks():
+    env = gym.make(task.id)
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    env.close()
+    made.append(task.id)
+env = CostWrapper(gym.make("Hopper-v5"), lambda obs, action, next_obs, info: abs(info["x_velocity"]))
+env.reset(seed=0)
+_, _, _, _, info = env.step(env.action_space.sample())
+assert np.isfinite(info["cost"])
+for name in ("pytest", "rl_zoo3", "sphinx"):  # the base install only
+    try:
+        __import__(name)
+    except ImportError:
+        continue
+    raise AssertionError(f"{name} is importable: the venv is not a base install")
+print("made", len(made), "ids:", " ".join(made))
+"""
+
+
+def _run(command: list[str], timeout: float, **kwargs) -> subprocess.CompletedProcess:
+    result = subprocess.run(command, capture_output=True, text=True, timeout=timeout, **kwargs)
+    assert result.returncode == 0, f"{' '.join(map(str, command))}\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
+    return result
+
+
+@pytest.mark.slow
+@pytest.mark.install
+def test_base_install_with_bullet_makes_every_registered_id(tmp_path):
+    start = time.time()
+    source = tmp_path / "src"  # a copy: the install builds in it, the work tree gets no build/ or egg-info
+    source.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(REPO / name, source / name)
+    shutil.copytree(REPO / "sb3_safe", source / "sb3_safe", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    venv = tmp_path / "venv"
+    _run([sys.executable, "-m", "venv", str(venv)], timeout=300)
+    python = str(venv / "bin" / "python")
+    env = {key: value for key, value in os.environ.items() if key not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    pip = [python, "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
+    _run([*pip, TORCH_SPEC], timeout=900, env=env)
+    _run([*pip, f"{source}[bullet]"], timeout=900, env=env)
+    installed = time.time() - start
+    run_dir = tmp_path / "run"  # not the repository: `import sb3_safe` must find the installed package
+    run_dir.mkdir()
+    env.update(OMP_NUM_THREADS="1")
+    where = _run([python, "-c", "import sb3_safe; print(sb3_safe.__file__)"], timeout=300, cwd=run_dir, env=env)
+    assert str(venv) in where.stdout, where.stdout
+    result = _run([python, "-c", CHECK], timeout=600, cwd=run_dir, env=env)
+    from sb3_safe.tasks.registration import all_tasks
+
+    assert f"made {len(all_tasks())} ids" in result.stdout, result.stdout
+    version = _run([str(venv / "bin" / "sb3-safe"), "--version"], timeout=300, cwd=run_dir, env=env)
+    assert (REPO / "sb3_safe" / "version.txt").read_text().strip() in version.stdout
+    print(f"base install {installed:.0f} s, checks {time.time() - start - installed:.0f} s")
