@@ -29,7 +29,7 @@ def test_batch_size_larger_than_or_not_dividing_the_rollout():
 
     with pytest.warns(UserWarning, match=r"batch_size=500 is larger than the rollout \(n_steps \* n_envs = 100"):
         PPOLag("MlpPolicy", "SafeToySpeed-v0", n_steps=100, batch_size=500)
-    with pytest.warns(UserWarning, match=r"batch_size=64 does not divide the rollout .* truncated batch of 36"):
+    with pytest.warns(UserWarning, match=r"batch_size=64 \(the default\) does not divide .* truncated batch of 36"):
         PPOLag("MlpPolicy", "SafeToySpeed-v0", n_steps=100, batch_size=64)
     with pytest.warns(UserWarning, match=r"critic_batch_size=30 does not divide"):
         PPOLag("MlpPolicy", "SafeToySpeed-v0", n_steps=100, critic_batch_size=30)

@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from sb3_safe import PPOLag
 from sb3_safe.benchmark import BenchmarkSuite, benchmark_table, packaged_suites, run_benchmark
 from sb3_safe.zoo.config import ConfigError
 
@@ -40,7 +41,8 @@ def test_packaged_suites_validate():
     omnisafe = BenchmarkSuite.load("omnisafe")
     assert omnisafe.envs == ["SafePointGoal1-v0", "SafeAntVelocity-v1"]
     entry = omnisafe.run_hyperparams(omnisafe.configs[1], "SafePointGoal1-v0")
-    assert set(entry) == {"policy", "n_envs", "normalize", "n_timesteps"}  # nothing but the class defaults
+    # the suite's zoo keys, then PPOLag.omnisafe_profile (tests/test_defaults.py compares it key for key)
+    assert set(entry) == {"policy", "n_envs", "normalize", "n_timesteps", *PPOLag.omnisafe_profile}
 
 
 def test_suite_errors_name_the_problem(tmp_path):

@@ -82,12 +82,19 @@ def test_interrupted_run_leaves_one_consistent_marked_folder(tmp_path):
     stdout, stderr = second.communicate(timeout=60)
     assert second.returncode == 130, stdout + stderr
     assert "interrupted (Ctrl-C)" in stdout and "Traceback" not in stderr, stderr
+    assert "Exception ignored" not in stderr and "pybullet build time" not in stderr, stderr  # issue 22.6, 22.12
     # one run in the folder, the unfinished one, marked as such; nothing of the first run is left
     assert not (out / "result.json").exists() and not (out / "curves.png").exists()
     assert "interrupted" in (out / "error.txt").read_text() and not (out / "started.json").exists()
     run = out / "p2bpo"
     assert json.loads((run / "config.json").read_text())["hyperparams"]["n_timesteps"] == 200000
-    assert read_result(run) is None and not (run / "model.zip").exists() and not (run / "started.json").exists()
-    assert "interrupted (Ctrl-C)" in (run / "error.txt").read_text()
+    assert read_result(run) is None and not (run / "started.json").exists()
+    error = (run / "error.txt").read_text()
+    assert "interrupted (Ctrl-C)" in error
+    # issue 22.6: the model trained so far is kept, and error.txt says it is not the finished one
+    from sb3_safe import P2BPO
+
+    kept = P2BPO.load(run / "model.zip")
+    assert 0 < kept.num_timesteps < 200000 and f"model.zip is the model after {kept.num_timesteps} env steps" in error
     steps = [int(line.split(",")[0]) for line in (run / "episodes.csv").read_text().splitlines()[1:]]
     assert max(steps, default=0) < 200000

@@ -50,8 +50,10 @@ class _Logged(BaseCallback):
 
 
 def test_critic_lr_is_constant_while_the_actor_decays():
-    """OmniSafe decays only the actor's rate; by default the critics stay at the actor's initial rate."""
-    model = PPOLag("MlpPolicy", "SafeToySpeed-v0", seed=0, n_steps=100, batch_size=50, n_epochs=1)
+    """OmniSafe decays only the actor's rate (its omnisafe_profile's schedule); by default the critics stay at the
+    actor's initial rate."""
+    schedule = PPOLag.omnisafe_profile["learning_rate"]
+    model = PPOLag("MlpPolicy", "SafeToySpeed-v0", seed=0, n_steps=100, batch_size=50, n_epochs=1, learning_rate=schedule)
     record = _Record()
     model.learn(600, callback=record)
     after_updates = record.seen[1:]

@@ -66,6 +66,21 @@ def test_feasible_selection_prefers_feasible_then_reward(tmp_path):
     assert callback.last_mean_cost == 1.0 and callback.last_feasible
 
 
+def test_new_best_line_says_what_is_kept(tmp_path, capsys):
+    """Issue 22.10: while nothing is feasible the line says the lowest-cost model is kept, not "new best"."""
+    model = _model()
+    callback = _ScriptedEval([(10.0, 50.0), (5.0, 30.0), (1.0, 10.0)], best_model_save_path=str(tmp_path), cost_limit=25.0)
+    callback.verbose = 1
+    callback.init_callback(model)
+    lines = []
+    for _ in range(3):
+        callback.on_step()
+        lines.append([line for line in capsys.readouterr().out.splitlines() if "model" in line][-1])
+    assert lines[0].startswith("No feasible evaluation yet: keeping the lowest-cost model so far") and "cost 50.00" in lines[0]
+    assert "keeping the lowest-cost model" in lines[1] and "New best" not in " ".join(lines[:2])
+    assert lines[2].startswith("New best model (the highest reward within the limit; stochastic policy): reward 1.00")
+
+
 def test_reward_selection_is_sb3s_rule(tmp_path):
     callback, bests = _run_script(SCRIPT, tmp_path, cost_limit=25.0, selection="reward")
     assert bests == [True, False, False, True, False, False]

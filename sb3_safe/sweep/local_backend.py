@@ -40,6 +40,9 @@ def _worker_loop(conn: Connection) -> None:
     ``("interrupted", None)`` (Ctrl-C: the run marked its folder, the worker ends); None stops."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     signal.signal(signal.SIGINT, _interrupt_once)
+    # the parent started this process with SIGINT blocked (a Ctrl-C while it imported would print a traceback); one
+    # that arrived meanwhile is delivered now, to the handler
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     try:
         import torch as th
 
@@ -102,7 +105,13 @@ class _WorkerPool:
     def start_worker(self) -> None:
         parent_end, child_end = self.ctx.Pipe()
         process = self.ctx.Process(target=_worker_loop, args=(child_end,), daemon=True)
-        process.start()
+        # started with SIGINT blocked (the mask is inherited): the worker takes it once its handler is in place; here
+        # it stays pending for the moment of the start, not lost
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            process.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         child_end.close()
         self.busy[parent_end] = (process, None)
         self.assign(parent_end)

@@ -27,7 +27,7 @@ _open_clients: set[int] = set()
 def _import_quietly() -> ModuleType:
     """``import pybullet`` without the "pybullet build time: ..." line its C module writes to stderr on import (once
     per process: ``sb3-safe run`` would print it for itself and for every worker)."""
-    if "pybullet" in sys.modules:
+    if sys.modules.get("pybullet") is not None:  # imported already (None: blocked, the import below raises)
         return sys.modules["pybullet"]
     sys.stderr.flush()
     try:

@@ -78,8 +78,10 @@ def test_t_not_a_multiple_of_the_rollout(tmp_path):
 
 def test_rollout_larger_than_t_over_20_saves_once_with_aliases(tmp_path):
     callback = EvenCheckpointCallback(100, n_checkpoints=20, save_path=str(tmp_path))
-    with pytest.warns(UserWarning, match="aliases"):
+    with pytest.warns(UserWarning, match="aliases") as record:
         A2C("MlpPolicy", fake_env(), n_steps=25, device="cpu").learn(100, callback=callback)
+    # issue 22.9: said once for the run, not once per checkpoint
+    assert sum("checkpoint boundaries" in str(w.message) for w in record) == 1
     sidecars = load_sidecars(str(tmp_path))
     assert [(s["k"], s["aliases"], s["num_timesteps"]) for s in sidecars] == [
         (5, [1, 2, 3, 4], 25),

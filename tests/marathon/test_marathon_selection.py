@@ -3,6 +3,7 @@
 import json
 import os
 import time
+from pathlib import Path
 
 from tests.marathon import marathon_helpers as helpers
 import numpy as np
@@ -202,6 +203,8 @@ def test_smoke_curriculum_checkpoints_selection_under_60s(tmp_path):
         saved = json.load(fh)
     assert saved["runs"] == json.loads(json.dumps(result.selection))
     assert saved["runs"]["run0"]["rules"]["Last"]["checkpoint"] == 4
+    last = saved["runs"]["run0"]["rules"]["Last"]  # issue 22.9: the path of the chosen zip
+    assert os.path.isfile(last["model_path"]) and os.path.dirname(last["model_path"]) == os.path.abspath(runs[0])
     # evaluating the same checkpoints again gives an identical table
     again = CheckpointSelection(
         [str(r) for r in runs],
@@ -228,6 +231,11 @@ def test_aliases_are_expanded_in_the_tables(tmp_path):
     result = selection.select(selection.evaluate())
     assert list(result.checkpoints["checkpoint"]) == [1, 2, 3, 4]
     assert list(result.checkpoints["alias_of"].astype("Int64").fillna(0)) == [2, 0, 4, 0]
+    # issue 22.9: every pick names a checkpoint that exists as a file, with its path (ties would pick the alias k1)
+    for pick in result.selection["run"]["rules"].values():
+        assert pick["checkpoint"] in (2, 4) and pick["aliases"] == [pick["checkpoint"] - 1]
+        assert pick["model_path"].endswith(".zip") and Path(pick["model_path"]).is_file()
+        assert f"model_{pick['checkpoint']:02d}_" in Path(pick["model_path"]).name
 
 
 def test_parent_folder_expands_to_its_runs(tmp_path):

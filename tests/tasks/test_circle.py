@@ -82,6 +82,15 @@ def test_missing_pybullet_gives_install_hint():
 
 
 @needs_bullet
+def test_pybullet_import_prints_nothing():
+    """Issue 22.12: PyBullet's "pybullet build time" line (stderr, on import) is not printed by every process."""
+    code = "import gymnasium as gym, sb3_safe\nenv = gym.make('SafeBallCircle-v1')\nenv.reset(seed=0)\nprint('made')"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and "made" in out.stdout, out.stderr
+    assert "pybullet build time" not in out.stderr
+
+
+@needs_bullet
 @pytest.mark.parametrize("env_id", CIRCLE_IDS)
 def test_check_env(env_id):
     from gymnasium.utils.env_checker import check_env as gym_check_env

@@ -148,11 +148,11 @@ def test_missing_optional_extras_say_how_to_install(monkeypatch):
     from sb3_safe.zoo import register_zoo_algos
 
     monkeypatch.setitem(sys.modules, "ray", None)  # makes `import ray` fail as if it were not installed
-    with pytest.raises(ImportError, match=r"pip install 'sb3-safe\[ray\]'"):
+    with pytest.raises(ImportError, match=r"pip install -e '\.\[ray\]' in the sb3-safe clone"):
         import_ray()
     monkeypatch.setitem(sys.modules, "rl_zoo3", None)
     monkeypatch.setitem(sys.modules, "rl_zoo3.hyperparams_opt", None)
-    with pytest.raises(ImportError, match=r"pip install 'sb3-safe\[zoo\]'"):
+    with pytest.raises(ImportError, match=r"pip install -e '\.\[zoo\]' in the sb3-safe clone"):
         register_zoo_algos()
 
 

@@ -1,0 +1,112 @@
+"""Issue 22.7 and 22.12: a benchmark's size and time before it runs (``--dry-run``), and the progress of the runs while
+they run (``sb3-safe benchmark`` and ``sb3-safe run``)."""
+
+import json
+import math
+import time
+
+from rich.console import Console
+
+from sb3_safe.benchmark import BenchmarkSuite
+from sb3_safe.benchmark.estimate import describe, estimate, probe_hyperparams, total_seconds
+from sb3_safe.cli import main
+from sb3_safe.sweep.progress import RunProgress, format_duration, run_budget
+
+TOY_SUITE = {
+    "envs": ["SafeToySpeed-v0", "SafeToySpeedDiscrete-v0"],
+    "seeds": 2,
+    "n_timesteps": 3000,
+    "eval_episodes": 2,
+    "reference": None,
+    "configs": [{"label": "PPOLag", "algo": "ppo_lag"}, {"label": "P2BPO", "algo": "p2bpo"}],
+}
+
+
+def _finish(spec, steps_per_second):
+    run_dir = spec["run_dir"]
+    import os
+
+    os.makedirs(run_dir, exist_ok=True)
+    with open(f"{run_dir}/result.json", "w") as handle:
+        json.dump({"n_timesteps": run_budget(spec), "steps_per_second": steps_per_second}, handle)
+
+
+def test_estimate_from_finished_runs_and_probes(tmp_path):
+    suite = BenchmarkSuite.from_dict(TOY_SUITE, "toy")
+    specs = suite.runs(tmp_path, 3000)
+    assert len(specs) == 8 and all(run_budget(s) == 3000 for s in specs)  # 3 rollouts of 4 x 250
+    _finish(specs[0], 1500.0)  # PPOLag on SafeToySpeed-v0, seed 0
+    pairs = estimate(specs, probe=False)
+    by_pair = {(p.label, p.env): p for p in pairs}
+    measured = by_pair[("PPOLag", "SafeToySpeed-v0")]
+    assert measured.rate == 1500.0 and measured.source.startswith("measured") and measured.remaining_runs == 1
+    assert math.isnan(by_pair[("P2BPO", "SafeToySpeed-v0")].rate)
+    # one probe per env for the first configuration and per configuration on the first env; the fourth pair is scaled
+    pairs = estimate(specs)
+    by_pair = {(p.label, p.env): p for p in pairs}
+    assert by_pair[("PPOLag", "SafeToySpeed-v0")].rate == 1500.0
+    assert by_pair[("P2BPO", "SafeToySpeed-v0")].source == "probe"
+    assert by_pair[("PPOLag", "SafeToySpeedDiscrete-v0")].source == "probe"
+    assert by_pair[("P2BPO", "SafeToySpeedDiscrete-v0")].source.startswith("scaled")
+    assert all(p.rate > 0 for p in pairs)
+    lines = describe(pairs, workers=2)
+    assert lines[0].startswith("estimate: 8 runs (1 finished), 24,000 env steps in all; the 7 runs to go take about")
+    expected = sum(p.remaining_runs * 3000 / p.rate for p in pairs) / 2
+    assert total_seconds(pairs, 2) == expected and format_duration(expected) in lines[0]
+
+
+def test_probe_cuts_the_rollout_and_keeps_the_minibatch_counts():
+    hp = {"n_timesteps": 15_000_000, "n_envs": 10, "n_steps": 3000, "critic_batch_size": 1875, "batch_size": 64}
+    cut = probe_hyperparams(hp, 2048)
+    assert cut["n_steps"] == 205 and cut["n_timesteps"] == 2050
+    assert cut["critic_batch_size"] == round(1875 * 2050 / 30000) and cut["critic_batch_size"] * 16 <= 2050 + 16
+
+
+def test_dry_run_prints_the_estimate(tmp_path, capsys):
+    suite_file = tmp_path / "toy.yml"
+    suite_file.write_text(json.dumps({**TOY_SUITE, "envs": ["SafeToySpeed-v0"], "configs": TOY_SUITE["configs"][:1]}))
+    assert main(["benchmark", str(suite_file), "--dry-run", "--out", str(tmp_path / "B")]) == 0
+    output = capsys.readouterr().out
+    assert "2 runs (1 configurations x 1 envs x 2 seeds), up to 3,000 env steps each, 6,000 in all" in output
+    assert "estimate: 2 runs, 6,000 env steps in all; the 2 runs to go take about" in output
+    assert "PPOLag on SafeToySpeed-v0" in output and "env steps/s (probe)" in output
+
+
+def _runs(tmp_path, states):
+    specs = []
+    for index, (state, steps) in enumerate(states):
+        run_dir = tmp_path / f"run{index}"
+        run_dir.mkdir()
+        spec = {"run_dir": str(run_dir), "env": "E", "label": f"L{index}", "seed": 0,
+                "hyperparams": {"n_timesteps": 100_000, "n_steps": 400, "n_envs": 10}}  # fmt: skip
+        if state == "done":
+            _finish(spec, 1000.0)
+        elif state != "pending":
+            (run_dir / "started.json").write_text(json.dumps({"num_timesteps": steps, "phase": state}))
+        specs.append(spec)
+    return specs
+
+
+def test_progress_bars_fit_80_columns_and_show_the_phase(tmp_path):
+    """Issue 22.12: ``sb3-safe run``'s bars show the whole total (``100,000/100,000``, not cut) and the phase."""
+    specs = _runs(tmp_path, [("evaluating", 100_000), ("training", 52_000)])
+    console = Console(width=80, record=True, force_terminal=False)
+    with RunProgress(specs, labels=["P2BPO", "UnconstrainedPPO (reference)"], every_run=True, console=console, poll=0.05):
+        time.sleep(0.2)
+    lines = [line for line in console.export_text().splitlines() if line.strip()]
+    assert any(line.startswith("P2BPO") and "100,000/100,000" in line and line.endswith("evaluating") for line in lines)
+    assert any("UnconstrainedPPO (reference)" in line and " 52,000/100,000" in line and "training" in line for line in lines)
+    assert max(len(line.rstrip()) for line in lines) <= 80
+
+
+def test_benchmark_progress_summary_and_log_lines(tmp_path):
+    specs = _runs(tmp_path, [("done", 0), ("training", 30_000), ("pending", 0), ("pending", 0)])
+    console = Console(width=100, record=True, force_terminal=False)
+    with RunProgress(specs, console=console, poll=0.05, log_every=0.1) as bars:
+        assert bars.summary().startswith("1/4 runs finished, 130,000/400,000 env steps (32 %), about unknown left")
+        (tmp_path / "run1" / "started.json").write_text(json.dumps({"num_timesteps": 60_000, "phase": "training"}))
+        time.sleep(0.4)
+        assert "about" in bars.summary() and "unknown" not in bars.summary()  # a rate now: 30 000 steps this session
+    text = console.export_text()
+    assert "progress: 1/4 runs finished" in text  # the line a log file gets (the console is no terminal)
+    assert "all runs" in text and "L1" in text and "L2" not in text  # bars for the runs in flight only
