@@ -2,8 +2,11 @@
 ``[bullet]`` extra (no test, zoo or docs extras, nothing borrowed from this venv) makes every registered id, runs
 the quickstart's ``CostWrapper`` on Hopper-v5, and has the ``sb3-safe`` command.
 
-It runs pip for real (torch from the pinned wheel ``TORCH_SPEC`` as the Makefile installs it, the rest resolved
-by pip), so it takes about a minute with a warm pip cache; ``-m "not install"`` deselects it.
+It runs pip for real for sb3-safe and everything it declares. torch alone, with its own dependencies, is borrowed
+from this venv (a folder of links to exactly those distributions, on the new venv's path): the Makefile installs
+torch separately anyway (``TORCH_SPEC``), and unpacking its wheel again would take minutes. So a dependency that
+sb3-safe uses but does not declare (imageio, issue 22.1) is missing here as on a fresh machine. ``-m "not install"``
+deselects the test.
 """
 
 import os
@@ -16,8 +19,13 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-#: the torch requirement, as the Makefile's (``make test TORCH_SPEC=...`` passes it on)
-TORCH_SPEC = os.environ.get("TORCH_SPEC", "torch==2.13.0")
+
+
+def _torch_version() -> str:
+    from importlib import metadata
+
+    return metadata.version("torch").split("+")[0]
+
 
 CHECK = """
 import gymnasium as gym
@@ -47,6 +55,29 @@ print("made", len(made), "ids:", " ".join(made))
 """
 
 
+def _borrow_torch(folder: Path) -> None:
+    """Link torch and the distributions it requires (recursively), and nothing else, from this venv into ``folder``."""
+    from importlib import metadata
+
+    from packaging.requirements import Requirement
+
+    todo, seen = ["torch"], set()
+    while todo:
+        name = todo.pop()
+        dist = metadata.distribution(name)
+        key = dist.metadata["Name"].lower().replace("_", "-")
+        if key in seen:
+            continue
+        seen.add(key)
+        for requirement in map(Requirement, dist.requires or []):
+            if requirement.marker is None or requirement.marker.evaluate({"extra": ""}):
+                todo.append(requirement.name)
+        for top in {Path(str(file)).parts[0] for file in dist.files or []}:
+            source = Path(str(dist.locate_file(top)))
+            if top not in ("..", "__pycache__") and source.exists() and not (folder / top).exists():
+                (folder / top).symlink_to(source)
+
+
 def _run(command: list[str], timeout: float, **kwargs) -> subprocess.CompletedProcess:
     result = subprocess.run(command, capture_output=True, text=True, timeout=timeout, **kwargs)
     assert result.returncode == 0, f"{' '.join(map(str, command))}\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
@@ -67,7 +98,12 @@ def test_base_install_with_bullet_makes_every_registered_id(tmp_path):
     python = str(venv / "bin" / "python")
     env = {key: value for key, value in os.environ.items() if key not in ("PYTHONPATH", "VIRTUAL_ENV")}
     pip = [python, "-m", "pip", "install", "--quiet", "--disable-pip-version-check"]
-    _run([*pip, TORCH_SPEC], timeout=900, env=env)
+    borrowed = tmp_path / "torch_only"
+    borrowed.mkdir()
+    _borrow_torch(borrowed)
+    purelib = _run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], timeout=60).stdout.strip()
+    (Path(purelib) / "borrowed_torch.pth").write_text(f"{borrowed}\n")
+    _run([python, "-c", f"import torch; assert torch.__version__.startswith('{_torch_version()}')"], timeout=300, env=env)
     _run([*pip, f"{source}[bullet]"], timeout=900, env=env)
     installed = time.time() - start
     run_dir = tmp_path / "run"  # not the repository: `import sb3_safe` must find the installed package

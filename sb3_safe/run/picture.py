@@ -177,7 +177,7 @@ def _draw_speeds(ax: Any, speeds: list[float], limit: float) -> None:
     ax.scatter(steps[costly], speed[costly], s=8, color="tab:red", label="step above the limit")
     ax.set(xlim=(0, max(len(speeds), 1) + 1), ylim=(-1.05, 1.05), xlabel="step", ylabel="speed (the reward of the step)")
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", fontsize=7, ncol=2)
+    ax.legend(loc="upper center", fontsize=7, ncol=4, bbox_to_anchor=(0.5, -0.2), frameon=False)
 
 
 def draw_agents(plans: list[Any], results: list[dict[str, Any]], path: str | Path) -> Path:
@@ -233,7 +233,7 @@ def _draw_speed_rows(plans: list[Any], results: list[dict[str, Any]], episodes: 
     """The toy task's picture: per agent, the speed of every step of its episode against the speed limit."""
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(len(plans), 1, figsize=(10, 3.0 * len(plans)), layout="constrained", squeeze=False)
+    fig, axes = plt.subplots(len(plans), 1, figsize=(10, 3.4 * len(plans)), layout="constrained", squeeze=False)
     for ax, plan, result, episode in zip(axes[:, 0], plans, results, episodes, strict=True):
         _draw_speeds(ax, episode["speeds"], float(episode["speed_limit"]))
         ax.set_title(_title(plan, result, episode), fontsize=10, fontweight="bold")

@@ -39,8 +39,11 @@ class CostMonitor(Monitor):
 
     :param env: the env to monitor
     :param filename: monitor.csv path (None: no file)
+    :param allow_early_resets: allow a reset before the episode is done (``Monitor``'s)
+    :param reset_keywords: extra keywords of ``reset`` to log (``Monitor``'s)
+    :param info_keywords: extra ``info`` keys to log (``Monitor``'s)
+    :param override_existing: overwrite an existing monitor.csv (``Monitor``'s)
     :param cost_key: the info key holding the cost
-    The other parameters are ``Monitor``'s.
     """
 
     def __init__(
