@@ -27,8 +27,8 @@ A suite is a YAML file (the packaged ones are ``sb3_safe/benchmark_suites/<name>
 
 A config's ``source`` and ``profile`` override the suite's. A run's settings are, in this order: the zoo entry
 (``source: zoo`` or ``paper``) or the suite's ``defaults``, then the class's named profile (``profile``, e.g.
-``PPOLag.omnisafe_profile``: :mod:`sb3_safe.zoo.profiles`), then the suite's and the config's ``hyperparams``. Every run is
-validated before the first one starts.
+``PPOLag.omnisafe_profile``: :mod:`sb3_safe.zoo.profiles`), then the suite's and the config's ``hyperparams``.
+Every run is validated before the first one starts.
 """
 
 from __future__ import annotations
@@ -286,13 +286,7 @@ class BenchmarkSuite:
             if config.source not in SOURCES:
                 raise ConfigError(f"{where}: source of {config.label!r} must be one of {SOURCES}, got {config.source!r}.")
             get_algo(config.algo)
-            if config.profile is not None:
-                if config.source != "defaults":
-                    raise ConfigError(
-                        f"{where}: {config.label!r} has profile {config.profile!r} with source {config.source!r}: a profile "
-                        "replaces the class defaults, so it needs source: defaults (a zoo entry has settings of its own)."
-                    )
-                class_profile(config.algo, str(config.profile))  # the class must have it
+            _check_profile(config, where)
             for env_id in self.envs:
                 validate_hyperparams(config.algo, self.run_hyperparams(config, env_id), f"{where}: {config.label} on {env_id}")
 
@@ -343,6 +337,18 @@ class BenchmarkSuite:
             for env_id in self.envs
             for config in self.configs
         ]
+
+
+def _check_profile(config: SuiteConfig, where: str) -> None:
+    """A config's ``profile`` replaces the class defaults, so it needs ``source: defaults``; the class must have it."""
+    if config.profile is None:
+        return
+    if config.source != "defaults":
+        raise ConfigError(
+            f"{where}: {config.label!r} has profile {config.profile!r} with source {config.source!r}: a profile replaces "
+            "the class defaults, so it needs source: defaults (a zoo entry has settings of its own)."
+        )
+    class_profile(config.algo, str(config.profile))
 
 
 def _check_keys(data: dict[str, Any], allowed: tuple[str, ...], where: str) -> None:
