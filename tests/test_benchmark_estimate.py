@@ -110,3 +110,19 @@ def test_benchmark_progress_summary_and_log_lines(tmp_path):
     text = console.export_text()
     assert "progress: 1/4 runs finished" in text  # the line a log file gets (the console is no terminal)
     assert "all runs" in text and "L1" in text and "L2" not in text  # bars for the runs in flight only
+
+
+def test_the_documented_sizes_of_the_paper_suite():
+    """The README and docs/tools/benchmark.rst size `benchmark paper --timesteps 300000 --seeds 2`: 140 runs, 42M steps."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    suite = BenchmarkSuite.load("paper")
+    assert (len(suite.configs), len(suite.envs), len(suite.seeds)) == (10, 7, 3)
+    suite.seeds = [0, 1]
+    specs = suite.runs("/tmp/unused", 300_000)
+    assert len(specs) == 140 and sum(run_budget(s) for s in specs) == 42_000_000
+    assert "140 runs, 42M env steps" in (root / "README.md").read_text()
+    docs = " ".join((root / "docs" / "tools" / "benchmark.rst").read_text().split())
+    assert "10 × 7 × 3 = 210 runs" in docs and "140 runs of 300 000 steps, 42 M env steps" in docs
+    assert "ten configurations" in docs
