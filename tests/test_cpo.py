@@ -146,12 +146,15 @@ def test_logging_keys(algo, tmp_path):
     assert not {k for k in header if k.startswith(("train/cpo_", "train/pcpo_", "train/trpo_"))}
 
 
-def test_string_env_and_omnisafe_defaults():
+def test_string_env_defaults_and_omnisafe_profile():
+    """The defaults are sb3-contrib TRPO's (issue 22); OmniSafe's are the omnisafe_profile."""
     for algo, search in ((CPO, 20), (PCPO, 200), (TRPOLag, 15)):
         model = algo("MlpPolicy", "SafeToySpeed-v0")
-        assert (model.n_steps, model.batch_size, model.n_critic_updates, model.target_kl) == (20_000, 128, 10, 0.01)
-        assert (model.cg_max_steps, model.cg_damping, model.line_search_max_iter) == (15, 0.1, search)
-        assert model.critic_lr_schedule(1.0) == 1e-3 and model.max_grad_norm == 40.0 and model.cost_adv_norm == "center"
+        assert (model.n_steps, model.batch_size, model.n_critic_updates, model.target_kl) == (2048, 128, 10, 0.01)
+        assert (model.cg_max_steps, model.cg_damping, model.line_search_max_iter) == (15, 0.1, 10)
+        assert model.critic_lr_schedule(1.0) == 1e-3 and model.max_grad_norm is None and model.cost_adv_norm == "center"
+        omnisafe = algo("MlpPolicy", "SafeToySpeed-v0", **algo.omnisafe_profile)
+        assert (omnisafe.n_steps, omnisafe.line_search_max_iter, omnisafe.max_grad_norm) == (20_000, search, 40.0)
     assert PCPO("MlpPolicy", "SafeToySpeed-v0").require_improvement is False
 
 

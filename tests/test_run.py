@@ -48,11 +48,11 @@ def test_subproc_vecnormalize_callbacks(algo, tmp_path):
 
 
 def test_string_env_and_default_sizes():
-    # A user's first line: an env id string and the algorithm's own (OmniSafe) defaults must construct.
+    # A user's first line: an env id string and the algorithm's own (SB3 PPO's, issue 22) defaults must construct.
     for algo in ALGOS:
         model = algo("MlpPolicy", "SafeToySpeed-v0")
-        assert model.n_steps == 20_000 and model.batch_size == 64
-    assert ALGOS[0]("MlpPolicy", "SafeToySpeed-v0").n_epochs == 40
+        assert model.n_steps == 2048 and model.batch_size == 64 and model.n_epochs == 10
+    assert ALGOS[0]("MlpPolicy", "SafeToySpeed-v0", **ALGOS[0].omnisafe_profile).n_epochs == 40
 
 
 def test_cnn_policy_on_images():

@@ -196,7 +196,7 @@ def draw_agents(plans: list[Any], results: list[dict[str, Any]], path: str | Pat
     n_frames = max(len(episode["frames"]) for episode in episodes)
     n_columns = n_frames + (1 if with_path else 0)
     image_shape = next((e["frames"][0][2].shape for e in episodes if e["frames"]), (3, 4))
-    cell_height = 2.6 * min(max(image_shape[0] / image_shape[1], 0.35), 1.0) + 0.5 + (0.9 if with_path else 0.0)
+    cell_height = 2.6 * min(max(image_shape[0] / image_shape[1], 0.35), 1.0) + 0.5 + (1.4 if with_path else 0.0)
     fig = plt.figure(figsize=(2.6 * n_columns, (cell_height + 0.45) * len(plans)), layout="constrained")
     for subfig, plan, result, episode in zip(
         np.atleast_1d(fig.subfigures(len(plans), 1)), plans, results, episodes, strict=True
