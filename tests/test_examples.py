@@ -46,7 +46,17 @@ def _rst_blocks(path: Path) -> list[tuple[str, str, str]]:
 
 
 PAGES = [page for page in sorted(DOCS.rglob("*.rst")) if "_build" not in page.parts]
-EXAMPLES = _readme_blocks() + [block for page in PAGES for block in _rst_blocks(page)]
+
+
+def _distinct(blocks: list[tuple[str, str, str]]) -> list[tuple[str, str, str]]:
+    """One test per distinct program: pages that show the same code share its run (named after all of them)."""
+    by_code: dict[str, list[tuple[str, str, str]]] = {}
+    for block in blocks:
+        by_code.setdefault(block[1], []).append(block)
+    return [("+".join(name for name, _, _ in same), code, same[0][2]) for code, same in by_code.items()]
+
+
+EXAMPLES = _distinct(_readme_blocks() + [block for page in PAGES for block in _rst_blocks(page)])
 
 
 def _stated_seconds(text: str) -> float | None:
