@@ -47,7 +47,7 @@ def test_plot_sweep_folder(tmp_path):
     pngs = plot_learning_curves([tmp_path / "sweep"], tmp_path / "plots")
     assert sorted(p.name for p in pngs) == ["EnvA-v0.png", "EnvB-v0.png"]
     pixels = image.imread(pngs[0])
-    assert pixels.shape[:2] == (420, 1100)  # 11 x 4.2 inches at 100 dpi
+    assert pixels.shape[:2] == (480, 1100)  # 11 x 4.8 inches at 100 dpi (the legend below the panels)
     assert _red_pixels(pngs[0]) > 100  # the dashed red cost-limit line
 
 
@@ -115,7 +115,7 @@ def test_cost_weight_panel_when_the_runs_logged_it(tmp_path):
     run = load_run(tmp_path / "sweep" / "ppo_lag" / "EnvA-v0" / "seed_1")
     assert run.weights is not None and run.weights[-1] == pytest.approx(3.0) and len(run.weight_steps) == 20
     (png,) = plot_learning_curves([tmp_path / "sweep"], tmp_path / "plots")
-    assert image.imread(png).shape[:2] == (420, 1650)  # three panels, 16.5 x 4.2 inches
+    assert image.imread(png).shape[:2] == (480, 1650)  # three panels, 16.5 x 4.8 inches
     assert load_run(tmp_path / "sweep" / "ppo_lag" / "EnvA-v0" / "seed_0").weights is not None
     # without the column: the two-panel figure
     plain = _fake_run(tmp_path / "plain", "ppo", "EnvB-v0", 0)
