@@ -47,7 +47,7 @@ def test_plot_sweep_folder(tmp_path):
     pngs = plot_learning_curves([tmp_path / "sweep"], tmp_path / "plots")
     assert sorted(p.name for p in pngs) == ["EnvA-v0.png", "EnvB-v0.png"]
     pixels = image.imread(pngs[0])
-    assert pixels.shape[:2] == (420, 1100)  # 11 x 4.2 inches at 100 dpi
+    assert pixels.shape[:2] == (480, 1100)  # 11 x 4.8 inches at 100 dpi (the legend below the panels)
     assert _red_pixels(pngs[0]) > 100  # the dashed red cost-limit line
 
 
@@ -89,7 +89,20 @@ def test_plot_cli(tmp_path, capsys):
     assert main(["plot", str(tmp_path / "run"), "--out", str(tmp_path / "out")]) == 0
     assert (tmp_path / "out" / "EnvA-v0.png").stat().st_size > 10_000
     assert main(["plot", str(tmp_path / "missing")]) == 1
-    assert "does not exist" in capsys.readouterr().err
+    assert "does not exist" in capsys.readouterr().err and not (tmp_path / "plots").exists()
+
+
+def test_plot_cli_writes_into_the_run(tmp_path, monkeypatch):
+    """Issue 22.12: without --out the PNGs go into the run folder (several: their common parent), not ./plots."""
+    from sb3_safe.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    _fake_run(tmp_path / "sweep" / "a", "ppo_lag", "EnvA-v0", 0)
+    _fake_run(tmp_path / "sweep" / "b", "ppo_lag", "EnvA-v0", 1)
+    assert main(["plot", "sweep/a"]) == 0
+    assert (tmp_path / "sweep" / "a" / "plots" / "EnvA-v0.png").is_file()
+    assert main(["plot", "sweep/a", "sweep/b"]) == 0
+    assert (tmp_path / "sweep" / "plots" / "EnvA-v0.png").is_file() and not (tmp_path / "plots").exists()
 
 
 def test_cost_weight_panel_when_the_runs_logged_it(tmp_path):
@@ -102,7 +115,7 @@ def test_cost_weight_panel_when_the_runs_logged_it(tmp_path):
     run = load_run(tmp_path / "sweep" / "ppo_lag" / "EnvA-v0" / "seed_1")
     assert run.weights is not None and run.weights[-1] == pytest.approx(3.0) and len(run.weight_steps) == 20
     (png,) = plot_learning_curves([tmp_path / "sweep"], tmp_path / "plots")
-    assert image.imread(png).shape[:2] == (420, 1650)  # three panels, 16.5 x 4.2 inches
+    assert image.imread(png).shape[:2] == (480, 1650)  # three panels, 16.5 x 4.8 inches
     assert load_run(tmp_path / "sweep" / "ppo_lag" / "EnvA-v0" / "seed_0").weights is not None
     # without the column: the two-panel figure
     plain = _fake_run(tmp_path / "plain", "ppo", "EnvB-v0", 0)

@@ -56,6 +56,9 @@ def _worker_loop(conn: Connection, parent: int | None = None) -> None:
     if parent is not None:
         _exit_with_parent(parent)
     signal.signal(signal.SIGINT, _interrupt_once)
+    # the parent started this process with SIGINT blocked (a Ctrl-C while it imported would print a traceback); one
+    # that arrived meanwhile is delivered now, to the handler
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     try:
         import torch as th
 
@@ -73,6 +76,9 @@ def _worker_loop(conn: Connection, parent: int | None = None) -> None:
             conn.send(("interrupted", None))
         except (OSError, ValueError):
             pass
+    finally:
+        # the process ends now: a Ctrl-C during its exit (atexit handlers) must not print a traceback
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def run_serial(
@@ -115,7 +121,13 @@ class _WorkerPool:
     def start_worker(self) -> None:
         parent_end, child_end = self.ctx.Pipe()
         process = self.ctx.Process(target=_worker_loop, args=(child_end, os.getpid()), daemon=True)
-        process.start()
+        # started with SIGINT blocked (the mask is inherited): the worker takes it once its handler is in place; here
+        # it stays pending for the moment of the start, not lost
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            process.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         child_end.close()
         self.busy[parent_end] = (process, None)
         self.assign(parent_end)
