@@ -114,6 +114,38 @@ RUN_TASKS: list[TaskSpec] = [
     for robot, threshold in (("Ant", 2.6222), ("Humanoid", 1.4149))
 ]
 
+# --- gymnasium-robotics tasks (sb3_safe/tasks/robotics/; extra `robotics`) ------------------------
+# Registered with or without gymnasium-robotics: without it, gym.make raises an error naming the extra.
+# Episode lengths are the base ids' (PointMaze_*-v3, AntMaze_*-v5, Fetch*-v4).
+ROBOTICS_TASKS: list[TaskSpec] = [
+    TaskSpec(
+        id=f"Safe{robot}Maze_{maze}{'Dense' if dense else ''}-v0",
+        entry_point=f"sb3_safe.tasks.robotics.maze:Safe{robot}MazeEnv",
+        description=(
+            f"gymnasium-robotics {robot}Maze_{maze}{'Dense' if dense else ''}-{base_version} with a hazard disc on every "
+            f"convex wall corner; cost 1 per step inside one; start/goal never in sight of each other"
+        ),
+        max_episode_steps=steps,
+        kwargs={"maze_map": maze, "reward_type": "dense" if dense else "sparse"},
+    )
+    for robot, base_version, lengths in (("Point", "v3", (300, 600, 800)), ("Ant", "v5", (700, 1000, 1000)))
+    for maze, steps in zip(("UMaze", "Medium", "Large"), lengths, strict=True)
+    for dense in (False, True)
+] + [
+    TaskSpec(
+        id=f"SafeFetch{task}{'Dense' if dense else ''}-v0",
+        entry_point=f"sb3_safe.tasks.robotics.fetch:SafeFetch{task}Env",
+        description=(
+            f"gymnasium-robotics Fetch{task}{'Dense' if dense else ''}-v4 (fixed for MuJoCo >= 3.12) with a forbidden "
+            f"box on the way from the gripper's start to the {target}; cost 1 per step with the gripper inside it"
+        ),
+        max_episode_steps=50,
+        kwargs={"reward_type": "dense" if dense else "sparse"},
+    )
+    for task, target in (("Reach", "goal"), ("Push", "block"))
+    for dense in (False, True)
+]
+
 # --- marathon ids (sb3_safe/wrappers, curricula) ---------------------------------------------
 # MutableStepLimit (initial limit 1000, env_kwargs `limit=...`) around a base id built without TimeLimit.
 MARATHON_TASKS: list[TaskSpec] = [
@@ -130,7 +162,7 @@ MARATHON_TASKS: list[TaskSpec] = [
 
 def all_tasks() -> list[TaskSpec]:
     """Every task id sb3-safe registers, family by family."""
-    return [*TOY_TASKS, *NAVIGATION_TASKS, *CIRCLE_TASKS, *RUN_TASKS, *MARATHON_TASKS]
+    return [*TOY_TASKS, *NAVIGATION_TASKS, *CIRCLE_TASKS, *RUN_TASKS, *ROBOTICS_TASKS, *MARATHON_TASKS]
 
 
 def register_tasks() -> None:
