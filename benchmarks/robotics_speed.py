@@ -18,12 +18,17 @@ gymnasium-robotics ids fail at ``gym.make`` on MuJoCo ≥ 3.12, the same envs wi
 
     python benchmarks/robotics_speed.py                        # every case, markdown table, CPU-time clock
     python benchmarks/robotics_speed.py --ids SafePointMaze_UMaze-v0 --steps 1000 --rounds 30 --clock wall
+    python benchmarks/robotics_speed.py --json benchmarks/results/robotics_speed.json   # also keep the figures
+
+The table in benchmarks/README.md is :func:`table` of the committed json (a test checks they agree).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import platform
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -143,29 +148,62 @@ def measure(case: Case, steps: int, rounds: int, clock: str = "cpu", seed: int =
     }
 
 
+def table(results: list[dict[str, Any]]) -> list[str]:
+    """The markdown table of :func:`measure`'s results (with ``label`` and ``base`` added)."""
+    lines = [
+        "| case | base env | safe steps/s | base steps/s | time per step, safe / base | per-round ratio, quartiles "
+        "| reset µs, safe / base |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in results:
+        lines.append(
+            f"| {r['label']} | {r['base']} | {r['safe_sps']:,.0f} | {r['base_sps']:,.0f} | {r['ratio']:.3f} "
+            f"| {r['q1']:.3f}–{r['q3']:.3f} | {r['safe_reset_us']:,.0f} / {r['base_reset_us']:,.0f} |"
+        )
+    return lines
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--ids", nargs="*", default=None, help="subset of case labels or safe ids (default: every case)")
     parser.add_argument("--steps", type=int, default=500, help="steps per chunk and side")
     parser.add_argument("--rounds", type=int, default=20, help="alternating chunks per side")
     parser.add_argument("--clock", choices=sorted(CLOCKS), default="cpu", help="this process's CPU time or wall time")
+    parser.add_argument("--json", default=None, help="also write the figures and the setting to this file")
     args = parser.parse_args(argv)
     cases = [c for c in CASES if args.ids is None or c.label in args.ids or c.safe_id in args.ids]
     if not cases:
         raise SystemExit(f"No case matches {args.ids}: choose from {[c.label for c in CASES]}")
     print(f"clock: {args.clock}; {args.rounds} rounds x {args.steps} steps per side")
-    print(
-        "| case | base env | safe steps/s | base steps/s | time per step, safe / base | per-round ratio, quartiles "
-        "| reset µs, safe / base |"
-    )
-    print("|---|---|---:|---:|---:|---:|---:|")
-    for case in cases:
-        r = measure(case, args.steps, args.rounds, clock=args.clock)
-        print(
-            f"| {case.label} | {case.base_id.split('/')[-1]} | {r['safe_sps']:,.0f} | {r['base_sps']:,.0f} "
-            f"| {r['ratio']:.3f} | {r['q1']:.3f}–{r['q3']:.3f} | {r['safe_reset_us']:,.0f} / {r['base_reset_us']:,.0f} |",
-            flush=True,
-        )
+    results = []
+    for i, case in enumerate(cases):
+        result = {
+            "label": case.label,
+            "base": case.base_id.split("/")[-1],
+            **measure(case, args.steps, args.rounds, args.clock),
+        }
+        results.append(result)
+        lines = table(results)
+        print("\n".join(lines if i == 0 else lines[-1:]), flush=True)
+    if args.json:
+        import gymnasium_robotics
+        import mujoco
+
+        setting = {
+            "clock": args.clock,
+            "steps": args.steps,
+            "rounds": args.rounds,
+            "load_average": list(os.getloadavg()),
+            "cpu_count": os.cpu_count(),
+            "python": platform.python_version(),
+            "versions": {
+                "mujoco": mujoco.__version__,
+                "gymnasium": gym.__version__,
+                "gymnasium_robotics": gymnasium_robotics.__version__,
+            },
+        }
+        with open(args.json, "w") as handle:
+            json.dump({"setting": setting, "results": results}, handle, indent=1)
 
 
 if __name__ == "__main__":

@@ -2,12 +2,14 @@
 
 import pytest
 
-from sb3_safe.tasks.registration import MARATHON_TASKS, all_tasks
+from sb3_safe.tasks.registration import MARATHON_TASKS, ROBOTICS_TASKS, all_tasks
 from sb3_safe.zoo import ALGOS, BASELINE_ALGOS, SAFE_ALGO_CLASS_NAMES, config_dir, config_path, get_algo, safe_algos
 from sb3_safe.zoo.config import ConfigError, load_config_file, load_hyperparams, process_hyperparams, validate_hyperparams
 
-#: ids that give a cost (the Marathon ids are MuJoCo locomotion without cost: baselines only)
-COST_TASK_IDS = [t.id for t in all_tasks() if t not in MARATHON_TASKS]
+#: ids that give a cost (the Marathon ids are MuJoCo locomotion without cost: baselines only). The gymnasium-robotics
+#: ids have no packaged entries yet: their hyperparameters come with their benchmark (HER and the off-policy
+#: algorithms); `sb3-safe train` on one says so and asks for `-conf FILE.yml`.
+COST_TASK_IDS = [t.id for t in all_tasks() if t not in MARATHON_TASKS and t not in ROBOTICS_TASKS]
 MARATHON_IDS = [t.id for t in MARATHON_TASKS]
 
 

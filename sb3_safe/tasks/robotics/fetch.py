@@ -14,7 +14,8 @@ else is the base env's. :class:`FetchReachEnv` and :class:`FetchPushEnv` are the
   positions; Push goals inside the box (grown by the block's size) too;
 - ``info["cost"]`` (and ``info["cost_box"]``) is 1 while the gripper (site ``robot0:grip``) is inside the box;
 - ``observation["observation"]`` ends with the offset from the gripper to the box centre (3 values);
-- the box is a geom without collision, drawn by every renderer.
+- the box is a geom without collision, drawn by every renderer;
+- the reward is returned as a Python float (the base's sparse reward is a ``numpy.float32``, same value).
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ from typing import Any, SupportsFloat
 
 import mujoco
 import numpy as np
-from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from sb3_safe.tasks.robotics import check_gymnasium_robotics_version, missing_extra_error
@@ -105,15 +105,9 @@ class ForbiddenBoxMixin(FetchCompatMixin):
         )
 
     def _finish_box(self) -> None:
+        # (the observation space already has the 3 values: the base builds it from this class's _get_obs)
         self._box_geom_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "forbidden_box")
         self._last_cost = 0.0
-        base = self.observation_space["observation"]
-        self.observation_space = spaces.Dict(
-            {
-                **self.observation_space.spaces,
-                "observation": spaces.Box(-np.inf, np.inf, shape=(base.shape[0] + 3,), dtype=np.float64),
-            }
-        )
 
     @property
     def box_center(self) -> np.ndarray:
@@ -175,7 +169,8 @@ class ForbiddenBoxMixin(FetchCompatMixin):
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = super().step(action)  # type: ignore[misc]
         info["cost_box"] = info["cost"] = self._last_cost
-        return obs, reward, terminated, truncated, info
+        # the sparse reward comes as a numpy.float32, which SB3's env checker refuses: the same value as a float
+        return obs, float(reward), terminated, truncated, info
 
     @property
     def in_box(self) -> bool:

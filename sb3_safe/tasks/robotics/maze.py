@@ -138,19 +138,16 @@ class SafeMazeMixin:
     hazard_radius: float
     maze_geometry: MazeGeometry
     _hazard_config: HazardConfig
-    #: the body whose heading the hazard observation is in (None: world axes, for the Point, which does not turn)
-    _heading_body: str | None = None
+    #: whether the hazard observation turns with the robot (the Ant: its root free joint's orientation; the Point
+    #: does not turn: world axes)
+    _turns: bool = False
 
     def _finish_hazards(self, robot_env: Any) -> None:
         config, scale = self._hazard_config, self.maze.maze_size_scaling
         self.goal_in_sight = config.goal_in_sight
         self.hazard_obs = config.obs
         self._robot_data = robot_env.data
-        self._heading_id = (
-            None
-            if self._heading_body is None
-            else mujoco.mj_name2id(robot_env.model, mujoco.mjtObj.mjOBJ_BODY, self._heading_body)
-        )
+        self._mat9 = np.zeros(9)
         n = len(self.hazard_xy)
         self._index = HazardIndex(self.maze_geometry, self.hazard_xy, self.hazard_radius, config.n_nearest)
         self._lidar: PseudoLidar | None = None
@@ -174,9 +171,9 @@ class SafeMazeMixin:
         obs = super()._get_obs(robot_obs)  # type: ignore[misc]
         x, y = obs["achieved_goal"].tolist()
         cos, sin = 1.0, 0.0
-        if self._heading_id is not None:  # the heading: the body's x axis projected on the floor
-            m = self._robot_data.xmat[self._heading_id]
-            cos, sin = float(m[0]), float(m[3])
+        if self._turns:  # the heading: the torso's x axis projected on the floor, from the state just stepped to
+            w, qx, qy, qz = self._robot_data.qpos[3:7].tolist()  # the root free joint's quaternion
+            cos, sin = 1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (w * qz + qx * qy)
             norm = math.hypot(cos, sin) or 1.0
             cos, sin = cos / norm, sin / norm
         inside, offsets = self._index.observe(x, y, cos, sin)
@@ -185,7 +182,10 @@ class SafeMazeMixin:
             rel = self._rel
             rel[:, 0] = self.hazard_xy[:, 0] - x
             rel[:, 1] = self.hazard_xy[:, 1] - y
-            mat = self._identity if self._heading_id is None else self._robot_data.xmat[self._heading_id].reshape(3, 3)
+            mat = self._identity
+            if self._turns:
+                mujoco.mju_quat2Mat(self._mat9, self._robot_data.qpos[3:7])
+                mat = self._mat9.reshape(3, 3)
             features = self._lidar(rel, mat).reshape(-1)
             obs["observation"] = np.concatenate((obs["observation"], features))
         else:
@@ -304,7 +304,7 @@ class SafeAntMazeEnv(SafeMazeMixin, AntMazeEnv, _HazardModel):
     :param kwargs: passed on to the base env (``xml_file``, and Gymnasium's Ant-v5 arguments)
     """
 
-    _heading_body = "torso"
+    _turns = True
 
     def __init__(
         self,
