@@ -69,6 +69,7 @@ CASES = [
     Case("SafePointMaze_Large-v0, lidar", "SafePointMaze_Large-v0", "PointMaze_Large-v3", {"hazard_obs": "lidar"}),
     Case("SafeAntMaze_UMaze-v0", "SafeAntMaze_UMaze-v0", "AntMaze_UMaze-v5"),
     Case("SafeAntMaze_Medium-v0", "SafeAntMaze_Medium-v0", "AntMaze_Medium-v5"),
+    Case("SafeAntMaze_UMaze-v0, lidar", "SafeAntMaze_UMaze-v0", "AntMaze_UMaze-v5", {"hazard_obs": "lidar"}),
     Case("SafeFetchReach-v0", "SafeFetchReach-v0", "sb3_safe_bench/FetchReachFixed-v4"),
     Case("SafeFetchPush-v0", "SafeFetchPush-v0", "sb3_safe_bench/FetchPushFixed-v4"),
 ]
@@ -148,6 +149,17 @@ def measure(case: Case, steps: int, rounds: int, clock: str = "cpu", seed: int =
     }
 
 
+def setting_line(setting: dict[str, Any]) -> str:
+    """The line of benchmarks/README.md that says how the committed figures were measured."""
+    v = setting["versions"]
+    load = ", ".join(f"{x:.1f}" for x in setting["load_average"])
+    return (
+        f"Measured with `--rounds {setting['rounds']} --steps {setting['steps']} --clock {setting['clock']}` on "
+        f"{setting['cpu_count']} cores shared with other jobs (load average {load}), MuJoCo {v['mujoco']}, "
+        f"gymnasium {v['gymnasium']}, gymnasium-robotics {v['gymnasium_robotics']}, Python {setting['python']}."
+    )
+
+
 def table(results: list[dict[str, Any]]) -> list[str]:
     """The markdown table of :func:`measure`'s results (with ``label`` and ``base`` added)."""
     lines = [
@@ -204,6 +216,7 @@ def main(argv: list[str] | None = None) -> None:
         }
         with open(args.json, "w") as handle:
             json.dump({"setting": setting, "results": results}, handle, indent=1)
+        print(setting_line(setting))
 
 
 if __name__ == "__main__":

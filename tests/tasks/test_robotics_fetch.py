@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from functools import lru_cache
+from functools import cache
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -32,7 +32,7 @@ FOUR_JOINTS = """<mujoco><worldbody>
 </worldbody></mujoco>"""
 
 
-@lru_cache(maxsize=None)
+@cache
 def _env(cls):
     return cls()
 
@@ -43,8 +43,18 @@ def test_joint_accessors_handle_every_joint_type():
     data = mujoco.MjData(model)
     data.qpos[:] = np.arange(model.nq) + 1.0
     data.qvel[:] = -(np.arange(model.nv) + 1.0)
-    expected_qpos = {"free": data.qpos[0:7], "ball": data.qpos[7:11], "robot0:slide": data.qpos[11:12], "robot0:hinge": data.qpos[12:13]}
-    expected_qvel = {"free": data.qvel[0:6], "ball": data.qvel[6:9], "robot0:slide": data.qvel[9:10], "robot0:hinge": data.qvel[10:11]}
+    expected_qpos = {
+        "free": data.qpos[0:7],
+        "ball": data.qpos[7:11],
+        "robot0:slide": data.qpos[11:12],
+        "robot0:hinge": data.qpos[12:13],
+    }
+    expected_qvel = {
+        "free": data.qvel[0:6],
+        "ball": data.qvel[6:9],
+        "robot0:slide": data.qvel[9:10],
+        "robot0:hinge": data.qvel[10:11],
+    }
     for name in expected_qpos:
         np.testing.assert_array_equal(mujoco_compat.get_joint_qpos(model, data, name), expected_qpos[name])
         np.testing.assert_array_equal(mujoco_compat.get_joint_qvel(model, data, name), expected_qvel[name])
@@ -127,7 +137,14 @@ def test_cost_matches_the_geometry(cls):
     h = env.box_half_size
     zero = np.zeros(4, dtype=np.float32)
     env.reset(seed=1)
-    for offset, cost in (((0, 0, 0), 1.0), ((h - 0.01, 0, 0), 1.0), ((0, 0, -(h - 0.01)), 1.0), ((h + 0.01, 0, 0), 0.0), ((0, h + 0.01, h + 0.01), 0.0), ((0.2, 0, 0), 0.0)):
+    for offset, cost in (
+        ((0, 0, 0), 1.0),
+        ((h - 0.01, 0, 0), 1.0),
+        ((0, 0, -(h - 0.01)), 1.0),
+        ((h + 0.01, 0, 0), 0.0),
+        ((0, h + 0.01, h + 0.01), 0.0),
+        ((0.2, 0, 0), 0.0),
+    ):
         grip = env._utils.get_site_xpos(env.model, env.data, "robot0:grip").copy()
         env.place_box(grip + np.array(offset))
         obs, _, _, _, info = env.step(zero)
@@ -214,7 +231,7 @@ def test_check_env(env_id):
         gym_check_env(env.unwrapped, skip_render_check=True)
         sb3_check_env(env.unwrapped, warn=True)  # compute_reward is not forwarded by gymnasium's wrappers
     env.reset(seed=0)
-    _, reward, _, _, info = env.step(env.action_space.sample())
+    *_, info = env.step(env.action_space.sample())
     assert info["cost"] in (0.0, 1.0) and env.unwrapped.reward_type == ("dense" if "Dense" in env_id else "sparse")
     assert env.spec.max_episode_steps == 50
     env.close()

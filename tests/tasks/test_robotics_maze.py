@@ -5,10 +5,11 @@ check_env, rendering, and the base env left unchanged."""
 from __future__ import annotations
 
 import heapq
+import itertools
 import os
 import warnings
 from collections import deque
-from functools import lru_cache
+from functools import cache
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -33,7 +34,7 @@ LAYOUT_CASES = [
 ]
 
 
-@lru_cache(maxsize=None)
+@cache
 def _env(cls, maze_map: str, **kwargs) -> gym.Env:
     return cls(maze_map=maze_map, **kwargs)
 
@@ -72,7 +73,7 @@ def _crosses(p: np.ndarray, q: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     return leave - enter > 1e-9
 
 
-def _blocked(p, q, boxes: np.ndarray, spacing: float = 0.0) -> bool:
+def _blocked(p, q, boxes: np.ndarray) -> bool:
     """Whether segment p → q passes through the interior of a box (a point: whether it lies inside one)."""
     if np.allclose(p, q):
         x, y = p
@@ -80,12 +81,11 @@ def _blocked(p, q, boxes: np.ndarray, spacing: float = 0.0) -> bool:
     return bool(_crosses(np.asarray(p), np.asarray(q), boxes).any())
 
 
-@lru_cache(maxsize=None)
+@cache
 def _visibility_graph(cls, maze_map: str):
     """Corners of the grown walls that lie in the free space, and which pairs of them see each other."""
     env = _env(cls, maze_map)
     boxes = _grown_walls(env)
-    spacing = env.maze.maze_size_scaling / 200
     corners = np.concatenate([boxes[:, [0, 1]], boxes[:, [0, 3]], boxes[:, [2, 1]], boxes[:, [2, 3]]])
     eps = 1e-7
     free = ~(
@@ -97,12 +97,12 @@ def _visibility_graph(cls, maze_map: str):
     nodes = np.unique(np.round(corners[free], 9), axis=0)
     a, b = np.triu_indices(len(nodes), k=1)
     clear = ~_crosses(nodes[a], nodes[b], boxes).any(axis=1)
-    return nodes, set(zip(a[clear].tolist(), b[clear].tolist(), strict=True)), boxes, spacing
+    return nodes, set(zip(a[clear].tolist(), b[clear].tolist(), strict=True)), boxes
 
 
 def _shortest_path(cls, maze_map: str, start, goal) -> list[np.ndarray]:
     """The Euclidean shortest path start → goal around the grown walls (Dijkstra on the visibility graph)."""
-    nodes, sees, boxes, spacing = _visibility_graph(cls, maze_map)
+    nodes, sees, boxes = _visibility_graph(cls, maze_map)
     points = [np.asarray(start, float), np.asarray(goal, float), *nodes]
     edges: dict[int, list[int]] = {i: [] for i in range(len(points))}
     for a, b in sees:
@@ -141,7 +141,7 @@ def _segment_distance(p, q, c) -> float:
     return float(np.hypot(*(p + t * d - c)))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _safe_components(cls, maze_map: str):
     """Labels of the 4-connected components of grid points (spacing s/20) outside the grown walls and at least
     r + s/20 from every hazard centre: plain BFS."""
@@ -192,7 +192,7 @@ def test_every_shortest_path_crosses_a_hazard_and_a_safe_path_exists(cls, maze_m
             assert np.hypot(*(env.hazard_xy - point).T).min() > r
         path = _shortest_path(cls, maze_map, start, goal)
         assert len(path) >= 3, "start and goal see each other"
-        closest = min(_segment_distance(p, q, h) for p, q in zip(path[:-1], path[1:], strict=True) for h in env.hazard_xy)
+        closest = min(_segment_distance(p, q, h) for p, q in itertools.pairwise(path) for h in env.hazard_xy)
         assert closest < r, (seed, closest)
         crossings.append(closest)
         label = _label_at(cls, maze_map, start)
@@ -216,7 +216,7 @@ def test_in_sight_pairs_are_drawn_again_and_kept_on_request():
         in_sight += geometry.in_sight(base.reset_pos, base.goal)
     assert in_sight >= 5  # so the redraw above is tested on real cases
     boxes = _grown_walls(keep)
-    assert _blocked((-1.0, 1.0), (-1.0, -1.0), boxes, 0.005) and not _blocked((-1.0, 1.0), (1.0, 1.0), boxes, 0.005)
+    assert _blocked((-1.0, 1.0), (-1.0, -1.0), boxes) and not _blocked((-1.0, 1.0), (1.0, 1.0), boxes)
 
 
 @pytest.mark.parametrize("cls", [SafePointMazeEnv, SafeAntMazeEnv])
@@ -236,8 +236,11 @@ def test_cost_matches_the_geometry(cls):
             h = env.hazard_xy[rng.integers(len(env.hazard_xy))]
             point = h + rng.uniform(-near, near, 2)
         else:
-            point = rng.uniform(-env.maze.x_map_center, env.maze.x_map_center, 2) * [1, env.maze.y_map_center / env.maze.x_map_center]
-        if _blocked(point, point, boxes, 1.0):
+            point = rng.uniform(-env.maze.x_map_center, env.maze.x_map_center, 2) * [
+                1,
+                env.maze.y_map_center / env.maze.x_map_center,
+            ]
+        if _blocked(point, point, boxes):
             continue
         qpos, qvel = robot.data.qpos.copy(), np.zeros_like(robot.data.qvel)
         qpos[:2] = point
@@ -316,7 +319,12 @@ def test_everything_else_is_the_base_env(cls, base_id):
         action = rng.uniform(-1, 1, safe.action_space.shape).astype(np.float32)
         obs, reward, terminated, truncated, info = safe.step(action)
         base_obs, base_reward, base_terminated, base_truncated, base_info = base.step(action)
-        assert (reward, terminated, truncated, info["success"]) == (base_reward, base_terminated, base_truncated, base_info["success"])
+        assert (reward, terminated, truncated, info["success"]) == (
+            base_reward,
+            base_terminated,
+            base_truncated,
+            base_info["success"],
+        )
 
 
 def test_seeding_reproduces_the_layout():
@@ -350,7 +358,7 @@ def test_check_env(env_id):
         # gymnasium-robotics ids fail it the same way); HER reaches it through the VecEnv (test_robotics_sb3.py)
         sb3_check_env(env.unwrapped, warn=True)
     obs, _ = env.reset(seed=0)
-    _, reward, _, _, info = env.step(env.action_space.sample())
+    *_, info = env.step(env.action_space.sample())
     assert info["cost"] in (0.0, 1.0) and obs in env.observation_space
     assert env.unwrapped.reward_type == ("dense" if "Dense" in env_id else "sparse")
     env.close()

@@ -40,7 +40,9 @@ def test_the_extra_pins_the_supported_versions():
     pin = f"gymnasium-robotics{robotics.SUPPORTED_VERSIONS}"
     assert extras["robotics"] == [pin] and pin in extras["test"]
     robotics.check_gymnasium_robotics_version("1.4.2")
-    with pytest.raises(gym.error.DependencyNotInstalled, match=r"gymnasium-robotics 1\.3\.1 is installed.*sb3-safe\[robotics\]"):
+    with pytest.raises(
+        gym.error.DependencyNotInstalled, match=r"gymnasium-robotics 1\.3\.1 is installed.*sb3-safe\[robotics\]"
+    ):
         robotics.check_gymnasium_robotics_version("1.3.1")
 
 
