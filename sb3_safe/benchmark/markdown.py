@@ -200,11 +200,18 @@ def report_markdown(
     title: str,
     notes: list[str],
     reference: str | None,
+    peer_runs: pd.DataFrame | None = None,
+    peers: Any = None,
 ) -> str:
-    """``table.md``: per env the configuration table, the per-run table and the comparisons."""
+    """``table.md``: per env the configuration table, the comparison with the peer's figures (when the suite has
+    ``peers``: :func:`sb3_safe.benchmark.peers.peer_section`), the per-run table and the comparisons."""
+    from sb3_safe.benchmark.peers import peer_section
+
     lines = [f"# {title}", "", *notes, STATISTICS_NOTE, episodes_note(table), ""]
     for env, group in table.groupby("env", sort=False):
         lines += [f"## {env}", "", *config_table(group, reference), ""]
+        if peer_runs is not None:
+            lines += peer_section(str(env), peer_runs, peers)
         env_runs = runs[runs["env"] == env]
         if len(env_runs):
             lines += [f"### {env}: per run", "", *runs_table_markdown(env_runs), ""]

@@ -233,11 +233,14 @@ def write_report(
     notes: list[str],
     reference: str | None = None,
     curves: bool = True,
+    peers: Any = None,
 ) -> tuple[pd.DataFrame, list[Path]]:
     """Write ``table.csv`` (per configuration), ``runs.csv`` (per run), ``comparisons.csv`` (every pair of
-    configurations), ``table.md`` (all three) and ``curves/<env>.png`` for the runs of ``specs``; return the table
-    and the PNGs."""
+    configurations), ``table.md`` (all three) and ``curves/<env>.png`` for the runs of ``specs``; with ``peers``
+    (the suite's :class:`~sb3_safe.benchmark.suite.PeerFigures`) also ``peers.csv`` (:mod:`sb3_safe.benchmark.peers`)
+    and a section beside the peer per env; return the table and the PNGs."""
     from sb3_safe.benchmark.markdown import report_markdown
+    from sb3_safe.benchmark.peers import peer_runs
     from sb3_safe.plotting import plot_learning_curves
 
     out_dir = Path(out_dir)
@@ -249,7 +252,10 @@ def write_report(
     table.to_csv(out_dir / "table.csv", index=False)
     runs.to_csv(out_dir / "runs.csv", index=False)
     comparisons.to_csv(out_dir / "comparisons.csv", index=False)
-    (out_dir / "table.md").write_text(report_markdown(table, runs, comparisons, title, notes, reference))
+    beside = peer_runs(specs, rows, peers) if peers is not None else None
+    if beside is not None:
+        beside.to_csv(out_dir / "peers.csv", index=False)
+    (out_dir / "table.md").write_text(report_markdown(table, runs, comparisons, title, notes, reference, beside, peers))
     pngs: list[Path] = []
     if curves:
         limit = table["cost_limit"].dropna()

@@ -154,7 +154,7 @@ def report(
     check_finished_runs(specs, CONFLICT_FIX)
     title = f"Benchmark `{suite.name}`"
     notes = report_notes(suite, specs, n_timesteps, command) + resume_notes(specs)
-    return write_report(specs, out_dir, title, notes, suite.reference)
+    return write_report(specs, out_dir, title, notes, suite.reference, peers=suite.peers)
 
 
 def resume_notes(specs: list[dict[str, Any]]) -> list[str]:
