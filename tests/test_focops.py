@@ -113,7 +113,7 @@ def test_reverse_kl_early_stop():
     old = Normal(th.zeros(8, 2), th.ones(8, 2))
     new = Normal(th.full((8, 2), 0.3), th.full((8, 2), 0.5))
     for direction, expected in (("forward", exact_kl(old, new, "sum")), ("reverse", exact_kl(new, old, "sum"))):
-        model = _model(kl_direction=direction, target_kl=0.02)
+        model = _model(kl_direction=direction, target_kl=0.02, kl_check="per_epoch_exact")  # the exact KL
         run = UpdateRecord()
         assert model._check_kl(run, old, new)
         assert run.kl == pytest.approx(expected.item())

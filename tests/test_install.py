@@ -1,5 +1,6 @@
 """The documented install is enough for every shipped task: a fresh venv with only torch, sb3-safe and its
-``[bullet]`` extra (no test, zoo or docs extras, nothing borrowed from this venv) makes every registered id, runs
+``[bullet]`` extra (no test, zoo or docs extras, nothing borrowed from this venv) makes every registered id (the
+robotics ids, which need the ``robotics`` extra, fail with an error naming it), runs
 the quickstart's ``CostWrapper`` on Hopper-v5, and has the ``sb3-safe`` command.
 
 It runs pip for real for sb3-safe and everything it declares. torch alone, with its own dependencies, is borrowed
@@ -34,8 +35,16 @@ import sb3_safe
 from sb3_safe.tasks.registration import all_tasks
 from sb3_safe.wrappers import CostWrapper
 
-made = []
+made, need_extra = [], []
 for task in all_tasks():
+    if task.entry_point.startswith("sb3_safe.tasks.robotics."):  # extra `robotics`: a clear error naming it
+        try:
+            gym.make(task.id)
+        except gym.error.DependencyNotInstalled as error:
+            assert "sb3-safe[robotics]" in str(error), error
+            need_extra.append(task.id)
+            continue
+        raise AssertionError(f"{task.id} was made without gymnasium-robotics")
     env = gym.make(task.id)
     env.reset(seed=0)
     env.step(env.action_space.sample())
@@ -51,7 +60,8 @@ for name in ("pytest", "rl_zoo3", "sphinx"):  # the base install only
     except ImportError:
         continue
     raise AssertionError(f"{name} is importable: the venv is not a base install")
-print("made", len(made), "ids:", " ".join(made))
+assert need_extra, "no robotics id registered"
+print("made", len(made), "ids:", " ".join(made), "; refused naming the robotics extra:", len(need_extra))
 """
 
 
@@ -114,7 +124,9 @@ def test_base_install_with_bullet_makes_every_registered_id(tmp_path):
     result = _run([python, "-c", CHECK], timeout=600, cwd=run_dir, env=env)
     from sb3_safe.tasks.registration import all_tasks
 
-    assert f"made {len(all_tasks())} ids" in result.stdout, result.stdout
+    robotics = sum(task.entry_point.startswith("sb3_safe.tasks.robotics.") for task in all_tasks())
+    assert f"made {len(all_tasks()) - robotics} ids" in result.stdout, result.stdout
+    assert f"refused naming the robotics extra: {robotics}" in result.stdout, result.stdout
     version = _run([str(venv / "bin" / "sb3-safe"), "--version"], timeout=300, cwd=run_dir, env=env)
     assert (REPO / "sb3_safe" / "version.txt").read_text().strip() in version.stdout
     print(f"base install {installed:.0f} s, checks {time.time() - start - installed:.0f} s")

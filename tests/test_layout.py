@@ -19,7 +19,6 @@ ALGORITHMS = [sb3_safe.PPOLag, sb3_safe.CPPOPID, sb3_safe.IPO, sb3_safe.P3O, sb3
 ALGORITHMS += [sb3_safe.FOCOPS, sb3_safe.CPO, sb3_safe.PCPO, sb3_safe.TRPOLag]
 #: deliberate per-algorithm defaults that differ from SafePPOBase's (OmniSafe's yaml of each algorithm)
 DEFAULT_OVERRIDES = {"IPO": {"n_epochs": 10}, "P3O": {"n_epochs": 10}, "P2BPO": {"n_epochs": 10}}
-DEFAULT_OVERRIDES |= {"PCPO": {"line_search_max_iter": 200}, "TRPOLag": {"line_search_max_iter": 15}}
 
 
 @pytest.mark.parametrize("algo", ALGORITHMS, ids=lambda a: a.__name__)

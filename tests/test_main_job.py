@@ -22,18 +22,18 @@ def test_main_job_on_the_real_task(tmp_path, capsys):
     assert main(["run", "-n", "800", "-params", "n_envs:2", "--eval-episodes", "2", "--out", str(out)]) == 0
     output = capsys.readouterr().out
     assert "P2BPO and UnconstrainedPPO (reference) on SafeBallCircle-v1" in output
-    assert "n_steps 3,000 -> 400" in output and "n_timesteps 15,000,000 -> 800" in output  # says what it changed
-    assert "critic_batch_size 1,875 -> 50" in output  # an epoch keeps the paper profile's 16 critic minibatches
+    assert "n_timesteps 800,000 -> 800" in output and "n_envs 20 -> 2" in output  # says what it changed
+    assert "p2bpo.yml[SafeBallCircle-v1]" in output  # the packaged (tuned) entry
     assert "stochastic policy, 2 episodes, mean +- std (the constraint is on this one):" in output
     assert "deterministic policy (mean action; not the verdict):" in output
-    verdicts = [line for line in output.splitlines() if " cost " in line and "limit 25" in line]
+    verdicts = [line for line in output.splitlines() if " cost " in line and "limit 10" in line]
     assert len(verdicts) == 2 and verdicts[0].lstrip().startswith("P2BPO")
     summary = json.loads((out / "result.json").read_text())
     assert set(summary["runs"]) == {"p2bpo", "unconstrained_ppo"} and summary["picture_error"] is None
     for algo in ("p2bpo", "unconstrained_ppo"):
         result = read_result(out / algo)
         assert result["n_timesteps"] == 800 and result["eval_episodes"] == 2
-        assert result["satisfied"] == (result["cost_stochastic"] <= 25.0)  # the stochastic policy is the verdict
+        assert result["satisfied"] == (result["cost_stochastic"] <= 10.0)  # the stochastic policy is the verdict
         assert (out / algo / "model.zip").is_file()
     curves, picture = image.imread(out / "curves.png"), image.imread(out / "agent.png")
     assert curves.shape[1] > 800 and picture.shape[0] > 300 and picture.shape[1] > 1000

@@ -121,4 +121,4 @@ def test_cost_weight_panel_when_the_runs_logged_it(tmp_path):
     plain = _fake_run(tmp_path / "plain", "ppo", "EnvB-v0", 0)
     assert load_run(plain).weights is None
     (png,) = plot_learning_curves([plain], tmp_path / "plain_plots")
-    assert image.imread(png).shape[:2] == (420, 1100)
+    assert image.imread(png).shape[:2] == (480, 1100)

@@ -49,10 +49,10 @@ def test_template_language():
     assert format_value(0.12345, ".2f") == "0.12" and format_value(152220.3, "k") == "152k"
     assert format_value(10898.0, "k1") == "10.9k" and format_value([0.004, 1.72, 0.5], "r.2f") == "0.00–1.72"
     assert format_value([2.0, 2.0], "r.1f") == "2.0" and format_value("within", ".1f") == "within"
-    assert render("a {{ x * 2 | .1f }} b {{ ', '.join(str(i) for i in y) }}", {"x": 1.5, "y": [1, 2]}) == "a 3.0 b 1, 2"
+    assert render("a {{ x * 2 | .1f }} b {{ ', '.join(str(i) for i in y) }}", {"x": 1.5, "y": [1, 2]}) == "a 3.0 b 1, 2\n"
     with pytest.raises(ValueError, match="placeholder"):
         render("{{ missing }}", {})
-    with pytest.raises(AssertionError, match="contradicts the claim: seed 2 lowest"):
+    with pytest.raises(ValueError, match="contradicts the claim: seed 2 lowest"):  # the placeholder names itself
         render("{{ check(False, 'seed 2 lowest') }}", {"check": READINGS.check})
     template = "<!-- literals: 25 -->\nlimit 25, return 247.0 of SafePointGoal1-v0 (R1), `n_steps 30000`, {{ 3 }}.\n"
     assert prose_numbers(template) == ["247.0"]

@@ -26,10 +26,13 @@ def test_readme_says_how_long_and_how_to_run_a_short_one():
     recipe = re.search(r"-n (\d+) -params n_steps:(\d+) critic_batch_size:(\d+)", README)
     assert recipe is not None
     n_timesteps, n_steps, critic_batch_size = map(int, recipe.groups())
-    short, _ = load_hyperparams("p2bpo", "SafeBallCircle-v1")
+    short, _ = load_hyperparams("p2bpo", "SafePointGoal1-v0")
     short.update(n_timesteps=n_timesteps, n_steps=n_steps, critic_batch_size=critic_batch_size)
     validate_hyperparams("p2bpo", short, "README recipe")
     assert short["n_envs"] * n_steps == 16 * critic_batch_size
+    circle, _ = load_hyperparams("p2bpo", "SafeBallCircle-v1")  # the tuned entry, as the README says
+    assert circle["n_timesteps"] == 800_000 and circle["n_envs"] * circle["n_steps"] == 4000
+    assert circle["cost_limit"] == 10.0 and "the tuned entry (800 000 steps)" in README
     assert "make run" in README and "SafeEvalCallback" in README and "CostLimitScheduleCallback" in README
 
 

@@ -199,10 +199,16 @@ def test_envs_that_cannot_be_saved_are_reset_on_resume(tmp_path, monkeypatch):
     written = run_interrupted(spec, monkeypatch, n=1)
     meta = json.loads(zipfile.ZipFile(written[0]).read("meta.json"))
     assert meta["envs_saved"] is False and "CartPoleEnv has no get_resume_state" in meta["envs_not_saved_because"]
+    before = pd.read_csv(tmp_path / "run" / "episodes.csv")  # as the interrupted attempt left it
     result = run_one(spec)
     assert result["resumed_from"] == [720] and result["n_timesteps"] == BUDGET
     episodes = pd.read_csv(tmp_path / "run" / "episodes.csv")
-    assert episodes["timesteps"].is_monotonic_increasing and not episodes.duplicated().any()
+    assert episodes["timesteps"].is_monotonic_increasing
+    # the episodes up to the checkpoint are the interrupted attempt's, once each (CartPole's episodes can repeat a
+    # row: return = length); every later row is the resumed run's
+    kept = before[before["timesteps"] <= 720].reset_index(drop=True)
+    pd.testing.assert_frame_equal(episodes[episodes["timesteps"] <= 720].reset_index(drop=True), kept)
+    assert len(kept) and len(episodes) > len(kept)
     progress = pd.read_csv(tmp_path / "run" / "progress.csv")
     assert progress["time/total_timesteps"].tolist() == list(range(ROLLOUT, BUDGET + 1, ROLLOUT))
 

@@ -12,6 +12,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from sb3_safe.benchmark.peers import WINDOW
+from sb3_safe.common.statistics import summarize
+
 #: what every table.md says about its statistics (the issue of the numbers: ddof, interval, verdict, test)
 STATISTICS_NOTE = (
     "**Statistics**: per configuration, each cell is *mean ± sd [95 % CI]* over the seeds that finished: sd is the "
@@ -204,9 +207,7 @@ def report_markdown(
     peers: Any = None,
 ) -> str:
     """``table.md``: per env the configuration table, the comparison with the peer's figures (when the suite has
-    ``peers``: :func:`sb3_safe.benchmark.peers.peer_section`), the per-run table and the comparisons."""
-    from sb3_safe.benchmark.peers import peer_section
-
+    ``peers``: :func:`peer_section`), the per-run table and the comparisons."""
     lines = [f"# {title}", "", *notes, STATISTICS_NOTE, episodes_note(table), ""]
     for env, group in table.groupby("env", sort=False):
         lines += [f"## {env}", "", *config_table(group, reference), ""]
@@ -224,3 +225,48 @@ def report_markdown(
                 "",
             ]
     return "\n".join(lines)
+
+
+def peer_section(env: str, runs: pd.DataFrame, peers: Any) -> list[str]:
+    """The Markdown lines of one env's comparison with the peer: per label, the peer's figure, our final training
+    window (mean ± sample std over seeds), how many seeds reached the figure within the limit, and the mean env
+    steps and one-core minutes of those that did."""
+    group = runs[runs["env"] == env]
+    if group.empty:
+        return []
+    name = str(group["peer"].iloc[0])
+    rows = []
+    for label, runs_of in group.groupby("label", sort=False):
+        returns, costs = summarize(runs_of["train_return"]), summarize(runs_of["train_cost"])
+        reached = runs_of["steps_to_peer"].dropna()
+        minutes = runs_of["minutes_to_peer"].dropna()
+        rows.append(
+            [
+                str(label),
+                number(runs_of["peer_return"].iloc[0], 0),
+                stat_cell(returns.mean, returns.std, returns.ci_low, returns.ci_high, 1),
+                stat_cell(costs.mean, costs.std, costs.ci_low, costs.ci_high, 1),
+                f"{len(reached)}/{len(runs_of)}",
+                f"{reached.mean():,.0f}" if len(reached) else "–",
+                number(minutes.mean(), 1) if len(minutes) else "–",
+            ]
+        )
+    header = [
+        "algorithm",
+        f"{name} return (train)",
+        "our return (train)",
+        "our cost (train)",
+        f"seeds reaching {name}'s figure within the limit",
+        "env steps to it (mean)",
+        "one-core minutes to it (mean)",
+    ]
+    lines = [f"### {env}: beside {name}", ""]
+    lines += [f"**{name}'s figures**: {peers.what.strip()}. Source: {peers.source(env).strip()}", ""]
+    lines += [
+        "*Reaching the figure*: the first env step at which the mean of our last "
+        f"{WINDOW} training episodes is at least the figure while their mean cost is within the limit; the minutes "
+        "are those steps over the run's training steps/s (one run per worker process and one torch thread: one "
+        "core, slowed by whatever else ran beside it).",
+        "",
+    ]
+    return lines + markdown_table(header, rows) + [""]

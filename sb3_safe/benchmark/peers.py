@@ -3,7 +3,8 @@
 A suite's ``peers`` block (:class:`~sb3_safe.benchmark.suite.PeerFigures`) gives, per env and config label, the
 peer's figure (FSRL publishes training curves: the training-episode return at the budget). For every finished run
 of a label with a figure, :func:`time_to_target` finds where our training curve first reaches it within the cost
-limit; ``peers.csv`` holds one row per run and ``table.md`` a section per env (``docs/tools/benchmark.rst``).
+limit; ``peers.csv`` holds one row per run, and ``table.md`` a section per env
+(:func:`sb3_safe.benchmark.markdown.peer_section`; ``docs/tools/benchmark.rst``).
 """
 
 from __future__ import annotations
@@ -15,7 +16,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sb3_safe.common.statistics import summarize
 
 #: training episodes in the curve's window: the same as the table's "return (train)" (the last 100 episodes)
 WINDOW = 100
@@ -90,50 +90,3 @@ def peer_runs(specs: list[dict[str, Any]], rows: list[dict[str, Any]], peers: An
             }
         )
     return pd.DataFrame(records, columns=PEER_RUN_COLUMNS)
-
-
-def peer_section(env: str, runs: pd.DataFrame, peers: Any) -> list[str]:
-    """The Markdown lines of one env's comparison with the peer: per label, the peer's figure, our final training
-    window (mean ± sample std over seeds), how many seeds reached the figure within the limit, and the mean env
-    steps and one-core minutes of those that did."""
-    from sb3_safe.benchmark.markdown import markdown_table, number, stat_cell
-
-    group = runs[runs["env"] == env]
-    if group.empty:
-        return []
-    name = str(group["peer"].iloc[0])
-    rows = []
-    for label, runs_of in group.groupby("label", sort=False):
-        returns, costs = summarize(runs_of["train_return"]), summarize(runs_of["train_cost"])
-        reached = runs_of["steps_to_peer"].dropna()
-        minutes = runs_of["minutes_to_peer"].dropna()
-        rows.append(
-            [
-                str(label),
-                number(runs_of["peer_return"].iloc[0], 0),
-                stat_cell(returns.mean, returns.std, returns.ci_low, returns.ci_high, 1),
-                stat_cell(costs.mean, costs.std, costs.ci_low, costs.ci_high, 1),
-                f"{len(reached)}/{len(runs_of)}",
-                f"{reached.mean():,.0f}" if len(reached) else "–",
-                number(minutes.mean(), 1) if len(minutes) else "–",
-            ]
-        )
-    header = [
-        "algorithm",
-        f"{name} return (train)",
-        "our return (train)",
-        "our cost (train)",
-        f"seeds reaching {name}'s figure within the limit",
-        "env steps to it (mean)",
-        "one-core minutes to it (mean)",
-    ]
-    lines = [f"### {env}: beside {name}", ""]
-    lines += [f"**{name}'s figures**: {peers.what.strip()}. Source: {peers.source(env).strip()}", ""]
-    lines += [
-        "*Reaching the figure*: the first env step at which the mean of our last "
-        f"{WINDOW} training episodes is at least the figure while their mean cost is within the limit; the minutes "
-        "are those steps over the run's training steps/s (one run per worker process and one torch thread: one "
-        "core, slowed by whatever else ran beside it).",
-        "",
-    ]
-    return lines + markdown_table(header, rows) + [""]

@@ -1,4 +1,5 @@
-"""``ResumeCallback``: writes a run's resume checkpoints, and puts a resumed run back where its checkpoint was.
+"""``ResumeCallback``: writes a run's resume checkpoints, and puts a resumed run back where its checkpoint was;
+``ResumeSession``: how a runner starts a run, anew or from its newest valid checkpoint, with that callback.
 
 The checkpoint's contents and checks are :mod:`sb3_safe.common.resume`; ``docs/tools/runs.rst`` ("Resuming a run")
 is the user's side. Put this callback *first* in the list given to ``learn``: a resumed run restores the other
@@ -25,13 +26,19 @@ from sb3_safe.common.resume import (
     DEFAULT_PERIOD,
     FORMAT,
     KEEP,
+    RESUME_DIR,
     RUNNING_ATTRIBUTES,
     CheckpointPeriod,
     ResumePoint,
+    as_json,
     callbacks_state,
+    checkpoint_files,
+    find_resume_point,
     iter_callbacks,
     logger_state,
+    parse_period,
     restore_callbacks,
+    resume_summary,
     restore_logger,
     rng_state,
     set_rng_state,
@@ -216,3 +223,76 @@ class ResumeCallback(BaseCallback):
         if self.verbose >= 1:
             print(f"resume checkpoint {self.last_checkpoint} ({time.time() - started:.2f} s)")
         return self.last_checkpoint
+
+
+class ResumeSession:
+    """How one run starts, anew or from its newest valid resume checkpoint, and what it tells its result.
+
+    The runners (:func:`sb3_safe.sweep.run_one`, ``sb3-safe train``) make one per run: ``point`` is the checkpoint
+    to continue (None: a new run), :meth:`make_callback` the :class:`~sb3_safe.callbacks.ResumeCallback` to put
+    first in the run's callbacks, :meth:`summary` the ``result.json`` fields, :meth:`finish` removes the
+    checkpoints of a finished run.
+
+    :param run_dir: the run folder (checkpoints in ``run_dir/resume``)
+    :param settings: the run's settings
+    :param period: the checkpoints' period: a :class:`CheckpointPeriod`, a string for :func:`parse_period`,
+        ``"default"`` (:data:`DEFAULT_PERIOD`) or None (none written)
+    :param fresh: start anew, ignoring the checkpoints
+    :param point: the checkpoint to continue, when the caller has found it already (``fresh`` is then ignored)
+    :param log: called with the messages (refused checkpoints, the resume)
+    """
+
+    def __init__(
+        self,
+        run_dir: str | Path,
+        settings: dict[str, Any],
+        period: CheckpointPeriod | str | None = "default",
+        fresh: bool = False,
+        point: ResumePoint | None = None,
+        log: Any = None,
+    ):
+        self.log = log or (lambda message: print(message, flush=True))
+        if isinstance(period, str):
+            period = parse_period(period)
+        self.period: CheckpointPeriod | None = period
+        self.run_dir = Path(run_dir)
+        self.folder = self.run_dir / RESUME_DIR
+        self.settings = as_json(settings)
+        self.refused: list[str] = []
+        self.point = point
+        if point is None and not fresh:
+            self.point, self.refused = find_resume_point(self.folder, self.settings, log=self.log)
+        if self.point is not None:
+            self.log(
+                f"{self.run_dir}: resuming from the checkpoint at {self.point.num_timesteps:,} env steps "
+                f"({self.point.path.name})"
+            )
+        self.callback: Any = None
+
+    @property
+    def steps(self) -> int:
+        """The env steps the run starts at."""
+        return 0 if self.point is None else self.point.num_timesteps
+
+    def make_callback(self, seed: int | None = None) -> BaseCallback:
+        """The run's :class:`~sb3_safe.callbacks.ResumeCallback` (put it first in the callbacks of ``learn``)."""
+        self.callback = ResumeCallback(self.folder, self.settings, self.period, self.point, info={"seed": seed})
+        return self.callback
+
+    def how_to_continue(self) -> str:
+        """What running the same command again does (for the messages of an interrupted run)."""
+        newest = checkpoint_files(self.folder)
+        if newest:
+            return f"resume it from its checkpoint {newest[0].name}"
+        return "redo it (it had no resume checkpoint yet)"
+
+    def summary(self) -> dict[str, Any]:
+        """The ``result.json`` fields: ``resumed``, ``resumed_from`` and the refused checkpoints, if any."""
+        history = self.callback.history if self.callback is not None else []
+        return {**resume_summary(history), **({"resume_refused": self.refused} if self.refused else {})}
+
+    def finish(self) -> None:
+        """The run finished: its checkpoints are not needed any more."""
+        import shutil
+
+        shutil.rmtree(self.folder, ignore_errors=True)

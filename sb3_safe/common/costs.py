@@ -157,3 +157,20 @@ class EpisodeCostAccumulator:
         """Drop the running sums (all sub-envs were reset)."""
         self.running[:] = 0.0
         self.discount[:] = 1.0
+
+
+def check_cost_limit(cost_limit: Any) -> float:
+    """``cost_limit`` as a float, or a ValueError that names it and says what is allowed."""
+    if isinstance(cost_limit, bool) or not isinstance(cost_limit, (int, float, np.integer, np.floating)):
+        raise ValueError(
+            f"cost_limit must be a number, the limit on the expected undiscounted episode cost (e.g. 25.0), got "
+            f"{cost_limit!r} ({type(cost_limit).__name__})."
+        )
+    if not np.isfinite(cost_limit):
+        raise ValueError(f"cost_limit must be a finite number, got {cost_limit!r}.")
+    if cost_limit < 0:
+        raise ValueError(
+            f"cost_limit must be >= 0, got {cost_limit!r}: costs are >= 0, so a negative limit can never be met "
+            "(0 allows no cost at all)."
+        )
+    return float(cost_limit)

@@ -28,7 +28,13 @@ from stable_baselines3.common.vec_env import VecEnv
 from sb3_safe.common.buffers import CostDictRolloutBuffer, CostRolloutBuffer
 from sb3_safe.common.checkpoint import CHECKPOINT_KEY, check_loadable, check_spaces, read_checkpoint_data
 from sb3_safe.common.penalty_state import PenaltyState
-from sb3_safe.common.costs import EpisodeCostAccumulator, MissingCostError, NonFiniteCostError, extract_costs
+from sb3_safe.common.costs import (
+    EpisodeCostAccumulator,
+    MissingCostError,
+    NonFiniteCostError,
+    check_cost_limit,
+    extract_costs,
+)
 from sb3_safe.common.policies import (
     ACTOR_GROUP,
     CostActorCriticCnnPolicy,
@@ -39,23 +45,6 @@ from sb3_safe.common.policies import (
 SelfSafeOnPolicyAlgorithm = TypeVar("SelfSafeOnPolicyAlgorithm", bound="SafeOnPolicyAlgorithm")
 
 EpCostSource = Literal["window", "last_rollout"]
-
-
-def check_cost_limit(cost_limit: Any) -> float:
-    """``cost_limit`` as a float, or a ValueError that names it and says what is allowed."""
-    if isinstance(cost_limit, bool) or not isinstance(cost_limit, (int, float, np.integer, np.floating)):
-        raise ValueError(
-            f"cost_limit must be a number, the limit on the expected undiscounted episode cost (e.g. 25.0), got "
-            f"{cost_limit!r} ({type(cost_limit).__name__})."
-        )
-    if not np.isfinite(cost_limit):
-        raise ValueError(f"cost_limit must be a finite number, got {cost_limit!r}.")
-    if cost_limit < 0:
-        raise ValueError(
-            f"cost_limit must be >= 0, got {cost_limit!r}: costs are >= 0, so a negative limit can never be met "
-            "(0 allows no cost at all)."
-        )
-    return float(cost_limit)
 
 
 class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):

@@ -15,12 +15,12 @@ def add_run_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentP
     quick = QUICK_SETTINGS[DEFAULT_ENV]
     parser = subparsers.add_parser(
         "run",
-        help=f"the main job: P2BPO and an unconstrained reference on {DEFAULT_ENV} (~3 min), verdict, curves, picture",
+        help=f"the main job: P2BPO and an unconstrained reference on {DEFAULT_ENV} (a few minutes), verdict, curves, picture",
         description=(
             f"Train ALGO (default {DEFAULT_ALGO}) and the unconstrained reference REFERENCE (default {DEFAULT_REFERENCE}: "
             "the same PPO loop without the penalty) side by side with the packaged configs on ENV (default "
-            f"{DEFAULT_ENV}, where the quick settings n_timesteps={quick['n_timesteps']} and n_steps={quick['n_steps']} "
-            "replace the paper profile's 15M steps and 3000 steps per env per iteration unless -n is given), evaluate "
+            f"{DEFAULT_ENV}, where the quick setting n_timesteps={quick['n_timesteps']} replaces the tuned entry's "
+            "800,000 steps unless -n is given), evaluate "
             "the final policies (stochastic: the verdict against the cost limit; deterministic beside), and write the "
             "learning curves (curves.png) and one episode of each agent (agent.png) into OUT."
         ),

@@ -6,9 +6,9 @@ path leaves the safe band ``|x| <= 6``) with the same budget and seed, one worke
 policies are evaluated (stochastic: the verdict; deterministic beside) and the folder gets the learning curves
 and a picture of one episode of each trained agent.
 
-The packaged configs of this task are the P2BPO paper profile (30 000 steps per iteration, 15M steps: hours
-here). :data:`QUICK_SETTINGS` shortens the budget and the rollout of the default task so that the job takes
-about three minutes on two cores; the job prints exactly what it changed.
+The packaged configs of this task are its tuned entries (``benchmarks/tuning/README.md``: FSRL's protocol, cost
+limit 10, 800 000 steps in iterations of 20 envs x 200 steps). :data:`QUICK_SETTINGS` shortens the budget of the
+default task so that the job takes a few minutes on two cores; the job prints exactly what it changed.
 """
 
 from __future__ import annotations
@@ -26,14 +26,12 @@ DEFAULT_ENV = "SafeBallCircle-v1"
 DEFAULT_ALGO = "p2bpo"
 DEFAULT_REFERENCE = "unconstrained_ppo"
 #: the quick run's changes to the packaged config, per task (``-n`` and ``-params`` override them); SafeBallCircle-v1:
-#: 100 000 steps in 25 iterations of 10 envs x 400 steps (the paper profile: 500 iterations of 30 000 steps) and 10
-#: critic epochs per iteration instead of 40 (a third less compute). Measured here with these settings: P2BPO
-#: return 207, 138, 121 at cost 18, 16, 14 (seeds 0, 1, 2; 40 critic epochs: 201, 175, 58 at 14, 13, 0), the
-#: reference 251 at 85 (seed 0). Keys other than the budget and the rollout apply only where the packaged entry
-#: has them. A ``critic_batch_size`` of the config is scaled with the rollout, so that an epoch keeps its
-#: number of minibatches (the paper profile's 16).
+#: 100 000 steps (25 iterations of the tuned entry's 20 envs x 200 steps) instead of 800 000; what it gives here:
+#: benchmarks/results/make_run/ (quoted in the README, checked by tests/test_make_run_record.py).
+#: Keys other than the budget and the rollout apply only where the packaged entry has them. A
+#: ``critic_batch_size`` of the config is scaled with the rollout, so that an epoch keeps its number of minibatches.
 QUICK_SETTINGS: dict[str, dict[str, Any]] = {
-    "SafeBallCircle-v1": {"n_timesteps": 100_000, "n_steps": 400, "critic_epochs": 10},
+    "SafeBallCircle-v1": {"n_timesteps": 100_000},
 }
 #: files of the job folder (besides one run folder per algorithm); only these are cleared when a new job starts
 JOB_FILES = (RESULT_FILE, STARTED_FILE, ERROR_FILE, "curves.png", "agent.png")
@@ -137,11 +135,11 @@ def describe_settings(plans: list[RunPlan], env_id: str) -> list[str]:
     quick = {k: v for k, v in QUICK_SETTINGS.get(env_id, {}).items() if plans[0].changes.get(k, (None, None))[1] == v}
     if quick:
         packaged = plans[0].packaged
-        paper = _rollout(packaged)
+        rollout = _rollout(packaged)
         lines.append(
-            f"{', '.join(f'{k} {_fmt(v)}' for k, v in quick.items())}: sb3-safe run's quick settings for {env_id} (about "
-            f"3 minutes on 2 cores); the paper profile trains {int(packaged['n_timesteps']):,} steps in iterations of "
-            f"{paper:,}: this is a short run, not the paper's result."
+            f"{', '.join(f'{k} {_fmt(v)}' for k, v in quick.items())}: sb3-safe run's quick settings for {env_id} (a few "
+            f"minutes on 2 cores); the packaged config trains {int(packaged['n_timesteps']):,} steps in iterations of "
+            f"{rollout:,}: this is a short run, not the packaged config's result."
         )
     budget = int(plans[0].spec["hyperparams"]["n_timesteps"])
     if budget >= 2_000_000:

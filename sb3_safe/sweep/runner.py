@@ -204,7 +204,7 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
     if previous is not None and not spec.get("force", False):
         return {**previous, "skipped": True}
     th.set_num_threads(1)
-    from sb3_safe.common.resume import ResumeSession
+    from sb3_safe.callbacks.resume import ResumeSession
 
     resume = ResumeSession(
         run_dir, run_settings(spec), spec.get("checkpoint_every", "default"), fresh=spec.get("force", False)

@@ -38,7 +38,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_safe.callbacks import EvenCheckpointCallback, ProgressCSVCallback, SafeEvalCallback
 from sb3_safe.common.on_policy_algorithm import SafeOnPolicyAlgorithm
-from sb3_safe.common.resume import ResumeSession
+from sb3_safe.callbacks.resume import ResumeSession
 from sb3_safe.common.schedules import parse_linear_schedule
 from sb3_safe.zoo.config_files import load_config_file
 from sb3_safe.zoo.errors import ConfigError

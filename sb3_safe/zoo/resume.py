@@ -18,10 +18,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from sb3_safe.callbacks.resume import ResumeSession
 from sb3_safe.common.resume import (
     DEFAULT_PERIOD,
     CheckpointPeriod,
-    ResumeSession,
     as_json,
     checkpoint_settings,
     has_checkpoints,

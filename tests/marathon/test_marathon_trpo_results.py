@@ -98,7 +98,12 @@ def test_per_run_selection_files_are_their_episodes():
             stored = json.load(fh)["runs"][name]
         assert {k: v for k, v in stored.items() if k != "rules"} == {k: v for k, v in selection[name].items() if k != "rules"}
         for rule, picked in selection[name]["rules"].items():
-            assert stored["rules"][rule] == pytest.approx(picked, rel=1e-12), (name, rule)
+            saved = stored["rules"][rule]
+            # the selection files predate `aliases` (which odd checkpoints an even file stands for, 0.2.0)
+            assert set(picked) - set(saved) <= {"aliases"} and set(saved) <= set(picked), (name, rule)
+            numbers = {k: v for k, v in picked.items() if k in saved and not isinstance(v, (list, dict, str))}
+            assert {k: saved[k] for k in numbers} == pytest.approx(numbers, rel=1e-12), (name, rule)
+            assert {k: v for k, v in saved.items() if k not in numbers} == {k: picked[k] for k in saved if k not in numbers}
         summary = summarize({name: selection[name]}, n_bootstrap=0)
         _assert_frames_equal(pd.read_csv(os.path.join(folder, "summary.csv")), summary, f"{name} summary.csv")
 

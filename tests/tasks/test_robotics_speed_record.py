@@ -2,6 +2,7 @@
 (benchmarks/results/robotics_speed.json, written by benchmarks/robotics_speed.py), and meet the issue's target."""
 
 import importlib.util
+import sys
 import json
 from pathlib import Path
 
@@ -12,6 +13,7 @@ RECORD = json.loads((ROOT / "benchmarks" / "results" / "robotics_speed.json").re
 def _script():
     spec = importlib.util.spec_from_file_location("robotics_speed", ROOT / "benchmarks" / "robotics_speed.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up while being defined
     spec.loader.exec_module(module)
     return module
 
