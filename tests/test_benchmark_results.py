@@ -29,6 +29,8 @@ from sb3_safe.benchmark.report import (
     runs_table,
 )
 from sb3_safe.benchmark.digests import verify_digests
+from sb3_safe.benchmark.peers import read_training_episodes, time_to_target
+from sb3_safe.benchmark.suite import PeerFigures
 from sb3_safe.sweep.runner import read_eval_episodes, training_summary
 from tests.tables import compare_tables, markdown_tables
 
@@ -121,13 +123,43 @@ def test_committed_table_md_is_its_csv(folder):
     statistics and where the evaluated figures come from."""
     table, runs = pd.read_csv(folder / "table.csv"), pd.read_csv(folder / "runs.csv")
     comparisons = pd.read_csv(folder / "comparisons.csv")
-    reference = json.loads((folder / "suite.json").read_text()).get("reference")
+    suite = json.loads((folder / "suite.json").read_text())
     text = (folder / "table.md").read_text()
-    expected = report_markdown(table, runs, comparisons, "", [], reference)
+    beside, peers = _peers(folder, suite)
+    expected = report_markdown(table, runs, comparisons, "", [], suite.get("reference"), beside, peers)
     notes, body = expected.split("\n## ", 1)
     assert all(line in text for line in notes.splitlines() if line.startswith("**")), "the statistics notes"
     compare_tables(markdown_tables(text), markdown_tables("## " + body), "table.md")
     assert text.split("\n## ", 1)[1] == body  # and nothing else differs
+
+
+def _peers(folder, suite):
+    """The committed ``peers.csv`` and the suite's peer figures (suite.json), or (None, None) without them."""
+    if not (folder / "peers.csv").is_file():
+        return None, None
+    return pd.read_csv(folder / "peers.csv"), PeerFigures.from_dict(suite["peers"], str(folder / "suite.json"))
+
+
+@pytest.mark.parametrize("folder", [f for f in FOLDERS if (f / "peers.csv").is_file()], ids=lambda p: p.name)
+def test_committed_peers_csv_is_its_runs(folder):
+    """``peers.csv``: every run's steps to the peer's figure recomputed from its training episodes, its training
+    window and speed from its result.json, the figure from the suite's peers block."""
+    suite = json.loads((folder / "suite.json").read_text())
+    committed, peers = _peers(folder, suite)
+    assert len(committed)
+    for _, row in committed.iterrows():
+        run = folder / "runs" / row["env"] / row["label"] / f"seed_{int(row['seed'])}"
+        result = json.loads((run / "result.json").read_text())
+        figure = peers.value(row["env"], row["label"])
+        assert figure is not None and row["peer_return"] == figure[0] and row["peer"] == peers.name
+        steps = time_to_target(read_training_episodes(run / "episodes.csv"), figure[0], result["cost_limit"])
+        assert (steps is None and math.isnan(row["steps_to_peer"])) or row["steps_to_peer"] == steps
+        assert row["train_return"] == pytest.approx(result["train_return"]) and row["cost_limit"] == result["cost_limit"]
+        if steps is not None:
+            assert row["minutes_to_peer"] == pytest.approx(steps / result["steps_per_second"] / 60)
+    labels = {(r["env"], r["label"]) for r in _rows(folder)}
+    with_figures = {(env, label) for env, label in labels if peers.value(env, label) is not None}
+    assert set(zip(committed["env"], committed["label"], strict=True)) == with_figures
 
 
 def test_readme_learning_tables_are_the_csv():

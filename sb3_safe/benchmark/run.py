@@ -154,6 +154,10 @@ def report(
     check_finished_runs(specs, CONFLICT_FIX)
     title = f"Benchmark `{suite.name}`"
     notes = report_notes(suite, specs, n_timesteps, command) + resume_notes(specs)
+    suite_file = Path(out_dir) / "suite.json"
+    if suite.peers is not None and suite_file.is_file():  # the figures the report puts beside ours, for its readers
+        as_run = json.loads(suite_file.read_text())
+        suite_file.write_text(json.dumps({**as_run, "peers": suite.peers.to_dict()}, indent=2, default=str))
     return write_report(specs, out_dir, title, notes, suite.reference, peers=suite.peers)
 
 
@@ -176,7 +180,7 @@ def resume_notes(specs: list[dict[str, Any]]) -> list[str]:
 
 #: what ``export_results`` copies of every run: small text files, no model zips or monitor folders
 RUN_FILES = ("result.json", "config.json", "episodes.csv", "progress.csv", "eval_episodes.csv")
-REPORT_FILES = ("table.md", "table.csv", "runs.csv", "comparisons.csv", "command.txt", "suite.json")
+REPORT_FILES = ("table.md", "table.csv", "runs.csv", "comparisons.csv", "peers.csv", "command.txt", "suite.json")
 
 
 def export_results(out_dir: str | Path, dest: str | Path) -> list[Path]:

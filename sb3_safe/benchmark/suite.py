@@ -113,6 +113,17 @@ class PeerFigures:
                     f"which the suite does not run (envs {envs}, labels {labels})."
                 )
 
+    def to_dict(self) -> dict[str, Any]:
+        """The ``peers`` block as a suite file writes it (:meth:`from_dict` reads it back)."""
+        figures = {
+            env_id: {
+                "source": block["source"],
+                "values": {label: ret if cost is None else [ret, cost] for label, (ret, cost) in block["values"].items()},
+            }
+            for env_id, block in self.figures.items()
+        }
+        return {"name": self.name, "what": self.what, "figures": figures}
+
     @classmethod
     def from_dict(cls, data: Any, where: str) -> PeerFigures:
         """Read and check the ``peers`` block of a suite."""
