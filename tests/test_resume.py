@@ -360,6 +360,29 @@ def test_sweep_worker_killed_with_sigkill_resumes(tmp_path, uninterrupted):
     assert_bit_equal(uninterrupted, run_dir)  # no episode lost or duplicated, the rows continuous
 
 
+def test_sweep_stopped_with_sigterm_resumes(tmp_path, uninterrupted):
+    """SIGTERM to the sweep's own process (a machine shutting down): its worker ends with it, and the same command
+    again continues the run from its last checkpoint, bit for bit."""
+    grid = {"algos": ["ppo_lag"], "envs": ["SafeToySpeed-v0"], "seeds": 1, "eval_episodes": 2, "hyperparams": SMALL}
+    (tmp_path / "grid.yml").write_text(yaml.safe_dump(grid))
+    args = ["sweep", "grid.yml", "--workers", "1", "--out", "out", "--checkpoint-every", PERIOD]
+    run_dir = tmp_path / "out" / "ppo_lag" / "SafeToySpeed-v0" / "seed_0"
+    process = _cli(args, tmp_path)
+    _wait_for(lambda: list((run_dir / RESUME_DIR).glob("step_000000001440.zip")), process)
+    worker = json.loads((run_dir / "started.json").read_text())["pid"]
+    process.send_signal(signal.SIGTERM)
+    process.communicate(timeout=120)
+    deadline = time.time() + 60
+    while time.time() < deadline and os.path.exists(f"/proc/{worker}"):
+        time.sleep(0.2)
+    assert not os.path.exists(f"/proc/{worker}"), "the worker kept training after its sweep was stopped"
+    assert read_result(run_dir) is None
+    stdout, stderr = _cli(args, tmp_path).communicate(timeout=240)
+    assert "resuming from the checkpoint at" in stdout, stdout + stderr
+    assert read_result(run_dir)["n_timesteps"] == BUDGET
+    assert_bit_equal(uninterrupted, run_dir)
+
+
 def test_train_killed_with_sigkill_resumes_in_its_folder(tmp_path):
     """``sb3-safe train`` killed mid-run: the same command continues the run in its logs/<algo>/<env>_<N> folder, bit
     for bit (evaluations included); a command of other settings, or with --no-resume, starts a new folder."""
