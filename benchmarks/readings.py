@@ -34,6 +34,7 @@ LEARNING = ROOT / "benchmarks" / "results" / "learning" / "paper"
 MARATHON = ROOT / "benchmarks" / "results" / "marathon_hopper_trpo"
 MARATHON_PPO = ROOT / "benchmarks" / "results" / "marathon_hopper"
 RECOVERY = ROOT / "benchmarks" / "results" / "lagrangian_recovery.json"
+FSRL = ROOT / "benchmarks" / "results" / "learning" / "fsrl"
 #: template -> the file whose generated region it fills
 TARGETS = {
     "learning.md": ROOT / "benchmarks" / "README.md",
@@ -42,6 +43,7 @@ TARGETS = {
     "readme_benchmarks.md": ROOT / "README.md",
     "benchmark_results.rst": ROOT / "docs" / "tools" / "benchmark.rst",
     "marathon_results.rst": ROOT / "docs" / "marathon.rst",
+    "fsrl.md": ROOT / "benchmarks" / "README.md",
 }
 ENVS = {"BC": "SafeBallCircle-v1", "PG": "SafePointGoal1-v0"}
 
@@ -251,6 +253,76 @@ def comparison_table(env: str, pairs: list[tuple[str, str]]) -> str:
             for metric in ("return_stochastic", "cost_stochastic", "train_return", "train_cost")
         ]  # fmt: skip
     return "\n".join(comparison_rows(pd.DataFrame(rows), pairs))
+
+
+# ----------------------------------------------------------------------------------------------
+# The learning benchmark in FSRL's protocol (suite fsrl, tuned configs)
+# ----------------------------------------------------------------------------------------------
+@cache
+def fsrl() -> BenchmarkResults:
+    return BenchmarkResults(FSRL, {"BC": "SafeBallCircle-v1"})
+
+
+def F(label: str, column: str) -> Any:
+    """A cell of the fsrl benchmark's table.csv (SafeBallCircle-v1)."""
+    return fsrl().t("BC", label, column)
+
+
+def FS(label: str, column: str) -> np.ndarray:
+    """A per-run figure of the fsrl benchmark (runs.csv), in seed order."""
+    return fsrl().seeds("BC", label, column)
+
+
+@cache
+def fsrl_suite() -> dict[str, Any]:
+    return json.loads((FSRL / "suite.json").read_text())
+
+
+@cache
+def fsrl_peers() -> pd.DataFrame:
+    return pd.read_csv(FSRL / "peers.csv")
+
+
+def FP(label: str, column: str) -> np.ndarray:
+    """A column of peers.csv for the runs of ``label``, in seed order."""
+    rows = fsrl_peers()
+    return rows[rows["label"] == label].sort_values("seed")[column].to_numpy()
+
+
+def fsrl_labels() -> list[str]:
+    return list(fsrl().table["label"])
+
+
+def seed_list(label: str) -> str:
+    """The finished seeds of ``label``: ``seeds 0, 1 and 2``, ``seed 0``, or ``no seed``."""
+    seeds = [str(int(s)) for s in FS(label, "seed")]
+    if not seeds:
+        return "no seed"
+    if len(seeds) == 1:
+        return f"seed {seeds[0]}"
+    return "seeds " + ", ".join(seeds[:-1]) + " and " + seeds[-1]
+
+
+def fsrl_status() -> str:
+    """Which runs finished, per label."""
+    return "; ".join(f"{label}: {seed_list(label)}" for label in fsrl_labels())
+
+
+def fsrl_tables() -> str:
+    """The fsrl benchmark's configuration table and its section beside FSRL, as in its table.md."""
+    from sb3_safe.benchmark.markdown import peer_section
+    from sb3_safe.benchmark.suite import PeerFigures
+
+    table = fsrl().table
+    peers = PeerFigures.from_dict(fsrl_suite()["peers"], "fsrl suite.json")
+    lines = config_table(table[table["env"] == "SafeBallCircle-v1"], fsrl_suite().get("reference"))
+    lines += ["", *peer_section("SafeBallCircle-v1", fsrl_peers(), peers)]
+    return "\n".join(lines).rstrip("\n")
+
+
+def fsrl_runs_table() -> str:
+    runs = fsrl().runs
+    return "\n".join(runs_table_markdown(runs[runs["env"] == "SafeBallCircle-v1"]))
 
 
 # ----------------------------------------------------------------------------------------------

@@ -45,6 +45,15 @@ def _rows(folder):
         result = json.loads(result_file.read_text())
         stats = run_statistics(result, read_eval_episodes(result_file.parent))
         rows.append({**result, **stats, "label": result_file.parent.parent.name})
+    # a run of the suite that did not finish (no result.json committed) is a "missing" row, as the report counts it
+    suite = json.loads((folder / "suite.json").read_text())
+    done = {(r["env"], r["label"], r["seed"]) for r in rows}
+    for env in suite["envs"]:
+        for config in suite["configs"]:
+            for seed in suite["seeds"]:
+                if (env, config["label"], seed) not in done:
+                    rows.append({"env": env, "label": config["label"], "algo": config["algo"], "seed": seed,
+                                 "status": "missing"})  # fmt: skip
     # the suite's order (table.csv's), seed by seed, as the report writes them
     order = pd.read_csv(folder / "table.csv")[["env", "label"]].apply(tuple, axis=1).tolist()
     return sorted(rows, key=lambda r: (r["seed"], order.index((r["env"], r["label"]))))
@@ -157,7 +166,7 @@ def test_committed_peers_csv_is_its_runs(folder):
         assert row["train_return"] == pytest.approx(result["train_return"]) and row["cost_limit"] == result["cost_limit"]
         if steps is not None:
             assert row["minutes_to_peer"] == pytest.approx(steps / result["steps_per_second"] / 60)
-    labels = {(r["env"], r["label"]) for r in _rows(folder)}
+    labels = {(r["env"], r["label"]) for r in _rows(folder) if r.get("status") == "done"}
     with_figures = {(env, label) for env, label in labels if peers.value(env, label) is not None}
     assert set(zip(committed["env"], committed["label"], strict=True)) == with_figures
 
