@@ -65,3 +65,10 @@ def test_records_are_the_quick_run_of_the_tuned_entry():
             assert run["result"]["cost_limit"] == entry["cost_limit"]
             assert run["result"]["n_timesteps"] == QUICK_SETTINGS["SafeBallCircle-v1"]["n_timesteps"]
     assert set(RECORDS[0]["runs"]) == {"p2bpo", "unconstrained_ppo"}
+
+
+def test_fresh_clone_time_is_the_record():
+    record = json.loads((ROOT / "benchmarks" / "results" / "make_run" / "fresh_clone.json").read_text())
+    minutes, seconds = divmod(round(record["total_seconds"]), 60)
+    text = " ".join((ROOT / "README.md").read_text().split())
+    assert f"{minutes} min {seconds} s, of which {record['job_seconds']:.0f} s for the job" in text
