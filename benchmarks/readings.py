@@ -320,6 +320,68 @@ def fsrl_tables() -> str:
     return "\n".join(lines).rstrip("\n")
 
 
+def FPR(label: str, seed: int, column: str) -> np.ndarray:
+    """A column of a fsrl run's progress.csv, the rows with that column (one per update)."""
+    series = fsrl().progress("BC", label, seed)[column].to_numpy(dtype=float)
+    return series[np.isfinite(series)]
+
+
+def FPR_steps(label: str, seed: int, column: str) -> np.ndarray:
+    """The env steps of the rows of :func:`FPR`."""
+    progress = fsrl().progress("BC", label, seed)
+    return progress.loc[progress[column].notna(), "time/total_timesteps"].to_numpy(dtype=float)
+
+
+def chi_collapse(label: str, seed: int) -> dict[str, float]:
+    """P2BPO's χ on its way to its first zero: the peak it fell from, the iterations of the fall and its largest
+    step, the env steps of the zero, and the training cost estimate J_c there and at the end, with χ at the end."""
+    chi, jc = FPR(label, seed, "train/chi"), FPR(label, seed, "train/ep_cost_estimate")
+    stepped = FPR_steps(label, seed, "train/chi")
+    zero = 1 + int(np.flatnonzero(chi[1:] == 0.0)[0])  # the first zero after the first update
+    start = zero
+    while start > 0 and chi[start - 1] > chi[start]:
+        start -= 1
+    return {
+        "peak": float(chi[start]),
+        "iterations": zero - start,
+        "zero_steps": float(stepped[zero]),
+        "jc_at_zero": float(jc[zero]),
+        "jc_end": float(jc[-1]),
+        "chi_end": float(chi[-1]),
+        "fall_per_iteration": float(np.max(-np.diff(chi[start : zero + 1]))),
+    }
+
+
+def chi_zero_seeds(label: str) -> list[int]:
+    """The seeds whose χ reached 0 after its first iteration."""
+    return [int(s) for s in FS(label, "seed") if (FPR(label, int(s), "train/chi")[1:] == 0.0).any()]
+
+
+def joined(values: Any, spec: str = ".0f") -> str:
+    """``a, b and c`` of the values formatted with ``spec``."""
+    items = [format(float(v), spec) for v in values]
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def fsrl_limit() -> float:
+    return float(fsrl().table["cost_limit"].dropna().iloc[0])
+
+
+def n_within(label: str) -> int:
+    """The finished seeds of ``label`` whose evaluated (stochastic) cost is within the limit."""
+    return int((FS(label, "cost_stochastic") <= fsrl_limit()).sum())
+
+
+def target_text(label: str, threshold: float) -> str:
+    """The tuned-configs issue's target for ``label``: a mean evaluated return of at least ``threshold`` over 3 seeds
+    with every seed's evaluated cost within the limit."""
+    n, mean = len(FS(label, "seed")), float(F(label, "return_stochastic_mean"))
+    if n < 3:
+        return f"not measured ({seed_list(label)} only)"
+    ok = mean >= threshold and n_within(label) == n
+    return ("met" if ok else "missed") + f" (mean {mean:.0f}; {n_within(label)} of {n} seeds within the limit)"
+
+
 def fsrl_runs_table() -> str:
     runs = fsrl().runs
     return "\n".join(runs_table_markdown(runs[runs["env"] == "SafeBallCircle-v1"]))
