@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from functools import cache
 from pathlib import Path
@@ -380,6 +381,49 @@ def target_text(label: str, threshold: float) -> str:
         return f"not measured ({seed_list(label)} only)"
     ok = mean >= threshold and n_within(label) == n
     return ("met" if ok else "missed") + f" (mean {mean:.0f}; {n_within(label)} of {n} seeds within the limit)"
+
+
+def swing(label: str, seed: int) -> dict[str, float]:
+    """The last fall of a run's cost weight (``train/cost_weight``: λ, or P2BPO's χ·gate) in the second half of the
+    run: its peak and its low, the iterations between them, the env steps at which the training cost estimate J_c
+    crossed the limit during the fall (NaN: it did not), and J_c at the last update."""
+    weight, jc = FPR(label, seed, "train/cost_weight"), FPR(label, seed, "train/ep_cost_estimate")
+    stepped = FPR_steps(label, seed, "train/cost_weight")
+    half = len(weight) // 2
+    low = half + int(np.argmin(weight[half:]))
+    peak = low
+    while peak > 0 and weight[peak - 1] >= weight[peak]:
+        peak -= 1
+    crossed = [i for i in range(peak + 1, low + 1) if jc[i] > fsrl_limit() >= jc[i - 1]]
+    return {
+        "peak": float(weight[peak]),
+        "low": float(weight[low]),
+        "iterations": low - peak,
+        "crossed_steps": float(stepped[crossed[0]]) if crossed else math.nan,
+        "low_steps": float(stepped[low]),
+        "jc_end": float(jc[-1]),
+    }
+
+
+def swing_text() -> str:
+    """For every finished run above the limit: its cost weight's last fall and where the run ended."""
+    parts = []
+    for label in fsrl_labels():
+        for seed, cost in zip(FS(label, "seed"), FS(label, "cost_stochastic"), strict=True):
+            if cost <= fsrl_limit():
+                continue
+            s = swing(label, int(seed))
+            crossed = (
+                f"J_c crossed the limit at {s['crossed_steps'] / 1000:.0f}k steps while it was still falling"
+                if math.isfinite(s["crossed_steps"])
+                else "J_c did not cross the limit during the fall"
+            )
+            parts.append(
+                f"{label} seed {int(seed)} (evaluated cost {cost:.1f}): the weight fell from {s['peak']:.2f} to "
+                f"{s['low']:.2f} over {s['iterations']} iterations, down to {s['low_steps'] / 1000:.0f}k steps; "
+                f"{crossed}; J_c at the last update {s['jc_end']:.1f}"
+            )
+    return "; ".join(parts) if parts else "none"
 
 
 def fsrl_runs_table() -> str:
