@@ -75,7 +75,8 @@ def _assert_frames_equal(committed, recomputed, columns, key):
 RECOVERY = ROOT / "benchmarks" / "results" / "lagrangian_recovery"
 
 
-@pytest.mark.parametrize("run", [*RUNS, RECOVERY], ids=lambda p: "/".join(p.parts[-3:]))
+# the id names the benchmark folder (learning/paper/..., learning/fsrl/...: both hold SafeBallCircle-v1 P2BPO-R1 seed 0)
+@pytest.mark.parametrize("run", [*RUNS, RECOVERY], ids=lambda p: p.relative_to(ROOT / "benchmarks" / "results").as_posix())
 def test_result_json_is_its_episodes_and_progress(run):
     """``result.json``'s training figures are those of its ``episodes.csv.gz``, and every iteration of its
     ``progress.csv`` logged the mean of the last 100 of those episodes (return, cost, length); the input run of
