@@ -126,6 +126,13 @@ def _draw_limit(ax: Any, cost_limit: float | None, run: RunCurve | None) -> None
             ax.axhline(run.limits[0], color="r", linestyle="--", label=f"cost limit {run.limits[0]:g}")
 
 
+def _steps_label(x: float, _position: Any = None) -> str:
+    """An env-step tick: ``0``, ``250k``, ``1.5M``."""
+    if abs(x) >= 1e6:
+        return f"{x / 1e6:g}M"
+    return f"{x / 1e3:g}k" if abs(x) >= 1e3 else f"{x:g}"
+
+
 def plot_learning_curves(
     run_dirs: list[str | Path], out_dir: str | Path, cost_limit: float | None = None, n_points: int = 200
 ) -> list[Path]:
@@ -140,6 +147,7 @@ def plot_learning_curves(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter
 
     runs = [load_run(d) for d in find_run_dirs(list(run_dirs))]
     out_dir = Path(out_dir)
@@ -187,6 +195,7 @@ def plot_learning_curves(
             )
         for ax in axes:
             ax.grid(alpha=0.3)
+            ax.xaxis.set_major_formatter(FuncFormatter(_steps_label))  # 800k, not 800000 (labels that run together)
         if not ax_cost.lines:
             ax_cost.text(0.5, 0.5, "no episode cost logged", ha="center", va="center", transform=ax_cost.transAxes)
         # one legend for the figure, below the panels: the algorithms, then the limit
