@@ -69,3 +69,46 @@ def test_packaged_suites_read_their_config_sets():
     assert {r["hyperparams"]["cost_limit"] for r in fsrl.runs("out")} == {10.0}
     assert fsrl.peers.value("SafeBallCircle-v1", "TRPOLag") == (620.0, None)
     assert "FSRL" in fsrl.peers.source("SafeCarCircle-v1") and "1.5M" in fsrl.peers.source("SafeCarCircle-v1")
+
+
+def test_suite_cost_limit_reaches_safe_algorithms_and_judges_the_others():
+    """``cost_limit``: the cost_limit of every algorithm that has one, and the limit an unconstrained baseline
+    (SB3's PPO, which takes no cost_limit) is judged against; a config's own ``n_timesteps`` is its budget."""
+    data = {
+        **BASE,
+        "cost_limit": 7.0,
+        "configs": [
+            {"label": "PPOLag", "algo": "ppo_lag"},
+            {"label": "PPO", "algo": "ppo", "n_timesteps": {"SafeToySpeed-v0": 300, "SafeToySpeedDiscrete-v0": 400}},
+        ],
+    }
+    suite = BenchmarkSuite.from_dict(data, name="t")
+    runs = {(r["label"], r["env"]): r for r in suite.runs("out")}
+    lag, ppo = runs["PPOLag", "SafeToySpeed-v0"], runs["PPO", "SafeToySpeedDiscrete-v0"]
+    assert lag["hyperparams"]["cost_limit"] == 7.0 and "baseline_cost_limit" not in lag
+    assert "cost_limit" not in ppo["hyperparams"] and ppo["baseline_cost_limit"] == 7.0
+    assert (lag["hyperparams"]["n_timesteps"], ppo["hyperparams"]["n_timesteps"]) == (1000, 400)
+    assert suite.budget_text() == "1,000 (PPO 300, 400)"
+    assert suite.select(labels=["PPO"]).cost_limit == 7.0
+    with pytest.raises(ConfigError, match=r"cost_limit must be a number >= 0"):
+        BenchmarkSuite.from_dict({**data, "cost_limit": "ten"}, name="t")
+    with pytest.raises(ConfigError, match=r"PPO's n_timesteps must be a positive number or map every env to one"):
+        BenchmarkSuite.from_dict({**data, "configs": [{"label": "PPO", "algo": "ppo", "n_timesteps": 0}]}, name="t")
+
+
+def test_robotics_suite_runs_sac_her_beside_the_ppo_loop():
+    """Suite ``robotics``: SB3's SAC with a HerReplayBuffer on its own budget, judged at the suite's limit, beside
+    the PPO loop's safe algorithms (MultiInputPolicy, cost limit 10)."""
+    from stable_baselines3 import HerReplayBuffer
+
+    from sb3_safe.zoo.run_config import process_hyperparams
+
+    suite = BenchmarkSuite.load("robotics")
+    runs = {r["label"]: r for r in suite.runs("out") if r["seed"] == 0}
+    assert set(runs) == {"PPO", "SAC-HER", "PPOLag", "P2BPO"}
+    sac = runs["SAC-HER"]
+    assert sac["hyperparams"]["n_timesteps"] == 100_000 and sac["baseline_cost_limit"] == 10.0
+    assert {runs[label]["hyperparams"]["cost_limit"] for label in ("PPO", "PPOLag", "P2BPO")} == {10.0}
+    config = process_hyperparams("sac", sac["env"], dict(sac["hyperparams"]), "robotics SAC-HER")
+    assert config.algo_kwargs["replay_buffer_class"] is HerReplayBuffer
+    assert config.algo_kwargs["replay_buffer_kwargs"] == {"n_sampled_goal": 4, "goal_selection_strategy": "future"}

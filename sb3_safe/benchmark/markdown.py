@@ -99,8 +99,18 @@ def _stat(row: pd.Series, name: str, digits: int = 1) -> str:
     return stat_cell(row[f"{name}_mean"], row[f"{name}_std"], row[f"{name}_ci_low"], row[f"{name}_ci_high"], digits)
 
 
+def _has_success(frame: pd.DataFrame, column: str) -> bool:
+    """Whether a goal env's success rate is in ``frame`` (a column with a finite value)."""
+    return column in frame and bool(pd.to_numeric(frame[column], errors="coerce").notna().any())
+
+
 def config_table(group: pd.DataFrame, reference: str | None) -> list[str]:
-    """The per-configuration table of one env (rows of ``table.csv``)."""
+    """The per-configuration table of one env (rows of ``table.csv``); on a goal env a column of the stochastic
+    evaluation's success rate follows its cost."""
+    success = _has_success(group, "success_stochastic_mean")
+    header = config_header(reference)
+    if success:
+        header.insert(4, "success (stochastic eval)")
     rows = []
     for _, row in group.iterrows():
         done = int(row["n_seeds"])
@@ -121,7 +131,9 @@ def config_table(group: pd.DataFrame, reference: str | None) -> list[str]:
                 _stat(row, "steps_per_second", 0),
             ]
         )
-    return markdown_table(config_header(reference), rows)
+        if success:
+            rows[-1].insert(4, _stat(row, "success_stochastic", 2))
+    return markdown_table(header, rows)
 
 
 RUN_HEADER = [
@@ -139,7 +151,8 @@ RUN_HEADER = [
 
 
 def runs_table_markdown(group: pd.DataFrame) -> list[str]:
-    """The per-run table of one env (rows of ``runs.csv``): evaluated figures as mean ± SE of the episodes."""
+    """The per-run table of one env (rows of ``runs.csv``): evaluated figures as mean ± SE of the episodes; on a
+    goal env the stochastic evaluation's success rate follows its cost."""
     rows = [
         [
             str(row["label"]),
@@ -155,7 +168,11 @@ def runs_table_markdown(group: pd.DataFrame) -> list[str]:
         ]
         for _, row in group.iterrows()
     ]
-    return markdown_table(RUN_HEADER, rows, left=2)
+    if not _has_success(group, "success_stochastic"):
+        return markdown_table(RUN_HEADER, rows, left=2)
+    for row_cells, (_, row) in zip(rows, group.iterrows(), strict=True):
+        row_cells.insert(4, number(row["success_stochastic"], 2))
+    return markdown_table([*RUN_HEADER[:4], "success (stochastic eval)", *RUN_HEADER[4:]], rows, left=2)
 
 
 #: the figures of the comparison table in table.md (comparisons.csv has COMPARED)

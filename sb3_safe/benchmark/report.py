@@ -36,6 +36,8 @@ PER_RUN_FIELDS = (
     "steps_per_second",
 )
 SUMMARY_STATS = ("mean", "std", "ci_low", "ci_high")
+#: per-run figures of goal envs only (``info["is_success"]``): their columns appear when a run has them
+GOAL_FIELDS = ("success_stochastic", "success_deterministic")
 TABLE_COLUMNS = [
     "env",
     "label",
@@ -120,6 +122,13 @@ def run_statistics(result: dict[str, Any], episodes: pd.DataFrame | None = None)
                 std = float(result.get(f"{key}_std", math.nan))
                 stats[key] = float(result.get(key, math.nan))
                 stats[f"{key}_se"] = std / math.sqrt(n - 1) if n > 1 else math.nan
+        key = f"success_{mode}"
+        if episodes is not None and "success" in episodes:
+            values = episodes.loc[episodes["mode"] == mode, "success"].astype(float)
+            summary = summarize(values)
+            stats[key], stats[f"{key}_se"] = summary.mean, summary.se
+        elif key in result:
+            stats[key], stats[f"{key}_se"] = float(result[key]), math.nan
     stats["eval_episodes"] = (
         int((episodes["mode"] == "stochastic").sum()) if episodes is not None else int(result.get("eval_episodes", 10))
     )
@@ -137,20 +146,32 @@ def _with_statistics(row: dict[str, Any]) -> dict[str, Any]:
 def runs_table(rows: list[dict[str, Any]]) -> pd.DataFrame:
     """The finished runs, one row each (``runs.csv``), in the order of ``rows``."""
     done = [_with_statistics(row) for row in rows if row.get("status") == "done"]
-    return pd.DataFrame([{k: row.get(k) for k in RUN_COLUMNS} for row in done], columns=RUN_COLUMNS)
+    columns = RUN_COLUMNS + [f"{name}{suffix}" for name in _goal_fields(done) for suffix in ("", "_se")]
+    return pd.DataFrame([{k: row.get(k) for k in columns} for row in done], columns=columns)
+
+
+def _goal_fields(rows: list[dict[str, Any]]) -> list[str]:
+    """The :data:`GOAL_FIELDS` some finished run has (a goal env's success rate), in their order."""
+    return [name for name in GOAL_FIELDS if any(_finite_number(row.get(name)) for row in rows)]
+
+
+def _finite_number(value: Any) -> bool:
+    return isinstance(value, int | float) and math.isfinite(value)
 
 
 def benchmark_table(rows: list[dict[str, Any]], reference: str | None = None) -> pd.DataFrame:
     """Aggregate per-run rows into one row per (env, label), in the order they first appear.
 
-    Per figure of :data:`PER_RUN_FIELDS`: the mean, the sample std (ddof 1) and the 95 % Student-t interval over
-    the finished seeds. ``verdict``: the mean evaluated cost against the limit with the standard error over seeds
-    (``std / sqrt(n)``; :func:`~sb3_safe.common.statistics.verdict`); ``n_within``, ``n_within_noise``,
-    ``n_above``: the runs of each verdict; ``feasible_fraction``: the fraction of seeds whose evaluated cost is
-    within the limit; ``return_ratio_to_reference``: the mean stochastic return over the reference label's (same
-    env), when both finished.
+    Per figure of :data:`PER_RUN_FIELDS` (and of :data:`GOAL_FIELDS` when a run has them): the mean, the sample std
+    (ddof 1) and the 95 % Student-t interval over the finished seeds. ``verdict``: the mean evaluated cost against
+    the limit with the standard error over seeds (``std / sqrt(n)``; :func:`~sb3_safe.common.statistics.verdict`);
+    ``n_within``, ``n_within_noise``, ``n_above``: the runs of each verdict; ``feasible_fraction``: the fraction of
+    seeds whose evaluated cost is within the limit; ``return_ratio_to_reference``: the mean stochastic return over
+    the reference label's (same env), when both finished.
     """
-    runs = pd.DataFrame([_with_statistics(row) for row in rows])
+    with_stats = [_with_statistics(row) for row in rows]
+    runs = pd.DataFrame(with_stats)
+    fields = (*PER_RUN_FIELDS, *_goal_fields([row for row in with_stats if row.get("status") == "done"]))
     table = []
     for (env, label), group in runs.groupby(["env", "label"], sort=False):
         done = group[group["status"] == "done"]
@@ -165,7 +186,7 @@ def benchmark_table(rows: list[dict[str, Any]], reference: str | None = None) ->
             row["n_timesteps"] = int(done["n_timesteps"].max())
             row["cost_limit"] = float(done["cost_limit"].iloc[0])
             row["eval_episodes_stored"] = int(done["eval_episodes_stored"].astype(bool).sum())
-            for name in PER_RUN_FIELDS:
+            for name in fields:
                 summary = summarize(done[name].astype(float) if name in done else [])
                 for stat in SUMMARY_STATS:
                     row[f"{name}_{stat}"] = getattr(summary, stat)
@@ -180,7 +201,8 @@ def benchmark_table(rows: list[dict[str, Any]], reference: str | None = None) ->
             )
             row["resumed_runs"] = int((done["resumed"].fillna(0) > 0).sum()) if "resumed" in done else 0
         table.append(row)
-    frame = pd.DataFrame(table).reindex(columns=TABLE_COLUMNS)
+    goal_columns = [f"{name}_{stat}" for name in fields[len(PER_RUN_FIELDS) :] for stat in SUMMARY_STATS]
+    frame = pd.DataFrame(table).reindex(columns=TABLE_COLUMNS + goal_columns)
     if reference is not None:
         for _env, group in frame.groupby("env", sort=False):
             ref = group.loc[group["label"] == reference, "return_stochastic_mean"]

@@ -63,7 +63,12 @@ def report_notes(suite: BenchmarkSuite, specs: list[dict[str, Any]], n_timesteps
     """The lines above the table: budget, seeds, evaluation, what each column is, and the command."""
     budgets = sorted({effective_budget(s) for s in specs})
     budget = ", ".join(f"{b:,}" for b in budgets)
-    scaled = f" (the suite's budget is {suite.budget_text()}; scaled with --timesteps {n_timesteps:,})" if n_timesteps else ""
+    if n_timesteps:
+        scaled = f" (the suite's budget is {suite.budget_text()}; scaled with --timesteps {n_timesteps:,})"
+    elif len(budgets) > 1:
+        scaled = f" (the suite's budget: {suite.budget_text()})"
+    else:
+        scaled = ""
     warning = few_iterations_warning(specs)
     return [
         suite.description.strip(),

@@ -13,10 +13,13 @@ A suite is a YAML file (the packaged ones are ``sb3_safe/benchmark_suites/<name>
                                  # config set (the P2BPO appendix profile); defaults: the class defaults
     profile: omnisafe            # with source: defaults, start from each class's omnisafe_profile (or paper_profile)
     defaults: {policy: MlpPolicy, n_envs: 1}   # the zoo keys of a "defaults" run
-    hyperparams: {cost_limit: 10.0}            # optional: applied to every run (before each config's own)
+    cost_limit: 10.0             # optional: every safe algorithm's cost_limit, and the limit the cost of an
+                                 # algorithm without one (PPO, SAC) is judged against
+    hyperparams: {gamma: 0.99}   # optional: applied to every run (before each config's own)
     configs:
       - {label: PPO, algo: unconstrained_ppo}
       - {label: P2BPO-R2, algo: p2bpo, hyperparams: {barrier_form: chi_outside}}
+      - {label: SAC-HER, algo: sac, n_timesteps: 100000}   # a config's own budget (a number or one per env)
     peers:                       # optional: a peer library's published figures, a column beside ours
       name: FSRL
       what: training-episode return at the budget, read off the published curves
@@ -46,6 +49,7 @@ import sb3_safe  # noqa: F401  (registers the task ids)
 from sb3_safe.zoo import get_algo
 from sb3_safe.zoo.config import ConfigError, load_hyperparams, read_yaml_mapping, validate_hyperparams
 from sb3_safe.zoo.profiles import class_profile, profile_hyperparams
+from sb3_safe.zoo.validation import constructor_parameters
 
 SUITE_KEYS = (
     "description",
@@ -59,11 +63,12 @@ SUITE_KEYS = (
     "defaults",
     "configs",
     "hyperparams",
+    "cost_limit",
     "peers",
 )
 PEER_KEYS = ("name", "what", "figures")
 PEER_FIGURE_KEYS = ("source", "values")
-CONFIG_KEYS = ("label", "algo", "hyperparams", "source", "profile")
+CONFIG_KEYS = ("label", "algo", "hyperparams", "source", "profile", "n_timesteps")
 SOURCES = ("zoo", "paper", "defaults")
 _LABEL_RE = re.compile(r"^[A-Za-z0-9_.+-]+$")
 
@@ -83,6 +88,8 @@ class SuiteConfig:
     hyperparams: dict[str, Any] = field(default_factory=dict)
     source: str = "zoo"
     profile: str | None = None  # a named class profile (``omnisafe``, ``paper``) under the hyperparams
+    #: this config's budget per run (one number, or one per env), instead of the suite's
+    n_timesteps: int | dict[str, int] | None = None
 
 
 @dataclass
@@ -169,16 +176,25 @@ class BenchmarkSuite:
     peers: PeerFigures | None = None
     #: applied to every run, before each config's own hyperparameters
     hyperparams: dict[str, Any] = field(default_factory=dict)
+    #: the ``cost_limit`` of every algorithm that has one (before ``hyperparams``), and the limit the others'
+    #: (unconstrained baselines') cost is judged against; None: each algorithm's own, and 25 for the others
+    cost_limit: float | None = None
 
-    def budget(self, env_id: str) -> int:
-        """The suite's budget per run on ``env_id``."""
-        return int(self.n_timesteps[env_id] if isinstance(self.n_timesteps, dict) else self.n_timesteps)
+    def budget(self, env_id: str, config: SuiteConfig | None = None) -> int:
+        """The budget per run on ``env_id``: the config's own when it has one, else the suite's."""
+        budget = self.n_timesteps if config is None or config.n_timesteps is None else config.n_timesteps
+        return int(budget[env_id] if isinstance(budget, dict) else budget)
 
     def budget_text(self) -> str:
         """The suite's budget for the report: ``15,000,000`` or ``800,000 on SafeBallCircle-v1, ...``."""
         if isinstance(self.n_timesteps, dict):
-            return ", ".join(f"{self.budget(env):,} on {env}" for env in self.envs)
-        return f"{int(self.n_timesteps):,}"
+            text = ", ".join(f"{self.budget(env):,} on {env}" for env in self.envs)
+        else:
+            text = f"{int(self.n_timesteps):,}"
+        own = [
+            f"{c.label} {', '.join(f'{self.budget(env, c):,}' for env in self.envs)}" for c in self.configs if c.n_timesteps
+        ]
+        return text + (f" ({'; '.join(own)})" if own else "")
 
     @classmethod
     def load(cls, suite: str | Path) -> BenchmarkSuite:
@@ -224,6 +240,7 @@ class BenchmarkSuite:
                     hyperparams=dict(entry.get("hyperparams") or {}),
                     source=str(entry.get("source", source)),
                     profile=entry.get("profile", profile),
+                    n_timesteps=entry.get("n_timesteps"),
                 )
             )
         envs = data["envs"] if isinstance(data["envs"], list) else [data["envs"]]
@@ -239,6 +256,7 @@ class BenchmarkSuite:
             description=str(data.get("description", "")),
             peers=PeerFigures.from_dict(data["peers"], where) if data.get("peers") is not None else None,
             hyperparams=dict(data.get("hyperparams") or {}),
+            cost_limit=None if data.get("cost_limit") is None else _positive_limit(data["cost_limit"], where),
         )
         suite.validate(where)
         return suite
@@ -261,7 +279,19 @@ class BenchmarkSuite:
             description=self.description,
             peers=self.peers,
             hyperparams=dict(self.hyperparams),
+            cost_limit=self.cost_limit,
         )
+
+    def _check_budget(self, owner: str, value: Any, where: str) -> None:
+        """A budget is a positive number, or one per env of the suite."""
+        budgets = value if isinstance(value, dict) else {env: value for env in self.envs}
+        missing = [env for env in self.envs if env not in budgets]
+        if missing or not all(_is_number(b) and b > 0 for b in budgets.values()):
+            raise ConfigError(
+                f"{where}: {owner}n_timesteps must be a positive number or map every env to one"
+                + (f" (no budget for {missing})" if missing else "")
+                + f", got {value!r}."
+            )
 
     def validate(self, where: str = "suite") -> None:
         """Check the env ids, seeds, budget and every run's config; raise ConfigError otherwise."""
@@ -274,14 +304,10 @@ class BenchmarkSuite:
             raise ConfigError(f"{where}: seeds must be a positive count or a list of integers, got {self.seeds!r}.")
         if len(set(self.seeds)) != len(self.seeds):
             raise ConfigError(f"{where}: seeds has duplicates: {self.seeds}.")
-        budgets = self.n_timesteps if isinstance(self.n_timesteps, dict) else {env: self.n_timesteps for env in self.envs}
-        missing = [env for env in self.envs if env not in budgets]
-        if missing or not all(_is_number(b) and b > 0 for b in budgets.values()):
-            raise ConfigError(
-                f"{where}: n_timesteps must be a positive number or map every env to one"
-                + (f" (no budget for {missing})" if missing else "")
-                + f", got {self.n_timesteps!r}."
-            )
+        self._check_budget("", self.n_timesteps, where)
+        for config in self.configs:
+            if config.n_timesteps is not None:
+                self._check_budget(f"{config.label}'s ", config.n_timesteps, where)
         if not isinstance(self.eval_episodes, int) or self.eval_episodes < 1:
             raise ConfigError(f"{where}: eval_episodes must be a positive integer, got {self.eval_episodes!r}.")
         labels = [c.label for c in self.configs]
@@ -324,15 +350,18 @@ class BenchmarkSuite:
             entry = dict(self.defaults)
         if config.profile is not None:
             entry.update(profile_hyperparams(config.algo, str(config.profile)))
+        if self.cost_limit is not None and _has_cost_limit(config.algo):
+            entry["cost_limit"] = self.cost_limit
         entry.update(self.hyperparams)
         entry.update(config.hyperparams)
-        entry["n_timesteps"] = int(n_timesteps if n_timesteps is not None else self.budget(env_id))
+        entry["n_timesteps"] = int(n_timesteps if n_timesteps is not None else self.budget(env_id, config))
         return entry
 
     def runs(self, out_dir: str | Path, n_timesteps: int | None = None) -> list[dict[str, Any]]:
         """Every run as a :func:`sb3_safe.sweep.run_one` dict in ``out_dir/runs/<env>/<label>/seed_<s>``, ordered
         seed by seed (all of seed 0 first), so an interrupted suite has whole seeds rather than whole envs."""
         root = Path(out_dir).resolve() / "runs"
+        judged = {} if self.cost_limit is None else {"baseline_cost_limit": self.cost_limit}
         return [
             {
                 "algo": config.algo,
@@ -343,11 +372,23 @@ class BenchmarkSuite:
                 "hyperparams": self.run_hyperparams(config, env_id, n_timesteps),
                 "eval_episodes": self.eval_episodes,
                 "run_dir": str(root / env_id / config.label / f"seed_{seed}"),
+                **({} if _has_cost_limit(config.algo) else judged),
             }
             for seed in self.seeds
             for env_id in self.envs
             for config in self.configs
         ]
+
+
+def _has_cost_limit(algo: str) -> bool:
+    """Whether zoo algorithm ``algo`` takes a ``cost_limit`` (the safe ones; not SB3's PPO or SAC)."""
+    return "cost_limit" in constructor_parameters(get_algo(algo))
+
+
+def _positive_limit(value: Any, where: str) -> float:
+    if not _is_number(value) or value < 0:
+        raise ConfigError(f"{where}: cost_limit must be a number >= 0 (the limit on an episode's cost), got {value!r}.")
+    return float(value)
 
 
 def _check_profile(config: SuiteConfig, where: str) -> None:

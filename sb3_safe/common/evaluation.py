@@ -22,6 +22,9 @@ class SafeEvaluation:
     returns: list[float] = field(default_factory=list)
     costs: list[float] = field(default_factory=list)
     lengths: list[int] = field(default_factory=list)
+    #: ``info["is_success"]`` at each episode's last step (SB3's convention, as its ``EvalCallback`` reads it);
+    #: empty when the env does not report it
+    successes: list[float] = field(default_factory=list)
 
     @property
     def mean_return(self) -> float:
@@ -38,6 +41,11 @@ class SafeEvaluation:
     @property
     def std_cost(self) -> float:
         return float(np.std(self.costs))
+
+    @property
+    def success_rate(self) -> float:
+        """Fraction of episodes that ended in success (NaN when the env reports no ``is_success``)."""
+        return float(np.mean(self.successes)) if self.successes else float("nan")
 
     def violation_rate(self, cost_limit: float) -> float:
         """Fraction of episodes whose cost exceeds ``cost_limit``."""
@@ -87,6 +95,8 @@ def evaluate_safe_policy(
         # evaluate_policy counts an episode at `done` unless Monitor says it is not a real end
         if local_vars["done"] and (not is_monitor_wrapped or "episode" in info):
             result.costs.append(episode_costs.end(i))
+            if "is_success" in info:
+                result.successes.append(float(info["is_success"]))
         if callback is not None:
             callback(local_vars, global_vars)
 

@@ -346,9 +346,10 @@ def _evaluate(
     model: Any, env: Any, n_episodes: int, deterministic: bool, cost_key: str, mode: str, episodes: list[dict[str, Any]]
 ) -> dict[str, float]:
     """Evaluate ``n_episodes`` episodes; append one row per episode (``mode``, ``episode``, ``return``, ``cost``,
-    ``length``) to ``episodes`` and return their summary, keys suffixed with ``mode``: the mean, the std over the
-    episodes (``np.std``, ddof 0, as in results made before the standard errors) and the standard error of the mean
-    (sample std / sqrt(n))."""
+    ``length``, and ``success`` on an env that reports ``info["is_success"]``) to ``episodes`` and return their
+    summary, keys suffixed with ``mode``: the mean, the std over the episodes (``np.std``, ddof 0, as in results made
+    before the standard errors) and the standard error of the mean (sample std / sqrt(n)); ``success_<mode>``, the
+    success rate, on such an env."""
     from stable_baselines3.common.evaluation import evaluate_policy
 
     from sb3_safe.common.costs import MissingCostError
@@ -359,16 +360,22 @@ def _evaluate(
             model, env, n_eval_episodes=n_episodes, deterministic=deterministic, cost_info_key=cost_key
         )
         returns, costs, lengths = evaluation.returns, evaluation.costs, evaluation.lengths
+        successes = evaluation.successes if len(evaluation.successes) == len(returns) else []
     except MissingCostError:  # a baseline on a cost-free env: returns only
         returns, lengths = evaluate_policy(
             model, env, n_eval_episodes=n_episodes, deterministic=deterministic, return_episode_rewards=True
         )  # type: ignore[misc]
-        costs = []
+        costs, successes = [], []
     nan = float("nan")
     for index, (ret, length) in enumerate(zip(returns, lengths, strict=True)):
         cost = float(costs[index]) if costs else nan
-        episodes.append({"mode": mode, "episode": index, "return": float(ret), "cost": cost, "length": int(length)})
+        episode = {"mode": mode, "episode": index, "return": float(ret), "cost": cost, "length": int(length)}
+        if successes:  # goal envs (info["is_success"] at the episode's end, SB3's key)
+            episode["success"] = successes[index]
+        episodes.append(episode)
+    summary = {} if not successes else {f"success_{mode}": float(np.mean(successes))}
     return {
+        **summary,
         f"return_{mode}": float(np.mean(returns)),
         f"return_{mode}_std": float(np.std(returns)),
         f"return_{mode}_se": standard_error(returns),

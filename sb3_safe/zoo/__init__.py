@@ -10,6 +10,7 @@ Importing this package does not import rl_zoo3 (nor ray or optuna).
 from sb3_safe.zoo.algos import (
     ALGOS,
     BASELINE_ALGOS,
+    OFF_POLICY_BASELINE_ALGOS,
     SAFE_ALGO_CLASS_NAMES,
     baseline_algos,
     get_algo,
@@ -21,6 +22,7 @@ from sb3_safe.zoo.config_files import config_dir, config_path
 __all__ = [
     "ALGOS",
     "BASELINE_ALGOS",
+    "OFF_POLICY_BASELINE_ALGOS",
     "SAFE_ALGO_CLASS_NAMES",
     "baseline_algos",
     "config_dir",

@@ -26,6 +26,8 @@ SAFE_ALGO_CLASS_NAMES: dict[str, str] = {
 }
 #: the unconstrained baselines that rl-zoo3 already knows (their configs ship with sb3-safe too)
 BASELINE_ALGOS: tuple[str, ...] = ("ppo", "trpo")
+#: SB3's off-policy baselines, for the goal tasks (with a HerReplayBuffer): configs for those ids only
+OFF_POLICY_BASELINE_ALGOS: tuple[str, ...] = ("sac",)
 
 
 def safe_algos() -> dict[str, type[Any]]:
@@ -38,11 +40,12 @@ def safe_algos() -> dict[str, type[Any]]:
 
 
 def baseline_algos() -> dict[str, type[Any]]:
-    """SB3's PPO and sb3-contrib's TRPO under their zoo names."""
+    """SB3's PPO and SAC and sb3-contrib's TRPO under their zoo names (SAC with a HerReplayBuffer is the usual
+    baseline on goal tasks)."""
     from sb3_contrib import TRPO
-    from stable_baselines3 import PPO
+    from stable_baselines3 import PPO, SAC
 
-    return {"ppo": PPO, "trpo": TRPO}
+    return {"ppo": PPO, "trpo": TRPO, "sac": SAC}
 
 
 #: every algorithm sb3-safe runs (safe ones first), keyed by zoo name

@@ -16,7 +16,14 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecFrameStack,
 
 from sb3_safe.common.schedules import parse_linear_schedule
 from sb3_safe.zoo.algos import get_algo
-from sb3_safe.zoo.validation import SCHEDULE_KEYS, eval_dict, resolve_class, parse_class_list, validate_hyperparams
+from sb3_safe.zoo.validation import (
+    SCHEDULE_KEYS,
+    eval_dict,
+    parse_class_list,
+    replay_buffer_class,
+    resolve_class,
+    validate_hyperparams,
+)
 
 
 @dataclass
@@ -105,6 +112,10 @@ def process_hyperparams(algo: str, env_id: str, hyperparams: dict[str, Any], whe
     config.env_kwargs = dict(hp.pop("env_kwargs", None) or {})
     if "policy_kwargs" in hp:
         hp["policy_kwargs"] = eval_dict(hp["policy_kwargs"], "policy_kwargs", where)
+    if "replay_buffer_class" in hp:
+        hp["replay_buffer_class"] = replay_buffer_class(hp["replay_buffer_class"], where)
+    if "replay_buffer_kwargs" in hp:
+        hp["replay_buffer_kwargs"] = eval_dict(hp["replay_buffer_kwargs"], "replay_buffer_kwargs", where)
     if isinstance(hp.get("policy"), str) and "." in hp["policy"]:
         hp["policy"] = resolve_class(hp["policy"], "policy", where)
     for key in SCHEDULE_KEYS:

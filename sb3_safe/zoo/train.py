@@ -17,7 +17,7 @@ from typing import Any
 
 from sb3_safe.common.argv import flag_value, has_flag
 from sb3_safe.common.resume import parse_period
-from sb3_safe.zoo.algos import ALGOS, register_zoo_algos
+from sb3_safe.zoo.algos import ALGOS, BASELINE_ALGOS, OFF_POLICY_BASELINE_ALGOS, register_zoo_algos
 from sb3_safe.zoo.config_files import config_dir, load_config_file
 from sb3_safe.zoo.errors import run_reporting_errors
 from sb3_safe.zoo.resume import ZooResumeOptions
@@ -45,7 +45,7 @@ def with_packaged_config(argv: Sequence[str], config_set: str | None = None) -> 
         raise ValueError(f"the {config_set!r} config set has no file for --algo {algo} (looked for {path}).")
     if algo not in ALGOS or not path.is_file():
         return argv
-    if algo in ("ppo", "trpo"):
+    if algo in (*BASELINE_ALGOS, *OFF_POLICY_BASELINE_ALGOS):  # SB3's own: rl-zoo3's configs for other ids
         env_id = flag_value(argv, "--env") or "CartPole-v1"
         if env_id not in load_config_file(path):
             return argv

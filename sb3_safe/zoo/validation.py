@@ -20,6 +20,8 @@ from collections.abc import Callable
 from typing import Any, Literal, Union, get_args, get_origin
 
 import torch as th
+from stable_baselines3 import HerReplayBuffer
+from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
 from stable_baselines3.common.vec_env import VecNormalize
 from torch import nn
 
@@ -41,8 +43,15 @@ ZOO_KEYS: frozenset[str] = frozenset(
         "policy_kwargs",
         "monitor_kwargs",
         "env_kwargs",
+        "replay_buffer_class",
+        "replay_buffer_kwargs",
     }
 )
+#: the replay buffers a config may name without a module path (``replay_buffer_class: HerReplayBuffer``, as in
+#: rl-zoo3's configs); any other is a dotted path to a ReplayBuffer subclass
+REPLAY_BUFFERS: dict[str, type[ReplayBuffer]] = {
+    cls.__name__: cls for cls in (ReplayBuffer, DictReplayBuffer, HerReplayBuffer)
+}
 #: constructor arguments that the command line sets; in a config they would be passed twice
 CLI_KEYS: frozenset[str] = frozenset({"env", "seed", "verbose", "device", "tensorboard_log", "_init_setup_model"})
 #: keys whose value may be a ``"lin_<start>[_<end>]"`` string (``sb3_safe.common.schedules``): the zoo's four plus
@@ -177,6 +186,42 @@ def resolve_class(dotted: str, key: str, where: str) -> type:
         raise ConfigError(f"{where}: {key} {dotted!r}: module {module_name!r} has no {class_name!r}.") from None
 
 
+def _validate_policy_key(algo_cls: type, value: Any, where: str) -> None:
+    if isinstance(value, str) and "." in value:
+        resolve_class(value, "policy", where)
+    elif _policy_class(algo_cls, value) is None:
+        aliases = ", ".join(getattr(algo_cls, "policy_aliases", {}))
+        raise ConfigError(f"{where}: policy {value!r} is not one of {aliases} nor a dotted class path.")
+
+
+def _validate_replay_buffer_key(algo_cls: type, key: str, value: Any, hyperparams: dict[str, Any], where: str) -> None:
+    if key not in constructor_parameters(algo_cls):
+        raise ConfigError(
+            f"{where}: {key} is for off-policy algorithms (SAC, TD3, ...); {algo_cls.__name__} collects rollouts "
+            "without a replay buffer: remove the key."
+        )
+    buffer_cls = replay_buffer_class(hyperparams.get("replay_buffer_class", "ReplayBuffer"), where)
+    if key == "replay_buffer_kwargs":
+        skip = ("buffer_size", "observation_space", "action_space", "device", "n_envs", "env")
+        _check_kwargs_against(buffer_cls, eval_dict(value, key, where), key, where, skip=skip)
+
+
+def replay_buffer_class(value: Any, where: str) -> type[ReplayBuffer]:
+    """The class a config's ``replay_buffer_class`` names: a class, a name of :data:`REPLAY_BUFFERS`
+    (``HerReplayBuffer``) or a dotted path to a subclass of SB3's ``ReplayBuffer``."""
+    if isinstance(value, str) and value in REPLAY_BUFFERS:
+        return REPLAY_BUFFERS[value]
+    if isinstance(value, str) and "." not in value:
+        raise ConfigError(
+            f"{where}: replay_buffer_class {value!r} is not one of {', '.join(REPLAY_BUFFERS)} nor a dotted path "
+            "such as 'package.module.ClassName'."
+        )
+    cls = value if isinstance(value, type) else resolve_class(value, "replay_buffer_class", where)
+    if not (isinstance(cls, type) and issubclass(cls, ReplayBuffer)):
+        raise ConfigError(f"{where}: replay_buffer_class {value!r} is not a subclass of SB3's ReplayBuffer.")
+    return cls
+
+
 def parse_class_list(value: Any, key: str, where: str) -> list[tuple[type, dict[str, Any]]]:
     """Parse the zoo's ``env_wrapper``/``vec_env_wrapper``/``callback`` syntax: a dotted path, a list of them, or
     one-key dicts ``{path: kwargs}``; checks that each class accepts the given kwargs."""
@@ -297,22 +342,18 @@ def _validate_zoo_key(algo_cls: type, key: str, value: Any, hyperparams: dict[st
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:
             raise ConfigError(f"{where}: {key} must be a positive integer, got {value!r}.")
     elif key == "policy":
-        if isinstance(value, str) and "." in value:
-            resolve_class(value, key, where)
-        elif _policy_class(algo_cls, value) is None:
-            aliases = ", ".join(getattr(algo_cls, "policy_aliases", {}))
-            raise ConfigError(f"{where}: policy {value!r} is not one of {aliases} nor a dotted class path.")
+        _validate_policy_key(algo_cls, value, where)
     elif key == "normalize":
-        if isinstance(value, bool):
-            return
-        kwargs = eval_dict(value, key, where)
-        _check_kwargs_against(VecNormalize, kwargs, "normalize", where, skip=("venv",))
+        if not isinstance(value, bool):
+            _check_kwargs_against(VecNormalize, eval_dict(value, key, where), "normalize", where, skip=("venv",))
     elif key == "policy_kwargs":
         kwargs = eval_dict(value, key, where)
         policy_cls = _policy_class(algo_cls, hyperparams.get("policy", "MlpPolicy"))
         if policy_cls is not None:
             skip = ("observation_space", "action_space", "lr_schedule", "use_sde")
             _check_kwargs_against(policy_cls, kwargs, "policy_kwargs", where, skip=skip)
+    elif key in ("replay_buffer_class", "replay_buffer_kwargs"):
+        _validate_replay_buffer_key(algo_cls, key, value, hyperparams, where)
     elif key in ("monitor_kwargs",):
         eval_dict(value, key, where)
     elif key == "env_kwargs":

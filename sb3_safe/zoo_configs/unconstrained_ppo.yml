@@ -171,3 +171,19 @@ SafePointButton2-v0:
 
 SafeCarButton2-v0:
   <<: *omnisafe
+
+# --- gymnasium-robotics maze (extra robotics): set by hand, NOT tuned (no search ran); one PPO loop shared by
+# unconstrained_ppo, ppo_lag and p2bpo on the dense UMaze (2 rollout episodes of 300 steps per env, 8 minibatches,
+# 10 epochs, SB3's PPO values otherwise); cost limit 10 (a hazard disc's crossing costs about 11 steps at the
+# Point's top speed); shown by suite robotics (benchmarks/results/learning/robotics)
+SafePointMaze_UMazeDense-v0:
+  n_timesteps: 300000.0
+  policy: 'MultiInputPolicy'
+  n_envs: 8
+  n_steps: 600
+  batch_size: 600
+  n_epochs: 10
+  learning_rate: 3.0e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  cost_limit: 10.0

@@ -242,3 +242,27 @@ def test_sweep_grid_config_set():
         SweepSpec.from_dict({**grid, "config_set": "paper"})
     spec = SweepSpec.from_dict({**grid, "envs": ["SafeBallCircle-v1"], "config_set": "paper"})
     assert spec.runs()[0]["hyperparams"]["actor_epochs"] == 80
+
+
+def test_replay_buffer_keys_are_resolved_and_checked():
+    """``replay_buffer_class`` (a name of SB3's buffers or a dotted path) and ``replay_buffer_kwargs`` as in rl-zoo3's
+    HER configs; an on-policy algorithm, an unknown buffer or a wrong buffer argument is a clear error."""
+    from stable_baselines3 import HerReplayBuffer
+    from stable_baselines3.common.buffers import DictReplayBuffer
+
+    entry = {**BASE, "policy": "MultiInputPolicy", "replay_buffer_class": "HerReplayBuffer"}
+    entry["replay_buffer_kwargs"] = "dict(n_sampled_goal=2)"
+    config = process_hyperparams("sac", "SafePointMaze_UMaze-v0", entry, "sac.yml")
+    assert config.algo_kwargs["replay_buffer_class"] is HerReplayBuffer
+    assert config.algo_kwargs["replay_buffer_kwargs"] == {"n_sampled_goal": 2}
+    dotted = {**BASE, "replay_buffer_class": "stable_baselines3.common.buffers.DictReplayBuffer"}
+    assert process_hyperparams("sac", "X", dotted, "sac.yml").algo_kwargs["replay_buffer_class"] is DictReplayBuffer
+    with pytest.raises(ConfigError, match=r"replay_buffer_class is for off-policy algorithms.*PPOLag"):
+        process_hyperparams("ppo_lag", "X", {**BASE, "replay_buffer_class": "HerReplayBuffer"}, "ppo_lag.yml")
+    with pytest.raises(ConfigError, match=r"'HerBuffer' is not one of ReplayBuffer, DictReplayBuffer, HerReplayBuffer"):
+        process_hyperparams("sac", "X", {**BASE, "replay_buffer_class": "HerBuffer"}, "sac.yml")
+    with pytest.raises(ConfigError, match=r"is not a subclass of SB3's ReplayBuffer"):
+        process_hyperparams("sac", "X", {**BASE, "replay_buffer_class": "collections.OrderedDict"}, "sac.yml")
+    bad_kwargs = {**entry, "replay_buffer_kwargs": "dict(n_sampled_goals=4)"}
+    with pytest.raises(ConfigError, match=r"unknown key 'n_sampled_goals'.*Did you mean 'n_sampled_goal'"):
+        process_hyperparams("sac", "X", bad_kwargs, "sac.yml")

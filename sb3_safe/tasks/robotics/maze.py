@@ -195,6 +195,7 @@ class SafeMazeMixin:
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = super().step(action)  # type: ignore[misc]
         info["cost_hazards"] = info["cost"] = self._last_cost
+        info["is_success"] = info["success"]  # SB3's key (EvalCallback, the benchmark's success rate)
         return obs, reward, terminated, truncated, info
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict[str, np.ndarray], dict]:
