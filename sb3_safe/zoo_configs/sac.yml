@@ -6,6 +6,17 @@
 # networks (3.3x faster per step than [256, 256] here); shown by suite robotics
 # (benchmarks/results/learning/robotics).
 
+# --- toy tasks (tests, docs): SB3's SAC defaults on a small network, set by hand
+SafeToySpeed-v0: &toy
+  n_timesteps: 20000.0
+  policy: 'MlpPolicy'
+  learning_starts: 1000
+  policy_kwargs: "dict(net_arch=[32, 32])"
+
+SafeToySpeedDict-v0:
+  <<: *toy
+  policy: 'MultiInputPolicy'
+
 # --- gymnasium-robotics maze (extra robotics)
 SafePointMaze_UMazeDense-v0: &maze
   n_timesteps: 100000.0
