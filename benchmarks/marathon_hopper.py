@@ -34,7 +34,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_safe.callbacks import DynamicLimitCurriculum, EvenCheckpointCallback
 from sb3_safe.selection import CheckpointSelection, headline_table
-from sb3_safe.wrappers.step_limit import make_marathon_env
+from sb3_safe.marathon.step_limit import make_marathon_env
 
 ENV_ID = "Hopper-v5"
 METHODS = ("baseline", "dynamic")

@@ -51,7 +51,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
 
 import sb3_safe
-from sb3_safe.benchmark.digests import write_digests
+from sb3_safe.benchmarking.digests import write_digests
 from sb3_safe.callbacks import (
     DynamicLimitCurriculum,
     EpisodeBatchTRPO,
@@ -69,10 +69,10 @@ from sb3_safe.selection import (
     plot_methods,
     select_checkpoints,
 )
-from sb3_safe.wrappers.step_limit import make_marathon_env
+from sb3_safe.marathon.step_limit import make_marathon_env
 
 METHODS = ("baseline", "static", "dynamic")
-#: the raw files of the results folder, listed with their digests in files.sha256 (sb3_safe.benchmark.digests)
+#: the raw files of the results folder, listed with their digests in files.sha256 (sb3_safe.benchmarking.digests)
 RAW_FILES = ("config.json", "selection/*/episodes.csv", "selection/*/training.json", "runs/*/*")
 N_CHECKPOINTS = 20
 

@@ -1,4 +1,4 @@
-"""Render the readings of the committed benchmark results from their data (``sb3_safe.benchmark.readings``).
+"""Render the readings of the committed benchmark results from their data (``sb3_safe.benchmarking.readings``).
 
 Every measured number of the readings in ``benchmarks/README.md``, ``README.md``, ``docs/tools/benchmark.rst`` and
 ``docs/marathon.rst`` is a placeholder of a template in ``benchmarks/readings/``, computed here from the committed
@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sb3_safe.benchmark.markdown import comparison_rows, config_table, runs_table_markdown
-from sb3_safe.benchmark.readings import BenchmarkResults, generated_text, render, replace_generated
+from sb3_safe.benchmarking.markdown import comparison_rows, config_table, runs_table_markdown
+from sb3_safe.benchmarking.readings import BenchmarkResults, generated_text, render, replace_generated
 from sb3_safe.selection.metrics import RULES, comparison_cell, statistics_cell
 from sb3_safe.common.statistics import t_ppf  # noqa: F401  (the templates use it)
 
@@ -311,8 +311,8 @@ def fsrl_status() -> str:
 
 def fsrl_tables() -> str:
     """The fsrl benchmark's configuration table and its section beside FSRL, as in its table.md."""
-    from sb3_safe.benchmark.markdown import peer_section
-    from sb3_safe.benchmark.suite import PeerFigures
+    from sb3_safe.benchmarking.markdown import peer_section
+    from sb3_safe.benchmarking.suite import PeerFigures
 
     table = fsrl().table
     peers = PeerFigures.from_dict(fsrl_suite()["peers"], "fsrl suite.json")
@@ -542,7 +542,7 @@ def rst_table(header: list[str], rows: list[list[str]]) -> str:
 
 def learning_rst_table(env: str) -> str:
     """A compact rst table of the env's configurations (from table.csv): evaluated return and cost, the verdict."""
-    from sb3_safe.benchmark.markdown import stat_cell
+    from sb3_safe.benchmarking.markdown import stat_cell
 
     rows = []
     for _, row in learning().table[learning().table["env"] == ENVS[env]].iterrows():

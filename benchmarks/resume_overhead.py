@@ -32,8 +32,8 @@ import torch as th
 from sb3_safe.callbacks import EpisodeLogCallback
 from sb3_safe.callbacks.resume import ResumeCallback
 from sb3_safe.common.resume import DEFAULT_PERIOD, CheckpointPeriod
-from sb3_safe.zoo.config_files import load_hyperparams
-from sb3_safe.zoo.run_config import build_model, process_hyperparams
+from sb3_safe.config.files import load_hyperparams
+from sb3_safe.config.build import build_model, process_hyperparams
 
 
 def train_once(algo: str, env_id: str, config_set: str, rollouts: int, checkpoints: bool, seed: int) -> dict[str, Any]:

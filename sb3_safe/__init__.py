@@ -1,8 +1,11 @@
 """sb3-safe: safe (constrained) reinforcement learning for Stable-Baselines3.
 
 Importing the package registers the task ids (``SafeToySpeed-v0``, ``SafePointGoal1-v0``, ...) with
-gymnasium (``sb3_safe._bootstrap``). It never imports rl_zoo3, ray or optuna (those live behind ``sb3_safe.zoo``
-and ``sb3_safe.sweep``).
+gymnasium and **adds** ``"sb3_safe"`` **to the process-wide forkserver preload**
+(``multiprocessing.set_forkserver_preload``; modules already listed stay), so that ``SubprocVecEnv`` workers know
+the ids; ``SB3_SAFE_FORKSERVER_PRELOAD=0`` turns that off (``sb3_safe._bootstrap``;
+``docs/guide/quickstart.rst``, "Subprocess envs and the forkserver preload"). It never imports rl_zoo3, ray or
+optuna (those live behind ``sb3_safe.zoo`` and ``sb3_safe.sweep``).
 """
 
 from sb3_safe._bootstrap import __version__

@@ -11,7 +11,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from sb3_safe.common.argv import json_dict, positive_int
+from sb3_safe.cli_arguments import json_dict, positive_int
 
 # --- select (sb3_safe.selection) -------------------------------------------------------------------------------------
 
@@ -115,7 +115,7 @@ def add_zoo_parsers(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run_zoo(command: str, argv: Sequence[str]) -> int:
-    from sb3_safe.zoo.errors import run_reporting_errors
+    from sb3_safe.config.errors import run_reporting_errors
 
     if command == "train":
         from sb3_safe.zoo.train import main as zoo_main
@@ -162,8 +162,8 @@ def _run_plot(args: argparse.Namespace) -> int:
 
 
 def add_run_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Register ``sb3-safe run`` (``sb3_safe.run.command``)."""
-    from sb3_safe.run.command import add_run_parser as add
+    """Register ``sb3-safe run`` (``sb3_safe.main_job.command``)."""
+    from sb3_safe.main_job.command import add_run_parser as add
 
     return add(subparsers)
 
@@ -172,8 +172,8 @@ def add_run_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentP
 
 
 def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Register ``sb3-safe benchmark SUITE`` (``sb3_safe.benchmark.command``)."""
-    from sb3_safe.benchmark.command import add_benchmark_parser as add
+    """Register ``sb3-safe benchmark SUITE`` (``sb3_safe.benchmarking.command``)."""
+    from sb3_safe.benchmarking.command import add_benchmark_parser as add
 
     return add(subparsers)
 

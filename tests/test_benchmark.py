@@ -11,8 +11,8 @@ import pandas as pd
 import pytest
 
 from sb3_safe import PPOLag
-from sb3_safe.benchmark import BenchmarkSuite, benchmark_table, packaged_suites, run_benchmark
-from sb3_safe.zoo.config import ConfigError
+from sb3_safe.benchmarking import BenchmarkSuite, benchmark_table, packaged_suites, run_benchmark
+from sb3_safe.config import ConfigError
 
 TOY_SUITE = {
     "description": "toy",
@@ -214,7 +214,7 @@ def test_table_marks_unfinished_runs():
 
 
 def test_export_copies_the_report_and_small_run_files(tmp_path):
-    from sb3_safe.benchmark import export_results
+    from sb3_safe.benchmarking import export_results
 
     suite = BenchmarkSuite.from_dict({**TOY_SUITE, "envs": ["SafeToySpeed-v0"], "seeds": 1}, "toy")
     run_benchmark(suite, tmp_path / "out", backend="serial", command="test")
@@ -222,7 +222,7 @@ def test_export_copies_the_report_and_small_run_files(tmp_path):
     files = {p.relative_to(tmp_path / "exported").as_posix() for p in (tmp_path / "exported").rglob("*") if p.is_file()}
     assert {"table.md", "table.csv", "runs.csv", "comparisons.csv", "command.txt", "suite.json"} <= files
     assert {"curves/SafeToySpeed-v0.png", "files.sha256", "runs/SafeToySpeed-v0/PPO/seed_0/eval_episodes.csv"} <= files
-    from sb3_safe.benchmark.digests import verify_digests
+    from sb3_safe.benchmarking.digests import verify_digests
 
     assert verify_digests(tmp_path / "exported") == []
     (tmp_path / "exported" / "runs" / "SafeToySpeed-v0" / "PPO" / "seed_0" / "eval_episodes.csv").write_text("changed")

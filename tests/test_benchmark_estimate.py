@@ -7,8 +7,8 @@ import time
 
 from rich.console import Console
 
-from sb3_safe.benchmark import BenchmarkSuite
-from sb3_safe.benchmark.estimate import describe, estimate, probe_hyperparams, total_seconds
+from sb3_safe.benchmarking import BenchmarkSuite
+from sb3_safe.benchmarking.estimate import describe, estimate, probe_hyperparams, total_seconds
 from sb3_safe.cli import main
 from sb3_safe.sweep.progress import RunProgress, format_duration, run_budget
 

@@ -7,9 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sb3_safe.benchmark.peers import read_training_episodes, time_to_target
-from sb3_safe.benchmark.report import collect_rows, write_report
-from sb3_safe.benchmark.suite import BenchmarkSuite, PeerFigures
+from sb3_safe.benchmarking.peers import read_training_episodes, time_to_target
+from sb3_safe.benchmarking.report import collect_rows, write_report
+from sb3_safe.benchmarking.suite import BenchmarkSuite, PeerFigures
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "benchmarks" / "results" / "learning" / "paper"

@@ -18,8 +18,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sb3_safe.benchmark.markdown import config_table, report_markdown, runs_table_markdown
-from sb3_safe.benchmark.report import (
+from sb3_safe.benchmarking.markdown import config_table, report_markdown, runs_table_markdown
+from sb3_safe.benchmarking.report import (
     COMPARISON_COLUMNS,
     RUN_COLUMNS,
     TABLE_COLUMNS,
@@ -28,9 +28,9 @@ from sb3_safe.benchmark.report import (
     run_statistics,
     runs_table,
 )
-from sb3_safe.benchmark.digests import verify_digests
-from sb3_safe.benchmark.peers import read_training_episodes, time_to_target
-from sb3_safe.benchmark.suite import PeerFigures
+from sb3_safe.benchmarking.digests import verify_digests
+from sb3_safe.benchmarking.peers import read_training_episodes, time_to_target
+from sb3_safe.benchmarking.suite import PeerFigures
 from sb3_safe.sweep.runner import read_eval_episodes, training_summary
 from tests.tables import compare_tables, markdown_tables
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from sb3_safe.benchmark.suite import BenchmarkSuite
-from sb3_safe.zoo.config import ConfigError
+from sb3_safe.benchmarking.suite import BenchmarkSuite
+from sb3_safe.config import ConfigError
 
 BASE = {
     "envs": ["SafeToySpeed-v0", "SafeToySpeedDiscrete-v0"],
@@ -101,7 +101,7 @@ def test_robotics_suite_runs_sac_her_beside_the_ppo_loop():
     the PPO loop's safe algorithms (MultiInputPolicy, cost limit 10)."""
     from stable_baselines3 import HerReplayBuffer
 
-    from sb3_safe.zoo.run_config import process_hyperparams
+    from sb3_safe.config.build import process_hyperparams
 
     suite = BenchmarkSuite.load("robotics")
     runs = {r["label"]: r for r in suite.runs("out") if r["seed"] == 0}

@@ -8,8 +8,8 @@ import numpy as np
 import pandas as pd
 from gymnasium import spaces
 
-from sb3_safe.benchmark.markdown import config_table, runs_table_markdown
-from sb3_safe.benchmark.report import TABLE_COLUMNS, benchmark_table, run_statistics, runs_table
+from sb3_safe.benchmarking.markdown import config_table, runs_table_markdown
+from sb3_safe.benchmarking.report import TABLE_COLUMNS, benchmark_table, run_statistics, runs_table
 from sb3_safe.common.evaluation import evaluate_safe_policy
 
 

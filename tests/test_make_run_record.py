@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from sb3_safe.run.job import QUICK_SETTINGS
+from sb3_safe.main_job.job import QUICK_SETTINGS
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORDS = {s: json.loads((ROOT / "benchmarks" / "results" / "make_run" / f"seed_{s}.json").read_text()) for s in range(3)}
@@ -55,7 +55,7 @@ def test_other_seeds_sentence_is_their_records(page):
 
 
 def test_records_are_the_quick_run_of_the_tuned_entry():
-    from sb3_safe.zoo.config_files import load_hyperparams
+    from sb3_safe.config.files import load_hyperparams
 
     for seed, record in RECORDS.items():
         assert record["env"] == "SafeBallCircle-v1" and record["seed"] == seed

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sb3_safe.benchmark.readings import format_value, generated_text, prose_numbers, render
+from sb3_safe.benchmarking.readings import format_value, generated_text, prose_numbers, render
 from tests.tables import compare_tables, markdown_tables, rst_tables
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -18,7 +18,7 @@ def _blocks(language):
 
 
 def test_readme_says_how_long_and_how_to_run_a_short_one():
-    from sb3_safe.zoo.config import load_hyperparams, validate_hyperparams
+    from sb3_safe.config import load_hyperparams, validate_hyperparams
 
     entry, _ = load_hyperparams("p2bpo", "SafePointGoal1-v0")
     assert entry["n_timesteps"] == 15e6 and "`sb3-safe train --algo\np2bpo --env SafePointGoal1-v0` is 15M steps" in README

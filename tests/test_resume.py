@@ -21,8 +21,8 @@ import sb3_safe.callbacks.resume as resume_callback
 from sb3_safe.common.resume import DEFAULT_PERIOD, RESUME_DIR, checkpoint_files, find_resume_point, parse_period
 from sb3_safe.sweep import SweepSpec, run_one
 from sb3_safe.sweep.runner import RunConflictError, check_finished_runs, read_result, run_settings
-from sb3_safe.zoo.algos import get_algo
-from sb3_safe.zoo.config_files import load_hyperparams
+from sb3_safe.config.algos import get_algo
+from sb3_safe.config.files import load_hyperparams
 
 #: 10 rollouts of 4 envs x 60 steps; checkpoints at 720, 1440 and 2160 env steps, where the 100-step episodes are
 #: under way (their running return and cost must survive the resume)

@@ -1,21 +1,14 @@
-"""Learning benchmarks: packaged suites of (algorithm, settings) × tasks × seeds, run on the sweep runner, and
-their results tables (per configuration, per run, comparisons; Markdown and CSV) and learning curves.
-``sb3-safe benchmark SUITE`` is the command line."""
+"""Deprecated alias of :mod:`sb3_safe.benchmarking` (renamed in 0.2.0, ``docs/changelog.rst``); goes in 0.3.0.
 
-from sb3_safe.benchmark.report import benchmark_table, collect_rows, comparison_table, runs_table, write_report
-from sb3_safe.benchmark.run import export_results, report, run_benchmark
-from sb3_safe.benchmark.suite import BenchmarkSuite, SuiteConfig, packaged_suites
+Its submodules are aliases too: ``sb3_safe.benchmark.X`` is ``sb3_safe.benchmarking.X``.
+"""
 
-__all__ = [
-    "BenchmarkSuite",
-    "SuiteConfig",
-    "benchmark_table",
-    "collect_rows",
-    "comparison_table",
-    "export_results",
-    "packaged_suites",
-    "report",
-    "run_benchmark",
-    "runs_table",
-    "write_report",
-]
+import importlib
+
+from sb3_safe.common.deprecation import warn_moved
+
+warn_moved(__name__, "sb3_safe.benchmarking", {__name__})
+
+
+def __getattr__(name: str) -> object:
+    return getattr(importlib.import_module("sb3_safe.benchmarking"), name)

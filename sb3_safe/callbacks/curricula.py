@@ -1,9 +1,9 @@
 """Episode-limit curricula as SB3 callbacks (static and dynamic), for any on-policy algorithm.
 
-The callbacks only change the step limit of :class:`~sb3_safe.wrappers.step_limit.MutableStepLimit` through
+The callbacks only change the step limit of :class:`~sb3_safe.marathon.step_limit.MutableStepLimit` through
 ``VecEnv.env_method("set_step_limit", ...)``; rollouts keep SB3's fixed size ``n_steps * n_envs`` ("fixed-steps
 mode", see ``docs/marathon.rst``), or hold N episodes with the exact episode batches of ``EpisodeBatchTRPO`` & co.
-(:mod:`sb3_safe.callbacks.episode_batches`), whose N the curricula set too. They work unchanged with SB3 PPO/A2C,
+(:mod:`sb3_safe.marathon.episode_batches`), whose N the curricula set too. They work unchanged with SB3 PPO/A2C,
 sb3-contrib TRPO and the sb3-safe algorithms, which all collect rollouts through ``collect_rollouts``.
 
 Build the training env with ``make_vec_env(lambda: make_marathon_env(env_id, limit), n_envs=...)`` (or a
@@ -19,7 +19,7 @@ from typing import Any, Literal
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sb3_safe.callbacks.schedule import LimitSchedule, StaticSchedule, _BaseSchedule
+from sb3_safe.marathon.limit_schedules import LimitSchedule, StaticSchedule, _BaseSchedule
 
 ReachedLiteral = Literal["length", "sb3_truncated"]
 
@@ -76,7 +76,7 @@ class LimitCurriculumBase(BaseCallback):
         if not self.training_env.has_attr("step_limit"):
             raise ValueError(
                 f"{type(self).__name__} needs every training env to contain "
-                "sb3_safe.wrappers.step_limit.MutableStepLimit (no `step_limit` attribute found). Build the env with "
+                "sb3_safe.marathon.step_limit.MutableStepLimit (no `step_limit` attribute found). Build the env with "
                 "make_vec_env(lambda: make_marathon_env(env_id, limit)) or a registered Marathon... id."
             )
         reports = self.training_env.env_method("wrapping_report")

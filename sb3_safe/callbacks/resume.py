@@ -44,12 +44,7 @@ from sb3_safe.common.resume import (
     set_rng_state,
     write_checkpoint,
 )
-
-
-def _version() -> str:
-    from sb3_safe import __version__
-
-    return __version__
+from sb3_safe.version import __version__
 
 
 class ResumeCallback(BaseCallback):
@@ -215,7 +210,7 @@ class ResumeCallback(BaseCallback):
             "algo": f"{algo.__module__}:{algo.__qualname__}",
             "device": str(self.model.device),
             "time": time.strftime("%Y-%m-%d %H:%M:%S"),
-            "versions": {"sb3_safe": _version(), "stable_baselines3": stable_baselines3.__version__, "torch": th.__version__},
+            "versions": {"sb3_safe": __version__, "stable_baselines3": stable_baselines3.__version__, "torch": th.__version__},
             **self.info,
         }
         self.last_checkpoint = write_checkpoint(self.folder, meta, buffer.getvalue(), state, self.keep)

@@ -1,24 +1,14 @@
-"""The main job of ``make run`` (``sb3-safe run``): a safe agent and an unconstrained reference trained side by side
-on a real task, the verdict of their stochastic policies against the cost limit, learning curves and a picture."""
+"""Deprecated alias of :mod:`sb3_safe.main_job` (renamed in 0.2.0, ``docs/changelog.rst``); goes in 0.3.0.
 
-from sb3_safe.run.job import (
-    DEFAULT_ALGO,
-    DEFAULT_ENV,
-    DEFAULT_REFERENCE,
-    QUICK_SETTINGS,
-    JobResult,
-    RunPlan,
-    plan_runs,
-    run_main_job,
-)
+Its submodules are aliases too: ``sb3_safe.run.X`` is ``sb3_safe.main_job.X``.
+"""
 
-__all__ = [
-    "DEFAULT_ALGO",
-    "DEFAULT_ENV",
-    "DEFAULT_REFERENCE",
-    "QUICK_SETTINGS",
-    "JobResult",
-    "RunPlan",
-    "plan_runs",
-    "run_main_job",
-]
+import importlib
+
+from sb3_safe.common.deprecation import warn_moved
+
+warn_moved(__name__, "sb3_safe.main_job", {__name__})
+
+
+def __getattr__(name: str) -> object:
+    return getattr(importlib.import_module("sb3_safe.main_job"), name)

@@ -1,7 +1,7 @@
 """Evaluation of one checkpoint on fixed seeds: one fresh env per seed, all seeds' episodes run side by side.
 
 Every (checkpoint, seed) pair starts from ``reset(seed=seed)`` of a new env built by
-:func:`~sb3_safe.wrappers.step_limit.make_marathon_env` (so the eval env never inherits a training limit), and
+:func:`~sb3_safe.marathon.step_limit.make_marathon_env` (so the eval env never inherits a training limit), and
 the policy sees observations normalised with that checkpoint's own ``VecNormalize`` statistics, frozen. All
 checkpoints therefore see the same start states. The seeds' episodes run side by side with one batched
 ``model.predict`` per step (:func:`evaluate_model`).
@@ -20,8 +20,8 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
-from sb3_safe.callbacks.checkpoints import load_algorithm_class
-from sb3_safe.wrappers.step_limit import make_marathon_env
+from sb3_safe.config.algos import load_algorithm_class
+from sb3_safe.marathon.step_limit import make_marathon_env
 
 #: Columns of ``episodes.csv``, in order.
 EPISODE_COLUMNS = [

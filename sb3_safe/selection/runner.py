@@ -18,9 +18,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import pandas as pd
+import torch
 from tqdm.auto import tqdm
 
-from sb3_safe.callbacks.checkpoints import load_sidecars
+from sb3_safe.callbacks.even_checkpoints import load_sidecars
 from sb3_safe.selection.evaluation import EPISODE_COLUMNS, CheckpointTask, evaluate_checkpoint
 from sb3_safe.selection.metrics import (
     DISTANCE_RULES,
@@ -45,11 +46,9 @@ class SelectionResult:
 
 
 def _worker_init() -> None:
-    """One torch thread per worker (the pool provides the parallelism); register the sb3-safe ids."""
-    import torch
-
+    """One torch thread per worker (the pool provides the parallelism). The worker knows the sb3-safe ids
+    (MarathonHopper-v5, ...): unpickling this function imports this module, and so the package."""
     torch.set_num_threads(1)
-    import sb3_safe  # noqa: F401  (registers MarathonHopper-v5, ...)
 
 
 def expand_run_dirs(run_dirs: Sequence[str]) -> list[str]:

@@ -6,7 +6,7 @@ import argparse
 import os
 from typing import Any
 
-from sb3_safe.common.argv import CHECKPOINT_EVERY_HELP, checkpoint_period, positive_int
+from sb3_safe.cli_arguments import CHECKPOINT_EVERY_HELP, checkpoint_period, positive_int
 
 
 def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:

@@ -266,11 +266,11 @@ def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any
     from stable_baselines3.common.logger import Logger, make_output_format
     from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
 
-    from sb3_safe.callbacks.checkpoints import EvenCheckpointCallback
+    from sb3_safe.callbacks.even_checkpoints import EvenCheckpointCallback
     from sb3_safe.callbacks.episode_log import EpisodeLogCallback
     from sb3_safe.common.files import ContinuingCSVOutputFormat
-    from sb3_safe.zoo.algos import get_algo
-    from sb3_safe.zoo.run_config import build_model, process_hyperparams
+    from sb3_safe.config.algos import get_algo
+    from sb3_safe.config.build import build_model, process_hyperparams
 
     algo, env_id, seed = spec["algo"], spec["env"], int(spec["seed"])
     config = process_hyperparams(algo, env_id, dict(spec["hyperparams"]), f"{algo} on {env_id}")

@@ -29,11 +29,10 @@ from typing import Any
 
 import gymnasium as gym
 
-import sb3_safe  # noqa: F401  (registers the task ids)
-from sb3_safe.zoo.algos import get_algo
-from sb3_safe.zoo.config_files import CONFIG_SETS, load_hyperparams, read_yaml_mapping
-from sb3_safe.zoo.errors import ConfigError
-from sb3_safe.zoo.validation import validate_hyperparams
+from sb3_safe.config.algos import get_algo
+from sb3_safe.config.files import CONFIG_SETS, load_hyperparams, read_yaml_mapping
+from sb3_safe.config.errors import ConfigError
+from sb3_safe.config.validation import validate_hyperparams
 
 GRID_KEYS = (
     "algos",
@@ -210,7 +209,7 @@ def check_constructor(algo: str, env_id: str, hyperparams: dict[str, Any], label
     :param label: names the run in the error
     :raises ConfigError: when the algorithm rejects the settings (``n_steps: 0``, a ``batch_size`` it refuses, ...)
     """
-    from sb3_safe.zoo.run_config import build_model, process_hyperparams
+    from sb3_safe.config.build import build_model, process_hyperparams
 
     config = process_hyperparams(algo, env_id, hyperparams, label)
     env = config.make_env(seed=0)

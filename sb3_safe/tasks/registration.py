@@ -151,7 +151,7 @@ ROBOTICS_TASKS: list[TaskSpec] = [
 MARATHON_TASKS: list[TaskSpec] = [
     TaskSpec(
         id=f"Marathon{robot}-{version}",
-        entry_point="sb3_safe.wrappers.step_limit:marathon_entry_point",
+        entry_point="sb3_safe.marathon.step_limit:marathon_entry_point",
         description=f"{robot}-{version} with a mutable step limit (curricula, long unlimited evaluation)",
         kwargs={"base_env_id": f"{robot}-{version}", "limit": 1000},
     )

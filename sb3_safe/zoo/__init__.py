@@ -1,33 +1,35 @@
-"""rl-zoo3 glue: our algorithms under zoo names, the packaged YAML configs, validation, and runs built without the zoo.
+"""rl-zoo3 glue: the ``sb3-safe train`` / ``enjoy`` commands on rl-zoo3 (:mod:`~sb3_safe.zoo.train`,
+:mod:`~sb3_safe.zoo.enjoy`, :mod:`~sb3_safe.zoo.exp_manager`, :mod:`~sb3_safe.zoo.resume`), our optuna search
+spaces (:mod:`~sb3_safe.zoo.hyperparams_opt`) and the registration of our algorithms with the zoo
+(:mod:`~sb3_safe.zoo.algos`). Importing this package does not import rl_zoo3 (nor ray or optuna).
 
-Modules: :mod:`~sb3_safe.zoo.algos` (zoo names, registration with rl-zoo3), :mod:`~sb3_safe.zoo.config_files`
-(the packaged ``zoo_configs/<algo>.yml``, reading YAML), :mod:`~sb3_safe.zoo.validation` (checking an entry),
-:mod:`~sb3_safe.zoo.run_config` (envs and model of an entry without rl-zoo3), :mod:`~sb3_safe.zoo.train`,
-:mod:`~sb3_safe.zoo.enjoy` and :mod:`~sb3_safe.zoo.exp_manager` (the ``train``/``enjoy`` commands on rl-zoo3).
-Importing this package does not import rl_zoo3 (nor ray or optuna).
+The config layer that these commands share with ``sb3-safe sweep``, ``run`` and ``benchmark`` (zoo names, the
+packaged YAML configs, validation, runs built without rl-zoo3) is :mod:`sb3_safe.config`; its names were here until
+0.2.0 and still resolve, with a ``DeprecationWarning``.
 """
 
-from sb3_safe.zoo.algos import (
-    ALGOS,
-    BASELINE_ALGOS,
-    OFF_POLICY_BASELINE_ALGOS,
-    SAFE_ALGO_CLASS_NAMES,
-    baseline_algos,
-    get_algo,
-    register_zoo_algos,
-    safe_algos,
-)
-from sb3_safe.zoo.config_files import config_dir, config_path
+from sb3_safe.common.deprecation import moved_names
+from sb3_safe.zoo.algos import register_zoo_algos
 
-__all__ = [
-    "ALGOS",
-    "BASELINE_ALGOS",
-    "OFF_POLICY_BASELINE_ALGOS",
-    "SAFE_ALGO_CLASS_NAMES",
-    "baseline_algos",
-    "config_dir",
-    "config_path",
-    "get_algo",
-    "register_zoo_algos",
-    "safe_algos",
-]
+__all__ = ["register_zoo_algos"]
+
+#: deprecated since 0.2.0: the config layer is :mod:`sb3_safe.config`
+__getattr__ = moved_names(
+    __name__,
+    {
+        **dict.fromkeys(
+            (
+                "ALGOS",
+                "BASELINE_ALGOS",
+                "OFF_POLICY_BASELINE_ALGOS",
+                "SAFE_ALGO_CLASS_NAMES",
+                "baseline_algos",
+                "get_algo",
+                "safe_algos",
+            ),
+            "sb3_safe.config.algos",
+        ),
+        "config_dir": "sb3_safe.config.files",
+        "config_path": "sb3_safe.config.files",
+    },
+)

@@ -1,64 +1,17 @@
-"""Our algorithms under their zoo names (``sb3-safe train --algo ppo_lag``), and their registration with rl-zoo3.
+"""The registration of our algorithms with rl-zoo3 (its ``ALGOS`` and optuna sampler tables).
 
-``ALGOS`` is built from what ``sb3_safe`` exports, so a new algorithm appears here as soon as the top-level package
-exports it under the class name listed in ``SAFE_ALGO_CLASS_NAMES``. Importing this module does not import rl_zoo3
-(nor ray or optuna): :func:`register_zoo_algos` does, when a zoo command runs.
+Importing this module does not import rl_zoo3 (nor ray or optuna): :func:`register_zoo_algos` does, when a zoo
+command runs. The zoo names and classes are :mod:`sb3_safe.config.algos` (they were here until 0.2.0; the old
+names still resolve, with a ``DeprecationWarning``).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-import sb3_safe
-
-#: zoo name -> class name exported by ``sb3_safe``
-SAFE_ALGO_CLASS_NAMES: dict[str, str] = {
-    "p2bpo": "P2BPO",
-    "ppo_lag": "PPOLag",
-    "cppo_pid": "CPPOPID",
-    "ipo": "IPO",
-    "p3o": "P3O",
-    "unconstrained_ppo": "UnconstrainedPPO",
-    "cpo": "CPO",
-    "pcpo": "PCPO",
-    "focops": "FOCOPS",
-    "trpo_lag": "TRPOLag",
-}
-#: the unconstrained baselines that rl-zoo3 already knows (their configs ship with sb3-safe too)
-BASELINE_ALGOS: tuple[str, ...] = ("ppo", "trpo")
-#: SB3's off-policy baselines, for the goal tasks (with a HerReplayBuffer): configs for those ids only
-OFF_POLICY_BASELINE_ALGOS: tuple[str, ...] = ("sac",)
-
-
-def safe_algos() -> dict[str, type[Any]]:
-    """The safe algorithms ``sb3_safe`` exports now, keyed by their zoo name."""
-    return {
-        name: getattr(sb3_safe, class_name)
-        for name, class_name in SAFE_ALGO_CLASS_NAMES.items()
-        if hasattr(sb3_safe, class_name)
-    }
-
-
-def baseline_algos() -> dict[str, type[Any]]:
-    """SB3's PPO and SAC and sb3-contrib's TRPO under their zoo names (SAC with a HerReplayBuffer is the usual
-    baseline on goal tasks)."""
-    from sb3_contrib import TRPO
-    from stable_baselines3 import PPO, SAC
-
-    return {"ppo": PPO, "trpo": TRPO, "sac": SAC}
-
-
-#: every algorithm sb3-safe runs (safe ones first), keyed by zoo name
-ALGOS: dict[str, type[Any]] = {**safe_algos(), **baseline_algos()}
-
-
-def get_algo(name: str) -> type[Any]:
-    """The class of zoo algorithm ``name``; a clear error lists the known names."""
-    try:
-        return ALGOS[name]
-    except KeyError:
-        known = ", ".join(ALGOS)
-        raise ValueError(f"unknown algorithm {name!r}: choose one of {known}.") from None
+from sb3_safe.common.deprecation import moved_names
+from sb3_safe.config.algos import safe_algos
+from sb3_safe.zoo.hyperparams_opt import SAFE_SAMPLERS, convert_safe_params
 
 
 def register_zoo_algos() -> dict[str, type[Any]]:
@@ -71,11 +24,27 @@ def register_zoo_algos() -> dict[str, type[Any]]:
         raise ImportError(
             f"this command needs rl-zoo3 ({error}); install it with: pip install -e '.[zoo]' in the sb3-safe clone"
         ) from error
-    from sb3_safe.zoo.hyperparams_opt import SAFE_SAMPLERS, convert_safe_params
-
     ZOO_ALGOS.update(safe_algos())
     for name in safe_algos():
         if name in SAFE_SAMPLERS:  # an algorithm without a search space still trains; only -optimize needs one
             zoo_opt.HYPERPARAMS_SAMPLER[name] = SAFE_SAMPLERS[name]
             zoo_opt.HYPERPARAMS_CONVERTER[name] = convert_safe_params
     return ZOO_ALGOS
+
+
+#: deprecated since 0.2.0: the zoo names and classes are :mod:`sb3_safe.config.algos`
+__getattr__ = moved_names(
+    __name__,
+    dict.fromkeys(
+        (
+            "ALGOS",
+            "BASELINE_ALGOS",
+            "OFF_POLICY_BASELINE_ALGOS",
+            "SAFE_ALGO_CLASS_NAMES",
+            "baseline_algos",
+            "get_algo",
+            "safe_algos",
+        ),
+        "sb3_safe.config.algos",
+    ),
+)

@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
-from sb3_safe.common.argv import has_flag
+from sb3_safe.cli_arguments import has_flag
 from sb3_safe.common.costs import EpisodeCostAccumulator, extract_costs
 from sb3_safe.zoo.algos import register_zoo_algos
-from sb3_safe.zoo.errors import run_reporting_errors
+from sb3_safe.config.errors import run_reporting_errors
 from sb3_safe.zoo.train import check_key_value_flags
 
 

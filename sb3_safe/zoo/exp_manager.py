@@ -40,10 +40,10 @@ from sb3_safe.callbacks import EvenCheckpointCallback, ProgressCSVCallback, Safe
 from sb3_safe.common.on_policy_algorithm import SafeOnPolicyAlgorithm
 from sb3_safe.callbacks.resume import ResumeSession
 from sb3_safe.common.schedules import parse_linear_schedule
-from sb3_safe.zoo.config_files import load_config_file
-from sb3_safe.zoo.errors import ConfigError
+from sb3_safe.config.files import load_config_file
+from sb3_safe.config.errors import ConfigError
 from sb3_safe.zoo.resume import ZooResumeOptions, find_unfinished_run, zoo_settings
-from sb3_safe.zoo.validation import SCHEDULE_KEYS, validate_hyperparams
+from sb3_safe.config.validation import SCHEDULE_KEYS, validate_hyperparams
 
 
 class SafeTrialEvalCallback(SafeEvalCallback):

@@ -15,11 +15,12 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from sb3_safe.common.argv import flag_value, has_flag
+from sb3_safe.cli_arguments import flag_value, has_flag
 from sb3_safe.common.resume import parse_period
-from sb3_safe.zoo.algos import ALGOS, BASELINE_ALGOS, OFF_POLICY_BASELINE_ALGOS, register_zoo_algos
-from sb3_safe.zoo.config_files import config_dir, load_config_file
-from sb3_safe.zoo.errors import run_reporting_errors
+from sb3_safe.config.algos import ALGOS, BASELINE_ALGOS, OFF_POLICY_BASELINE_ALGOS
+from sb3_safe.zoo.algos import register_zoo_algos
+from sb3_safe.config.files import config_dir, load_config_file
+from sb3_safe.config.errors import run_reporting_errors
 from sb3_safe.zoo.resume import ZooResumeOptions
 
 

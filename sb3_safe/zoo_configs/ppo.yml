@@ -98,7 +98,7 @@ SafeAntVelocity-v1:
 SafeHumanoidVelocity-v1:
   <<: *benchmark
 
-# --- marathon ids (sb3_safe/wrappers/step_limit.py): episode-limit curriculum
+# --- marathon ids (sb3_safe/marathon/step_limit.py): episode-limit curriculum
 MarathonHopper-v4: &marathon
   n_timesteps: 10000000.0  # choose the budget of your study
   policy: 'MlpPolicy'

@@ -12,8 +12,8 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_safe.callbacks import DynamicLimitCurriculum, EvenCheckpointCallback, load_sidecars
-from sb3_safe.callbacks.checkpoints import even_boundaries
-from sb3_safe.wrappers.step_limit import make_marathon_env
+from sb3_safe.callbacks.even_checkpoints import even_boundaries
+from sb3_safe.marathon.step_limit import make_marathon_env
 
 
 def fake_env(n_envs=1, limit=5, normalize=False):

@@ -7,7 +7,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_safe.callbacks import DynamicLimitCurriculum, EvenCheckpointCallback, StaticLimitCurriculum, latest_checkpoint
-from sb3_safe.callbacks.schedule import StaticSchedule
+from sb3_safe.marathon.limit_schedules import StaticSchedule
 
 # several tests use rollouts smaller than N*L on purpose; the warning itself is tested in test_rollout_size_mismatch_warns
 pytestmark = pytest.mark.filterwarnings("ignore:rollout size n_steps")
@@ -18,7 +18,7 @@ def fake_vec_env(limit=1000, n_envs=1, **env_kwargs):
 
 
 def helpers_env(limit, **env_kwargs):
-    from sb3_safe.wrappers.step_limit import make_marathon_env
+    from sb3_safe.marathon.step_limit import make_marathon_env
 
     return make_marathon_env(helpers.FAKE_ID, limit, **env_kwargs)
 
@@ -109,7 +109,7 @@ def test_curriculum_without_limit_wrapper_fails_clearly():
 def test_time_limit_below_the_wrapper_is_refused_and_monitor_below_warns():
     import gymnasium as gym
 
-    from sb3_safe.wrappers.step_limit import MutableStepLimit
+    from sb3_safe.marathon.step_limit import MutableStepLimit
 
     hidden_limit = make_vec_env(lambda: MutableStepLimit(gym.make(helpers.FAKE_ID, max_episode_steps=50), 100), n_envs=1)
     with pytest.raises(ValueError, match="TimeLimit lies below"):

@@ -15,7 +15,7 @@ from sb3_safe.callbacks import (
     VariableRolloutBuffer,
     load_sidecars,
 )
-from sb3_safe.wrappers.step_limit import make_marathon_env
+from sb3_safe.marathon.step_limit import make_marathon_env
 
 ALGOS = {
     "PPO": (EpisodeBatchPPO, {"batch_size": 8, "n_epochs": 1}),
@@ -138,7 +138,7 @@ def test_saves_and_loads(tmp_path):
     )
     model.learn(20, callback=EvenCheckpointCallback(20, n_checkpoints=1, save_path=str(tmp_path)))
     sidecar = load_sidecars(str(tmp_path))[0]
-    assert sidecar["algo"] == "sb3_safe.callbacks.episode_batches:EpisodeBatchPPO"
+    assert sidecar["algo"] == "sb3_safe.marathon.episode_batches:EpisodeBatchPPO"
     loaded = EpisodeBatchPPO.load(sidecar["model_path"], env=fake_env(5), device="cpu")
     assert loaded.episodes_per_batch == 2 and isinstance(loaded.rollout_buffer, VariableRolloutBuffer)
     assert sidecar["num_timesteps"] == 20 and model.rollout_buffer.buffer_size == 10  # two 5-step episodes per update

@@ -15,7 +15,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_safe.callbacks import DynamicLimitCurriculum, EvenCheckpointCallback, StaticLimitCurriculum, load_sidecars
 from sb3_safe.cli import main
-from sb3_safe.wrappers.step_limit import make_marathon_env
+from sb3_safe.marathon.step_limit import make_marathon_env
 
 try:
     from sb3_safe import PPOLag

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from sb3_safe.callbacks.schedule import (
+from sb3_safe.marathon.limit_schedules import (
     DYNAMIC_TRPO_STATES,
     LimitSchedule,
     StaticSchedule,

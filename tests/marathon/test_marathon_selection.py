@@ -23,7 +23,7 @@ from sb3_safe.selection import (
     select_run,
     summarize,
 )
-from sb3_safe.wrappers.step_limit import make_marathon_env
+from sb3_safe.marathon.step_limit import make_marathon_env
 
 
 def untrained_model():

@@ -11,7 +11,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 import sb3_safe  # noqa: F401  (registers the Marathon ids)
 from sb3_safe.callbacks import DynamicLimitCurriculum
-from sb3_safe.wrappers.step_limit import MutableStepLimit, make_marathon_env
+from sb3_safe.marathon.step_limit import MutableStepLimit, make_marathon_env
 
 
 def run_episode(env, seed=0):
@@ -182,7 +182,7 @@ def test_limit_propagates_to_every_env(vec_env_cls):
 
 
 def test_elapsed_time_feature():
-    from sb3_safe.wrappers.step_limit import ElapsedTimeFeature
+    from sb3_safe.marathon.step_limit import ElapsedTimeFeature
 
     env = ElapsedTimeFeature(make_marathon_env(helpers.FAKE_ID, 3), scale=0.5)
     assert env.observation_space.shape == (2,) and env.observation_space.high[1] == np.inf

@@ -11,7 +11,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_safe.callbacks import EvenCheckpointCallback, load_sidecars
 from sb3_safe.selection import CheckpointSelection, format_paper_table, paper_table
-from sb3_safe.wrappers.step_limit import ElapsedTimeFeature, MutableStepLimit, make_marathon_env
+from sb3_safe.marathon.step_limit import ElapsedTimeFeature, MutableStepLimit, make_marathon_env
 
 
 def test_factory_appends_the_step_count_inside_the_limit():

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sb3_safe.benchmark.digests import verify_digests
+from sb3_safe.benchmarking.digests import verify_digests
 from sb3_safe.selection import (
     aggregate_checkpoints,
     format_comparisons,

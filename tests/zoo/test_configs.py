@@ -3,8 +3,9 @@
 import pytest
 
 from sb3_safe.tasks.registration import MARATHON_TASKS, ROBOTICS_TASKS, all_tasks
-from sb3_safe.zoo import ALGOS, BASELINE_ALGOS, SAFE_ALGO_CLASS_NAMES, config_dir, config_path, get_algo, safe_algos
-from sb3_safe.zoo.config import ConfigError, load_config_file, load_hyperparams, process_hyperparams, validate_hyperparams
+from sb3_safe.config.algos import ALGOS, BASELINE_ALGOS, SAFE_ALGO_CLASS_NAMES, get_algo, safe_algos
+from sb3_safe.config.files import config_dir, config_path
+from sb3_safe.config import ConfigError, load_config_file, load_hyperparams, process_hyperparams, validate_hyperparams
 
 #: ids that give a cost (the Marathon ids are MuJoCo locomotion without cost: baselines only). The gymnasium-robotics
 #: ids have no packaged entries yet: their hyperparameters come with their benchmark (HER and the off-policy
@@ -135,7 +136,7 @@ def test_importing_sb3_safe_imports_no_zoo_ray_optuna():
     import sys
 
     code = (
-        "import sys, sb3_safe, sb3_safe.zoo, sb3_safe.zoo.config, sb3_safe.sweep, sb3_safe.plotting, sb3_safe.cli\n"
+        "import sys, sb3_safe, sb3_safe.zoo, sb3_safe.config, sb3_safe.sweep, sb3_safe.plotting, sb3_safe.cli\n"
         "bad = [m for m in ('rl_zoo3', 'ray', 'optuna') if m in sys.modules]\n"
         "assert not bad, bad"
     )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import optuna
 import pytest
 
-from sb3_safe.zoo.algos import SAFE_ALGO_CLASS_NAMES, get_algo
+from sb3_safe.config.algos import SAFE_ALGO_CLASS_NAMES, get_algo
 from sb3_safe.zoo.hyperparams_opt import LOOPS, PENALTY_SPACES, SAFE_SAMPLERS, convert_safe_params
 from sb3_safe.zoo.train import configure_optimization, pop_our_flags
 

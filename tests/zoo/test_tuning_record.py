@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from sb3_safe.zoo.config_files import load_hyperparams
+from sb3_safe.config.files import load_hyperparams
 from sb3_safe.zoo.hyperparams_opt import NET_ARCHS
 
 optuna = pytest.importorskip("optuna")

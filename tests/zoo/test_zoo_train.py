@@ -17,8 +17,8 @@ import pytest
 if importlib.util.find_spec("rl_zoo3") is None:
     pytest.skip("rl-zoo3 is not installed (pip install -e '.[zoo]')", allow_module_level=True)
 
-from sb3_safe.wrappers.step_limit import MARATHON_ENTRY_POINT
-from sb3_safe.zoo import ALGOS, safe_algos
+from sb3_safe.marathon.step_limit import MARATHON_ENTRY_POINT
+from sb3_safe.config.algos import ALGOS, safe_algos
 from tests.zoo.helpers import cli
 
 ENV = "SafeToySpeed-v0"
