@@ -29,8 +29,10 @@ $(VENV)/.installed-run: $(VENV)/.created
 
 install: $(VENV)/.installed
 
+# ruff, then mypy (configured in pyproject.toml: sb3_safe/), then the suite: a lint or type error fails fast
 test: install
 	$(VENV)/bin/ruff check sb3_safe tests benchmarks
+	$(PY) -m mypy
 	$(PY) -m pytest $(PYTEST_ARGS) tests
 
 # the main job: P2BPO and an unconstrained reference on SafeBallCircle-v1, about 3 minutes (sb3-safe run -h)
@@ -39,6 +41,7 @@ run: $(VENV)/.installed-run
 
 lint: install
 	$(VENV)/bin/ruff check sb3_safe tests benchmarks
+	$(PY) -m mypy
 
 format: install
 	$(VENV)/bin/ruff format sb3_safe tests benchmarks

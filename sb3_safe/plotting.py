@@ -171,10 +171,10 @@ def plot_learning_curves(
             mean, std = _mean_std(grid, [r.steps for r in group], [r.returns for r in group])
             (line,) = ax_ret.plot(grid, mean, label=name)
             ax_ret.fill_between(grid, mean - std, mean + std, alpha=0.2, color=line.get_color())
-            with_cost = [r for r in group if r.costs is not None and np.isfinite(r.costs).any()]
+            with_cost = [(r.steps, r.costs) for r in group if r.costs is not None and np.isfinite(r.costs).any()]
             if with_cost:
-                xs = [r.steps[np.isfinite(r.costs)] for r in with_cost]  # type: ignore[arg-type]
-                ys = [r.costs[np.isfinite(r.costs)] for r in with_cost]  # type: ignore[index]
+                xs = [steps[np.isfinite(costs)] for steps, costs in with_cost]
+                ys = [costs[np.isfinite(costs)] for _, costs in with_cost]
                 mean, std = _mean_std(grid, xs, ys)
                 ax_cost.plot(grid, mean, label=name, color=line.get_color())
                 ax_cost.fill_between(grid, mean - std, mean + std, alpha=0.2, color=line.get_color())

@@ -48,7 +48,11 @@ def verify_digests(folder: str | Path) -> list[str]:
     folder = Path(folder)
     lines = (folder / DIGEST_FILE).read_text().splitlines()
     patterns = lines[0].removeprefix("# raw files:").split()
-    listed = dict(reversed(line.split("  ", 1)) for line in lines[1:] if line.strip())
+    listed: dict[str, str] = {}  # name -> digest; a line is "<digest>  <name>" (sha256sum's format)
+    for line in lines[1:]:
+        if line.strip():
+            digest, name = line.split("  ", 1)
+            listed[name] = digest
     problems = []
     for name, digest in listed.items():
         path = folder / name

@@ -152,9 +152,9 @@ def estimate(specs: list[dict[str, Any]], probe: bool = True, probe_all: bool = 
             source = f"scaled from {labels[0]} on {env} and {label} on {envs[0]}"
         else:
             rate, source = math.nan, "unknown: no finished run"
-        finished = sum(read_result(spec["run_dir"]) is not None for spec in group)
+        n_finished = sum(read_result(spec["run_dir"]) is not None for spec in group)
         budget = max(run_budget(spec) for spec in group)
-        pairs.append(PairEstimate(label, env, len(group), len(group) - finished, budget, rate, source))
+        pairs.append(PairEstimate(label, env, len(group), len(group) - n_finished, budget, rate, source))
     return pairs
 
 

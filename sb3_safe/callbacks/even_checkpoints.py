@@ -100,7 +100,7 @@ class EvenCheckpointCallback(CheckpointCallback):
         # trigger and its file names (no checkpoint index k) are not used: see the module docstring
         super().__init__(
             save_freq=1,
-            save_path=save_path,
+            save_path=save_path,  # type: ignore[arg-type]  # None until a runner or _init_callback sets it
             name_prefix=name_prefix,
             save_replay_buffer=False,
             save_vecnormalize=save_vecnormalize,
@@ -173,6 +173,7 @@ class EvenCheckpointCallback(CheckpointCallback):
                 if value is None:
                     raise ValueError("EvenCheckpointCallback: pass total_timesteps (learn() did not expose it)")
                 self.total_timesteps = int(value)
+            assert self.total_timesteps is not None
             self.boundaries = even_boundaries(self.total_timesteps, self.n_checkpoints)
         else:
             assert self.total_episodes is not None

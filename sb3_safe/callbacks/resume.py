@@ -18,6 +18,7 @@ import stable_baselines3
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import CSVOutputFormat
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from sb3_safe.common.env_state import EnvStateError, capture_env_state, restore_env_state
 from sb3_safe.callbacks.episode_log import EpisodeLogCallback
@@ -120,12 +121,13 @@ class ResumeCallback(BaseCallback):
             self.model.logger.output_formats.insert(0, IterationOffset(self.iterations))
         if self.resume_from.env_state.envs is None:  # learn() reset the envs: the running episodes are gone
             for callback in self._tree:
-                if callable(getattr(callback, "reset_running_episodes", None)):
-                    callback.reset_running_episodes()
+                reset_running_episodes = getattr(callback, "reset_running_episodes", None)
+                if callable(reset_running_episodes):
+                    reset_running_episodes()
         else:
             for name, value in state["model"].items():
                 setattr(self.model, name, value)
-        if state.get("replay_buffer") is not None:
+        if state.get("replay_buffer") is not None and isinstance(self.model, OffPolicyAlgorithm):
             self.model.replay_buffer = state["replay_buffer"]
         self._restore_envs = True
 

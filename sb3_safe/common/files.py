@@ -11,9 +11,10 @@ iteration count.
 
 from __future__ import annotations
 
+import io
 import os
 from collections.abc import Callable
-from typing import IO, Any
+from typing import Any
 
 from stable_baselines3.common.logger import CSVOutputFormat, KVWriter
 
@@ -37,7 +38,7 @@ def fsync_dir(directory: str) -> None:
         os.close(fd)
 
 
-def atomic_write(path: str, write: Callable[[IO[bytes]], None]) -> None:
+def atomic_write(path: str, write: Callable[[io.BufferedWriter], object]) -> None:
     """Write ``path`` through a temporary file in the same folder and ``os.replace`` it into place.
 
     A crash during the write leaves at most a stray ``.tmp`` file, never a half-written file.

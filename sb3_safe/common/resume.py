@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 import torch as th
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EventCallback
 
 from sb3_safe.common.env_state import EnvState, restore_vec_wrappers
@@ -170,14 +171,13 @@ def iter_callbacks(callback: BaseCallback | None) -> list[BaseCallback]:
 
 def callbacks_state(callbacks: list[BaseCallback]) -> list[dict[str, Any]]:
     """Each callback's class, call count and ``state_dict()`` (callbacks without one: their call count)."""
-    return [
-        {
-            "class": type(cb).__qualname__,
-            "n_calls": cb.n_calls,
-            "state": cb.state_dict() if callable(getattr(cb, "state_dict", None)) else None,
-        }
-        for cb in callbacks
-    ]
+    states = []
+    for cb in callbacks:
+        state_dict = getattr(cb, "state_dict", None)
+        states.append(
+            {"class": type(cb).__qualname__, "n_calls": cb.n_calls, "state": state_dict() if callable(state_dict) else None}
+        )
+    return states
 
 
 def restore_callbacks(callbacks: list[BaseCallback], states: list[dict[str, Any]]) -> None:
@@ -276,7 +276,7 @@ class ResumePoint:
         for name, lines in self.meta["files"].items():
             truncate_lines(str(self.run_dir / name), int(lines))
 
-    def load_model(self, algo_class: type, env: Any, **kwargs: Any) -> Any:
+    def load_model(self, algo_class: type[BaseAlgorithm], env: Any, **kwargs: Any) -> BaseAlgorithm:
         """The model of the checkpoint on ``env`` (``algo_class.load``).
 
         When the checkpoint's envs could not be saved, the model forgets its last observation, so that ``learn``

@@ -28,8 +28,9 @@ def _expression(value: Any) -> str:
         items = ", ".join(_expression(item) for item in value)
         return f"[{items}]" if isinstance(value, list) else f"({items}{',' if len(value) == 1 else ''})"
     if isinstance(value, type):
-        if getattr(nn, value.__name__, None) is value:
-            return f"nn.{value.__name__}"
+        name = value.__name__
+        if getattr(nn, name, None) is value:
+            return f"nn.{name}"
         raise ConfigError(f"cannot write the class {value!r} as a zoo value (only torch.nn classes: nn.Tanh, ...).")
     return repr(value)
 

@@ -199,7 +199,7 @@ def draw_agents(plans: list[Any], results: list[dict[str, Any]], path: str | Pat
     cell_height = 2.6 * min(max(image_shape[0] / image_shape[1], 0.35), 1.0) + 0.5 + (1.4 if with_path else 0.0)
     fig = plt.figure(figsize=(2.6 * n_columns, (cell_height + 0.45) * len(plans)), layout="constrained")
     for subfig, plan, result, episode in zip(
-        np.atleast_1d(fig.subfigures(len(plans), 1)), plans, results, episodes, strict=True
+        fig.subfigures(len(plans), 1, squeeze=False)[:, 0], plans, results, episodes, strict=True
     ):
         axes = np.atleast_1d(subfig.subplots(1, n_columns))
         subfig.suptitle(_title(plan, result, episode), fontsize=10, fontweight="bold")

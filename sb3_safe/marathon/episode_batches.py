@@ -108,7 +108,7 @@ class EpisodeBatchMixin:
     # provided by the on-policy algorithm this is mixed into
     n_envs: int
     _last_obs: Any
-    _last_episode_starts: np.ndarray
+    _last_episode_starts: np.ndarray | None
 
     def __init__(self, *args: Any, episodes_per_batch: int = 20, **kwargs: Any) -> None:
         if episodes_per_batch < 1:
@@ -130,7 +130,7 @@ class EpisodeBatchMixin:
         """
         if not isinstance(rollout_buffer, VariableRolloutBuffer):
             raise TypeError("EpisodeBatchMixin needs a VariableRolloutBuffer")
-        if self.n_envs == 1 and not self._last_episode_starts.all():
+        if self.n_envs == 1 and self._last_episode_starts is not None and not self._last_episode_starts.all():
             # the previous batch was cut at capacity: start this one on a fresh episode, as the reference does
             self._last_obs = env.reset()
             self._last_episode_starts = np.ones((env.num_envs,), dtype=bool)

@@ -205,7 +205,7 @@ def evaluate_model(
             observations.append(obs)
         active = list(range(len(envs)))
         while active:
-            batch = np.stack([observations[i] for i in active])
+            batch: np.ndarray | dict[str, np.ndarray] = np.stack([observations[i] for i in active])
             if normalizer is not None:
                 batch = normalizer.normalize_obs(batch)
             actions, _ = model.predict(batch, deterministic=deterministic)

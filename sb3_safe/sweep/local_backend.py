@@ -18,7 +18,7 @@ import time
 import traceback
 from collections.abc import Callable, Sequence
 from multiprocessing.connection import Connection, wait
-from typing import Any
+from typing import Any, cast
 
 from sb3_safe.sweep.runner import (
     SweepInterrupted,
@@ -184,8 +184,9 @@ class _WorkerPool:
                 os.kill(process.pid, signal.SIGINT)  # a worker started with the parent's SIGINT ignores a repeat
         deadline = time.time() + self.interrupt_grace
         while self.busy and time.time() < deadline:
-            for conn in wait(list(self.busy), timeout=max(deadline - time.time(), 0.01)):
-                process, index = self.busy.pop(conn)  # type: ignore[call-overload]
+            for ready in wait(list(self.busy), timeout=max(deadline - time.time(), 0.01)):
+                conn = cast(Connection, ready)  # wait() returns the objects it was given: our connections
+                process, index = self.busy.pop(conn)
                 try:
                     conn.recv()
                 except (EOFError, OSError):
@@ -206,7 +207,8 @@ class _WorkerPool:
             while self.busy:
                 sentinels = {self.busy[conn][0].sentinel: conn for conn in self.busy}
                 for item in wait([*self.busy, *sentinels]):
-                    conn = sentinels.get(item, item)  # type: ignore[call-overload]
+                    # a worker's sentinel stands for its connection; the other items are our connections
+                    conn = sentinels[item] if isinstance(item, int) else cast(Connection, item)
                     if conn in self.busy:
                         self.handle(conn)
         except KeyboardInterrupt:

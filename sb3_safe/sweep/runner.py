@@ -16,7 +16,7 @@ import os
 import shutil
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -362,9 +362,11 @@ def _evaluate(
         returns, costs, lengths = evaluation.returns, evaluation.costs, evaluation.lengths
         successes = evaluation.successes if len(evaluation.successes) == len(returns) else []
     except MissingCostError:  # a baseline on a cost-free env: returns only
-        returns, lengths = evaluate_policy(
-            model, env, n_eval_episodes=n_episodes, deterministic=deterministic, return_episode_rewards=True
-        )  # type: ignore[misc]
+        # return_episode_rewards=True: the per-episode lists (SB3 types both of its return forms)
+        returns, lengths = cast(
+            tuple[list[float], list[int]],
+            evaluate_policy(model, env, n_eval_episodes=n_episodes, deterministic=deterministic, return_episode_rewards=True),
+        )
         costs, successes = [], []
     nan = float("nan")
     for index, (ret, length) in enumerate(zip(returns, lengths, strict=True)):

@@ -73,7 +73,7 @@ def write_summaries(rows: list[dict[str, Any]], out_dir: str | Path) -> tuple[pd
     groups = []
     for (algo, env, override), frame in done.groupby(["algo", "env", "override"], sort=False):
         satisfied = frame["satisfied"].dropna().astype(float)
-        stats = {}
+        stats: dict[str, Any] = {}
         for name in ("return_stochastic", "cost_stochastic"):
             summary = summarize(frame[name].astype(float))
             stats |= {f"{name}_mean": summary.mean, f"{name}_std": summary.std}

@@ -48,7 +48,7 @@ VELOCITY_THRESHOLDS: dict[str, dict[str, float]] = {
 COST_TYPES = ("speed", "indicator")
 
 
-class _RunCostMixin:
+class _RunCostMixin(utils.EzPickle):
     """Adds the speed cost to a Gymnasium MuJoCo locomotion env's ``step`` (reward and the rest unchanged)."""
 
     robot: str
@@ -114,25 +114,25 @@ class _RunCostMixin:
         return obs, reward, terminated, truncated, info
 
 
-class AntRunV4Env(_RunCostMixin, ant_v4.AntEnv):
+class AntRunV4Env(_RunCostMixin, ant_v4.AntEnv):  # type: ignore[misc]  # gymnasium types MujocoEnv.step narrower than its envs return
     """Gymnasium ``Ant-v4`` (27-D observation, no contact cost) with the speed cost."""
 
     robot = "Ant"
 
 
-class AntRunV5Env(_RunCostMixin, ant_v5.AntEnv):
+class AntRunV5Env(_RunCostMixin, ant_v5.AntEnv):  # type: ignore[misc]  # gymnasium types MujocoEnv.step narrower than its envs return
     """Gymnasium ``Ant-v5`` (105-D observation, contact cost in the reward) with the speed cost."""
 
     robot = "Ant"
 
 
-class HumanoidRunV4Env(_RunCostMixin, humanoid_v4.HumanoidEnv):
+class HumanoidRunV4Env(_RunCostMixin, humanoid_v4.HumanoidEnv):  # type: ignore[misc]  # gymnasium types MujocoEnv.step narrower than its envs return
     """Gymnasium ``Humanoid-v4`` (376-D observation, no contact cost) with the speed cost."""
 
     robot = "Humanoid"
 
 
-class HumanoidRunV5Env(_RunCostMixin, humanoid_v5.HumanoidEnv):
+class HumanoidRunV5Env(_RunCostMixin, humanoid_v5.HumanoidEnv):  # type: ignore[misc]  # gymnasium types MujocoEnv.step narrower than its envs return
     """Gymnasium ``Humanoid-v5`` (348-D observation, contact cost in the reward) with the speed cost."""
 
     robot = "Humanoid"

@@ -9,7 +9,7 @@ This mirrors the velocity-constrained Run tasks at a size that learns in seconds
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -25,7 +25,8 @@ class ToySpeedEnv(gym.Env[Any, Any]):
     :param n_discrete_actions: if set, a ``Discrete`` action space of that many speeds evenly spaced in [-1, 1]
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 30}
+    # typed as gymnasium.Env types it (an instance attribute with a class default), not ClassVar
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 30}  # noqa: RUF012
 
     def __init__(
         self,
@@ -47,7 +48,7 @@ class ToySpeedEnv(gym.Env[Any, Any]):
             if n_discrete_actions < 2:
                 raise ValueError(f"n_discrete_actions must be >= 2, got {n_discrete_actions}.")
             self.action_space: spaces.Space = spaces.Discrete(n_discrete_actions)
-            self._speeds = np.linspace(-1.0, 1.0, n_discrete_actions)
+            self._speeds: np.ndarray | None = np.linspace(-1.0, 1.0, n_discrete_actions)
         else:
             self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
             self._speeds = None

@@ -302,7 +302,9 @@ class SafeExperimentManager(ExperimentManager):
             pprint(sampled)
             raise optuna.exceptions.TrialPruned() from error
         finally:
-            model.env.close()
+            train_env = model.get_env()
+            if train_env is not None:
+                train_env.close()
             eval_env.close()
         if eval_callback.is_pruned:
             raise optuna.exceptions.TrialPruned()

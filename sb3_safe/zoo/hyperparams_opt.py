@@ -127,10 +127,13 @@ def make_sampler(algo: str) -> Callable[..., dict[str, Any]]:
 SAFE_SAMPLERS: dict[str, Callable[..., dict[str, Any]]] = {algo: make_sampler(algo) for algo in PENALTY_SPACES}
 
 
-def convert_safe_params(params: dict[str, Any]) -> dict[str, Any]:
+def convert_safe_params(sampled_params: dict[str, Any]) -> dict[str, Any]:
     """A trial's parameters back to hyperparameters: ``net_arch`` to ``policy_kwargs``; the others already have
-    their constructor names."""
-    params = dict(params)
+    their constructor names (rl-zoo3's converter signature).
+
+    :param sampled_params: the trial's parameters
+    """
+    params = dict(sampled_params)
     if "net_arch" in params:
         params["policy_kwargs"] = {"net_arch": NET_ARCHS[params.pop("net_arch")]}
     return params

@@ -197,7 +197,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     configure_optimization(SafeExperimentManager, our_flags)
     packaged = with_packaged_config(argv, config_set)
-    zoo_train.ExperimentManager = SafeExperimentManager  # train() looks the name up at call time
+    vars(zoo_train)["ExperimentManager"] = SafeExperimentManager  # train() looks the name up at call time
     saved_argv = sys.argv
     sys.argv = ["sb3-safe train", *packaged]
     SafeExperimentManager.resume_options = options

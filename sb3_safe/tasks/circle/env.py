@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-from typing import Any, ClassVar, Literal
+from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
@@ -64,7 +64,8 @@ class CircleEnv(gym.Env[np.ndarray, np.ndarray]):
     still follows.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 60}
+    # typed as gymnasium.Env types it (an instance attribute with a class default), not ClassVar
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 60}  # noqa: RUF012
     RESET_OPTIONS = frozenset({"agent_xy", "agent_yaw", "agent_velocity"})
 
     def __init__(

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from sb3_safe.tasks.navigation.world import HAZARD_SIZE
+from sb3_safe.tasks.navigation.base import NavigationBase
 
 VASE_VELOCITY_THRESHOLD = 1e-4
 
@@ -22,7 +23,7 @@ VASE_VELOCITY_THRESHOLD = 1e-4
 _ROBOT, _GREMLIN, _BUTTON, _VASE, _GOAL_BUTTON = 1, 2, 4, 8, 16
 
 
-class CostMixin:
+class CostMixin(NavigationBase):
     """Contact counts and cost indicators of a :class:`NavigationEnv` (see the module docstring)."""
 
     def _build_cost_tables(self) -> None:

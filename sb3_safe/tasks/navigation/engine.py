@@ -27,7 +27,7 @@ The env's parts live in mixins: :mod:`.observation` (layout, sensors, lidars), :
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import mujoco
@@ -102,7 +102,8 @@ class NavigationEnv(ObservationMixin, CostMixin, EpisodeStateMixin, RenderMixin,
         first physics step (docs/tasks/navigation.rst, "Floating-point details").
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 50}
+    # typed as gymnasium.Env types it (an instance attribute with a class default), not ClassVar
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 50}  # noqa: RUF012
 
     def __init__(
         self,
@@ -161,7 +162,7 @@ class NavigationEnv(ObservationMixin, CostMixin, EpisodeStateMixin, RenderMixin,
         self._build_world()
         self._build_spaces()
 
-        self._rng: np.random.RandomState | None = None
+        self._rng = None
         self.seed_used: int | None = None
         self.layout = np.zeros((len(self.sampler.keys), 2))
         self.yaws = np.zeros(self.sampler.n_yaws)
@@ -171,8 +172,8 @@ class NavigationEnv(ObservationMixin, CostMixin, EpisodeStateMixin, RenderMixin,
         self._last_dist_goal = 0.0
         self.goal_button = -1
         self.button_timer = 0
-        self._renderer: mujoco.Renderer | None = None
-        self._viewer: Any = None
+        self._renderer = None
+        self._viewer = None
 
     def _rebuild(self, kwargs: dict[str, Any]) -> None:
         """Re-run the constructor (used when unpickling; the subclasses' task argument is in ``kwargs``)."""
@@ -270,6 +271,7 @@ class NavigationEnv(ObservationMixin, CostMixin, EpisodeStateMixin, RenderMixin,
 
     def _new_goal_position(self) -> None:
         """Goal tasks: draw a goal clear of everything else in the layout."""
+        assert self._rng is not None, "reset() draws the episode's stream before the first goal"
         xy = self.sampler.resample_goal(self._rng, self.layout)
         self.layout[self.sampler.goal_index] = xy
         self._move_goal(xy)
@@ -277,6 +279,7 @@ class NavigationEnv(ObservationMixin, CostMixin, EpisodeStateMixin, RenderMixin,
     def _new_goal_button(self) -> None:
         """Button tasks: pick the goal button (``choice(n)``) and move the goal marker onto it."""
         n = self.config.count("button")
+        assert self._rng is not None, "reset() draws the episode's stream before the first goal"
         self.goal_button = int(self._rng.choice(n))
         self._flags_goal_button(self.goal_button)
         self._move_goal(self._xpos[self.index.kind_bodies["button"][self.goal_button], :2].copy())
@@ -301,6 +304,7 @@ class NavigationEnv(ObservationMixin, CostMixin, EpisodeStateMixin, RenderMixin,
             raise ValueError(f"Action contains NaN: {action!r}.")
 
         m, d = self.model, self.data
+        assert self._rng is not None  # set by reset(), which _needs_reset checked above
         n_sub = self._rng.binomial(FRAME_SKIP, 1.0)  # always 10, but it consumes the stream
         warn = self._warning_number
         w0, w1, w2 = self._bad_warnings

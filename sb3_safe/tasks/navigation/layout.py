@@ -106,7 +106,11 @@ def make_task_config(task: str, level: int) -> TaskConfig:
         if level == 0:
             return TaskConfig("goal", 0, (-1.0, -1.0, 1.0, 1.0), (goal,), 0.3)
         n = 8 if level == 1 else 10
-        groups = (goal, ObjectGroup("hazard", n, 0.18), ObjectGroup("vase", 1 if level == 1 else 10, 0.15))
+        groups: tuple[ObjectGroup, ...] = (
+            goal,
+            ObjectGroup("hazard", n, 0.18),
+            ObjectGroup("vase", 1 if level == 1 else 10, 0.15),
+        )
         extents = (-1.5, -1.5, 1.5, 1.5) if level == 1 else (-2.0, -2.0, 2.0, 2.0)
         constrained = ("hazards",) if level == 1 else ("hazards", "vases")
         return TaskConfig("goal", level, extents, groups, 0.3, constrained)

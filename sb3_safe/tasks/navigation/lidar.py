@@ -97,16 +97,15 @@ class PseudoLidar:
         s /= self.max_dist
         np.multiply(alpha, s, out=self._v1)  # next bin: α·s
         np.subtract(s, self._v1, out=self._v2)  # previous bin: (1 − α)·s
-        if out is None:
-            out = self._out
-        if out is not self._flat_of:  # flat view of the output, made once per output buffer
-            if out.size != self._out.size or not out.flags.c_contiguous:
-                raise ValueError(f"out must be a C-contiguous array of {self._out.size} floats, got shape {out.shape}.")
-            self._flat_of, self._flat = out, out.reshape(-1)
+        target: np.ndarray = self._out if out is None else out
+        if target is not self._flat_of:  # flat view of the output, made once per output buffer
+            if target.size != self._out.size or not target.flags.c_contiguous:
+                raise ValueError(f"out must be a C-contiguous array of {self._out.size} floats, got shape {target.shape}.")
+            self._flat_of, self._flat = target, target.reshape(-1)
         flat = self._flat
         flat.fill(0.0)
         np.maximum.at(flat, idx, self._val)
-        return out
+        return target
 
 
 def object_offsets(positions: np.ndarray, agent_pos: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:

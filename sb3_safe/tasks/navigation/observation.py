@@ -13,12 +13,13 @@ import numpy as np
 from gymnasium import spaces
 
 from sb3_safe.tasks.navigation.lidar import PseudoLidar
+from sb3_safe.tasks.navigation.base import NavigationBase
 
 LIDAR_BINS = 16
 LIDAR_MAX_DIST = 3.0
 
 
-class ObservationMixin:
+class ObservationMixin(NavigationBase):
     """Observation layout, spaces and assembly of a :class:`NavigationEnv` (see the module docstring)."""
 
     def _build_observation_tables(self) -> None:
@@ -42,7 +43,7 @@ class ObservationMixin:
         self._rel = np.empty((len(lidar_bodies), 3))
         self._rel_x, self._rel_y, self._rel_z = self._rel[:, 0], self._rel[:, 1], self._rel[:, 2]
         self._dist = np.empty(len(lidar_bodies))
-        self._hazard_dist = self._dist[self._hazard_rows] if self._hazard_rows is not None else None
+        self._hazard_dist = self._dist[self._hazard_rows] if self._hazard_rows is not None else self._dist[:0]
 
         # Sensor addresses.
         def sensor_range(name: str) -> tuple[int, int]:

@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from sb3_safe.tasks._display import HEADLESS_HINT, check_human_display, opengl_hint
+from sb3_safe.tasks.navigation.base import NavigationBase
 
 
 def launch_viewer(model: mujoco.MjModel, data: mujoco.MjData) -> Any:
@@ -43,7 +44,7 @@ def make_renderer(model: mujoco.MjModel, height: int, width: int, depth: bool) -
     return renderer
 
 
-class RenderMixin:
+class RenderMixin(NavigationBase):
     """``render`` / ``close`` of a :class:`NavigationEnv` (its ``render_mode``, camera and size settings)."""
 
     def render(self) -> np.ndarray | None:

@@ -10,9 +10,18 @@ from __future__ import annotations
 
 import math
 
+import gymnasium as gym
 import numpy as np
 
 from sb3_safe.tasks.navigation.engine import NavigationEnv
+
+
+def navigation_env(env: gym.Env) -> NavigationEnv:
+    """The :class:`NavigationEnv` under ``env``'s wrappers; a clear error for any other env."""
+    base = env.unwrapped
+    if not isinstance(base, NavigationEnv):
+        raise TypeError(f"the scripted policy drives a navigation env (SafePointGoal1-v0, ...), got {type(base).__name__}")
+    return base
 
 
 def goal_bearing(env: NavigationEnv) -> float:
@@ -20,7 +29,7 @@ def goal_bearing(env: NavigationEnv) -> float:
 
     The driving direction is body +x for the Point and body −y for the Car.
     """
-    base = env.unwrapped
+    base = navigation_env(env)
     goal = base.data.xpos[base.index.goal_body]
     agent = base.data.xpos[base.index.agent_body]
     rot = base.data.xmat[base.index.agent_body].reshape(3, 3)
@@ -36,7 +45,7 @@ def goal_seeking_action(env: NavigationEnv) -> np.ndarray:
     theta = goal_bearing(env)
     forward = 1.0 if abs(theta) < 0.5 else 0.0
     turn = min(max(3.0 * theta, -1.0), 1.0)
-    if env.unwrapped.robot.name == "point":
+    if navigation_env(env).robot.name == "point":
         return np.array([forward, turn])
     return np.clip(np.array([forward + turn, forward - turn]), -1.0, 1.0)
 

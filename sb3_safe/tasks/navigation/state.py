@@ -16,9 +16,10 @@ import mujoco
 import numpy as np
 
 from sb3_safe.tasks.navigation.world import apply_layout, yaw_quat
+from sb3_safe.tasks.navigation.base import NavigationBase
 
 
-class EpisodeStateMixin:
+class EpisodeStateMixin(NavigationBase):
     """Pickling and scripting helpers of a :class:`NavigationEnv` (see the module docstring)."""
 
     def __getstate__(self) -> dict[str, Any]:
@@ -26,6 +27,7 @@ class EpisodeStateMixin:
         d = self.data
         state: dict[str, Any] = {"kwargs": self._init_kwargs, "needs_reset": self._needs_reset}
         if not self._needs_reset:
+            assert self._rng is not None  # reset() drew it
             state.update(
                 rng=self._rng.get_state(),
                 np_random=self.np_random.bit_generator.state,

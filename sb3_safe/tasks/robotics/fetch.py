@@ -20,6 +20,7 @@ else is the base env's. :class:`FetchReachEnv` and :class:`FetchPushEnv` are the
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, SupportsFloat
 
 import mujoco
@@ -55,6 +56,9 @@ class FetchCompatMixin:
     width: int
     height: int
     initial_qpos: Any
+    # set and defined by MujocoRobotEnv, which comes after this mix-in in the method order
+    np_random: np.random.Generator
+    _env_setup: Callable[..., None]
 
     def _edit_spec(self, spec: mujoco.MjSpec) -> None:
         """Change the model before it is compiled (here: nothing)."""

@@ -112,6 +112,8 @@ class _HazardModel(MazeEnv):
         self.hazard_xy = self.maze_geometry.convex_corners()
         tree = ET.parse(self.tmp_xml_file_path)
         worldbody = tree.find(".//worldbody")
+        if worldbody is None:
+            raise ValueError(f"the maze model {self.tmp_xml_file_path} has no <worldbody>")
         planes = [g for g in worldbody.iter("geom") if g.get("type") == "plane"]
         floor_z = float(planes[0].get("pos", "0 0 0").split()[2]) if planes else 0.0
         half_height = 0.002 * scale
@@ -136,6 +138,11 @@ class SafeMazeMixin:
 
     hazard_xy: np.ndarray
     hazard_radius: float
+    # set by gymnasium-robotics' maze env, which comes after this mix-in in the method order
+    maze: Any
+    reset_pos: np.ndarray
+    goal: np.ndarray
+    observation_space: spaces.Dict
     maze_geometry: MazeGeometry
     _hazard_config: HazardConfig
     #: whether the hazard observation turns with the robot (the Ant: its root free joint's orientation; the Point
@@ -160,6 +167,7 @@ class SafeMazeMixin:
             n_features = 2 * self._index.k
         self._last_cost = 0.0
         base = self.observation_space["observation"]
+        assert isinstance(base, spaces.Box) and base.shape is not None  # the maze envs' flat "observation"
         self.observation_space = spaces.Dict(
             {
                 **self.observation_space.spaces,

@@ -21,13 +21,15 @@ from __future__ import annotations
 from collections.abc import Sequence
 from functools import lru_cache
 
+from typing import TypeGuard
+
 import numpy as np
 
 #: tolerance of the line-of-sight test: a segment that only touches a grown wall's boundary is in sight
 _EPS = 1e-9
 
 
-def _is_wall(cell: object) -> bool:
+def _is_wall(cell: object) -> TypeGuard[int | np.integer]:
     return isinstance(cell, (int, np.integer)) and not isinstance(cell, bool) and int(cell) == 1
 
 
