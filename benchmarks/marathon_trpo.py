@@ -52,12 +52,8 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 import sb3_safe
 from sb3_safe.benchmarking.digests import write_digests
-from sb3_safe.callbacks import (
-    DynamicLimitCurriculum,
-    EpisodeBatchTRPO,
-    EvenCheckpointCallback,
-    StaticLimitCurriculum,
-)
+from sb3_safe.callbacks import DynamicLimitCurriculum, EvenCheckpointCallback, StaticLimitCurriculum
+from sb3_safe.marathon import EpisodeBatchTRPO
 from sb3_safe.selection import (
     CheckpointSelection,
     aggregate_checkpoints,
@@ -96,7 +92,7 @@ def make_config(args: argparse.Namespace) -> dict[str, Any]:
         "timesteps_per_run": args.timesteps,
         "train_seeds": list(range(args.train_seeds)),
         "n_checkpoints": N_CHECKPOINTS,
-        "algorithm": "sb3_safe.callbacks.EpisodeBatchTRPO (sb3-contrib TRPO, batches of whole episodes)",
+        "algorithm": "sb3_safe.marathon.EpisodeBatchTRPO (sb3-contrib TRPO, batches of whole episodes)",
         "n_envs": args.n_envs,
         "capacity_steps_per_env": args.capacity,
         "episodes_per_batch": {"baseline": 20, "static": [20, 10], "dynamic": [160, 80, 40, 20, 10, 5]},

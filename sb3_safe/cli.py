@@ -8,10 +8,19 @@ algorithms and packaged configs), ``sweep`` (grids on local processes or Ray), `
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
+from sb3_safe.benchmarking.command import add_benchmark_parser
 from sb3_safe.cli_arguments import json_dict, positive_int
+from sb3_safe.config.errors import run_reporting_errors
+from sb3_safe.main_job.command import add_run_parser
+from sb3_safe.plotting import plot_learning_curves
+from sb3_safe.sweep.command import add_sweep_parser
+from sb3_safe.version import __version__
+from sb3_safe.zoo.enjoy import main as zoo_enjoy_main
+from sb3_safe.zoo.train import main as zoo_train_main
 
 # --- select (sb3_safe.selection) -------------------------------------------------------------------------------------
 
@@ -57,6 +66,7 @@ def add_select_parser(subparsers: argparse._SubParsersAction) -> argparse.Argume
 
 
 def _run_select(args: argparse.Namespace) -> int:
+    # the selection draws with matplotlib and tabulates with pandas: loaded when the command runs, not for --help
     import pandas as pd
 
     from sb3_safe.selection import CheckpointSelection, default_out_dir, headline_table
@@ -115,20 +125,9 @@ def add_zoo_parsers(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run_zoo(command: str, argv: Sequence[str]) -> int:
-    from sb3_safe.config.errors import run_reporting_errors
 
-    if command == "train":
-        from sb3_safe.zoo.train import main as zoo_main
-    else:
-        from sb3_safe.zoo.enjoy import main as zoo_main
+    zoo_main = zoo_train_main if command == "train" else zoo_enjoy_main
     return run_reporting_errors(command, zoo_main, argv)
-
-
-def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Register ``sb3-safe sweep GRID.yml`` (``sb3_safe.sweep.command``)."""
-    from sb3_safe.sweep.command import add_sweep_parser as add
-
-    return add(subparsers)
 
 
 def add_plot_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -148,9 +147,6 @@ def add_plot_parser(subparsers: argparse._SubParsersAction) -> argparse.Argument
 
 
 def _run_plot(args: argparse.Namespace) -> int:
-    import os
-
-    from sb3_safe.plotting import plot_learning_curves
 
     if args.out is None:  # into the run, not the folder the command happens to run in
         paths = [os.path.abspath(path) for path in args.run_dirs]
@@ -161,27 +157,11 @@ def _run_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_run_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Register ``sb3-safe run`` (``sb3_safe.main_job.command``)."""
-    from sb3_safe.main_job.command import add_run_parser as add
-
-    return add(subparsers)
-
-
 # ---------------------------------------------------------------------------------------------------------------------
-
-
-def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Register ``sb3-safe benchmark SUITE`` (``sb3_safe.benchmarking.command``)."""
-    from sb3_safe.benchmarking.command import add_benchmark_parser as add
-
-    return add(subparsers)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser with one subparser per subcommand."""
-    from sb3_safe._bootstrap import __version__
-
     parser = argparse.ArgumentParser(prog="sb3-safe", description="Safe reinforcement learning for Stable-Baselines3")
     parser.add_argument("--version", action="version", version=f"sb3-safe {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")

@@ -12,6 +12,8 @@ import json
 from collections.abc import Sequence
 from typing import Any
 
+from sb3_safe.common.resume import parse_period
+
 
 def positive_int(text: str) -> int:
     """argparse type: an integer >= 1."""
@@ -27,7 +29,6 @@ def positive_int(text: str) -> int:
 def checkpoint_period(text: str) -> str:
     """argparse type: a resume-checkpoint period (``10min``, ``600s``, ``1h``, ``50000`` env steps, ``off``),
     checked and kept as the text (run dicts are JSON)."""
-    from sb3_safe.common.resume import parse_period
 
     try:
         parse_period(text)

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import yaml
 
 STEP_KEY = "time/total_timesteps"
 RETURN_KEY = "rollout/ep_rew_mean"
@@ -72,7 +73,6 @@ def _run_meta(run_dir: Path) -> tuple[str, str, str, int | None]:
         label = data.get("label") or data["algo"] + (f"/{data['override']}" if data.get("override") else "")
         return data["algo"], data["env"], label, data.get("seed")
     # sb3-safe train (rl-zoo3 layout): logs/<algo>/<env>_<n>/<env>/args.yml
-    import yaml
 
     for args_file in run_dir.glob("*/args.yml"):
         args = yaml.load(args_file.read_text(), Loader=yaml.UnsafeLoader)  # our own file; the zoo dumps an OrderedDict

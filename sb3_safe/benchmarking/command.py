@@ -6,7 +6,22 @@ import argparse
 import os
 from typing import Any
 
+from sb3_safe.benchmarking.estimate import cut_note, describe, estimate
+from sb3_safe.benchmarking.markdown import number, p_value
+from sb3_safe.benchmarking.report import COMPARED, collect_rows, comparison_table
+from sb3_safe.benchmarking.run import (
+    CONFLICT_FIX,
+    effective_budget,
+    export_results,
+    few_iterations_warning,
+    report,
+    run_benchmark,
+)
+from sb3_safe.benchmarking.suite import BenchmarkSuite, packaged_suites
 from sb3_safe.cli_arguments import CHECKPOINT_EVERY_HELP, checkpoint_period
+from sb3_safe.sweep import SweepInterrupted
+from sb3_safe.sweep.progress import RunProgress
+from sb3_safe.sweep.runner import check_finished_runs
 
 
 def _positive_int(text: str) -> int:
@@ -18,8 +33,6 @@ def _positive_int(text: str) -> int:
 
 def add_benchmark_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``sb3-safe benchmark SUITE``."""
-    from sb3_safe.benchmarking.suite import packaged_suites
-
     parser = subparsers.add_parser(
         "benchmark",
         help="learning benchmark: a suite of algorithms x tasks x seeds; writes table.md, table.csv and curves/<env>.png",
@@ -93,9 +106,6 @@ def row_text(row: dict[str, Any]) -> str:
 
 def print_comparisons(suite: Any, out: str, n_timesteps: int | None, pairs: list[tuple[str, str]]) -> None:
     """``--compare A B``: Welch's t-test over seeds of A − B on every env of the suite, from the finished runs."""
-    from sb3_safe.benchmarking.report import COMPARED, collect_rows, comparison_table
-    from sb3_safe.benchmarking.markdown import number, p_value
-
     labels = [config.label for config in suite.configs]
     unknown = sorted({label for pair in pairs for label in pair} - set(labels))
     if unknown:
@@ -119,10 +129,6 @@ def _print_row(row: dict[str, Any]) -> None:
 
 def _dry_run(args: argparse.Namespace, suite: Any, specs: list[dict[str, Any]], out: str) -> int:
     """``--dry-run``: refuse conflicting finished runs, build every (configuration, env), list the runs, estimate."""
-    from sb3_safe.benchmarking.estimate import cut_note, describe, estimate
-    from sb3_safe.benchmarking.run import CONFLICT_FIX
-    from sb3_safe.sweep.runner import check_finished_runs
-
     check_finished_runs(specs, CONFLICT_FIX)
     built = suite.check_constructors(str(args.suite))
     print(f"built every (configuration, env) once ({built}): the algorithms accept the settings. Runs:")
@@ -141,7 +147,6 @@ def _dry_run(args: argparse.Namespace, suite: Any, specs: list[dict[str, Any]], 
 def _run_with_progress(args: argparse.Namespace, suite: Any, specs: list[dict[str, Any]], out: str) -> Any:
     """Run the suite, with a progress bar of all runs and of each run in flight (a progress line every 5 minutes when
     the output is not a terminal); every finished run prints its line with the runs and time left."""
-    from sb3_safe.benchmarking.run import run_benchmark
 
     def run(on_result: Any) -> Any:
         return run_benchmark(
@@ -158,7 +163,6 @@ def _run_with_progress(args: argparse.Namespace, suite: Any, specs: list[dict[st
 
     if args.no_progress:
         return run(_print_row)
-    from sb3_safe.sweep.progress import RunProgress
 
     with RunProgress(specs) as bars:
 
@@ -171,9 +175,6 @@ def _run_with_progress(args: argparse.Namespace, suite: Any, specs: list[dict[st
 
 def run_benchmark_command(args: argparse.Namespace) -> int:
     """The handler of ``sb3-safe benchmark``."""
-    from sb3_safe.benchmarking.run import effective_budget, report
-    from sb3_safe.benchmarking.suite import BenchmarkSuite
-
     suite = BenchmarkSuite.load(args.suite)
     if args.seeds is not None:
         suite.seeds = list(range(args.seeds))
@@ -189,7 +190,6 @@ def run_benchmark_command(args: argparse.Namespace) -> int:
         f"{os.path.abspath(out)}",
         flush=True,
     )
-    from sb3_safe.benchmarking.run import few_iterations_warning
 
     warning = few_iterations_warning(specs)
     if warning:
@@ -205,8 +205,6 @@ def run_benchmark_command(args: argparse.Namespace) -> int:
             )
         table, pngs = report(suite, out, args.timesteps, open(command_file).read().strip())
     else:
-        from sb3_safe.sweep import SweepInterrupted
-
         try:
             table, pngs = _run_with_progress(args, suite, specs, out)
         except SweepInterrupted as interrupted:  # Ctrl-C: the table of what finished, and how to resume
@@ -217,8 +215,6 @@ def run_benchmark_command(args: argparse.Namespace) -> int:
     if args.compare:
         print_comparisons(suite, out, args.timesteps, [tuple(pair) for pair in args.compare])
     if args.export:
-        from sb3_safe.benchmarking.run import export_results
-
         print(f"exported {len(export_results(out, args.export))} files to {args.export}")
     missing = int((table["n_runs"] - table["n_seeds"]).sum())
     if missing:

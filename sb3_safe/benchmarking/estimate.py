@@ -26,6 +26,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import torch as th
+
+from sb3_safe.config.build import build_model, process_hyperparams
 from sb3_safe.sweep.progress import format_duration, run_budget
 from sb3_safe.sweep.runner import read_result
 
@@ -76,8 +79,6 @@ def probe_hyperparams(hyperparams: dict[str, Any], probe_steps: int) -> dict[str
 
 def _time_iterations(spec: dict[str, Any], probe_steps: int, repeats: int = 1) -> tuple[int, float]:
     """(env steps, seconds) of the last of ``repeats`` timed one-iteration ``learn`` calls at a cut rollout."""
-    from sb3_safe.config.build import build_model, process_hyperparams
-
     hp = probe_hyperparams(spec["hyperparams"], probe_steps)
     config = process_hyperparams(spec["algo"], spec["env"], hp, f"probe of {spec['algo']} on {spec['env']}")
     env = config.make_env(seed=0)
@@ -95,8 +96,6 @@ def _time_iterations(spec: dict[str, Any], probe_steps: int, repeats: int = 1) -
 
 def probe_rate(spec: dict[str, Any]) -> float:
     """Env steps per second of ``spec``'s training iterations, from timed cut iterations (one torch thread)."""
-    import torch as th
-
     threads = th.get_num_threads()
     th.set_num_threads(1)
     try:

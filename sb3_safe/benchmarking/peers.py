@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from sb3_safe.sweep.runner import EPISODES_FILE
 
 #: training episodes in the curve's window: the same as the table's "return (train)" (the last 100 episodes)
 WINDOW = 100
@@ -62,7 +63,6 @@ def peer_runs(specs: list[dict[str, Any]], rows: list[dict[str, Any]], peers: An
     """One row per finished run whose (env, label) has a figure of ``peers`` (:data:`PEER_RUN_COLUMNS`):
     the figure, the run's final training window, the env steps to the figure and the wall minutes of one core to
     get there (the steps over the run's training steps/s: one run per worker process, one torch thread)."""
-    from sb3_safe.sweep.runner import EPISODES_FILE
 
     records = []
     for spec, row in zip(specs, rows, strict=True):

@@ -21,7 +21,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from sb3_safe.benchmarking.markdown import report_markdown
+from sb3_safe.benchmarking.peers import peer_runs
 from sb3_safe.common.statistics import VERDICTS, summarize, verdict, welch_test
+from sb3_safe.plotting import plot_learning_curves
 from sb3_safe.sweep.runner import ERROR_FILE, read_eval_episodes, read_result
 
 #: numeric per-run fields aggregated over seeds (mean, sample std, 95 % t-interval)
@@ -261,9 +264,6 @@ def write_report(
     configurations), ``table.md`` (all three) and ``curves/<env>.png`` for the runs of ``specs``; with ``peers``
     (the suite's :class:`~sb3_safe.benchmarking.suite.PeerFigures`) also ``peers.csv`` (:mod:`sb3_safe.benchmarking.peers`)
     and a section beside the peer per env; return the table and the PNGs."""
-    from sb3_safe.benchmarking.markdown import report_markdown
-    from sb3_safe.benchmarking.peers import peer_runs
-    from sb3_safe.plotting import plot_learning_curves
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import gzip
 import json
 import shlex
+import shutil
 import sys
 import time
 from collections.abc import Callable
@@ -12,6 +14,7 @@ from typing import Any
 
 import pandas as pd
 
+from sb3_safe.benchmarking.digests import write_digests
 from sb3_safe.benchmarking.report import write_report
 from sb3_safe.benchmarking.suite import BenchmarkSuite
 from sb3_safe.sweep import run_specs
@@ -193,8 +196,6 @@ def export_results(out_dir: str | Path, dest: str | Path) -> list[Path]:
     config.json, progress.csv, eval_episodes.csv, and episodes.csv gzipped as episodes.csv.gz; not the model zips)
     to ``dest``, for committing them, and ``files.sha256``, the digests of the runs' files
     (:mod:`sb3_safe.benchmarking.digests`)."""
-    import gzip
-    import shutil
 
     out_dir, dest = Path(out_dir), Path(dest)
     if dest.resolve() == out_dir.resolve() or out_dir.resolve() in dest.resolve().parents:
@@ -221,7 +222,5 @@ def export_results(out_dir: str | Path, dest: str | Path) -> list[Path]:
             else:
                 copied.append(Path(shutil.copy2(run / name, target / name)))
     if copied:
-        from sb3_safe.benchmarking.digests import write_digests
-
         copied.append(write_digests(dest))
     return copied

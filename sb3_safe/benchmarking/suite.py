@@ -49,6 +49,7 @@ from sb3_safe.config import ConfigError, load_hyperparams, read_yaml_mapping, va
 from sb3_safe.config.algos import get_algo
 from sb3_safe.config.profile_entries import class_profile, profile_hyperparams
 from sb3_safe.config.validation import constructor_parameters
+from sb3_safe.sweep.spec import check_constructor
 
 SUITE_KEYS = (
     "description",
@@ -332,8 +333,6 @@ class BenchmarkSuite:
 
         :return: the number of (config, env) pairs built
         """
-        from sb3_safe.sweep.spec import check_constructor
-
         for config in self.configs:
             for env_id in self.envs:
                 label = f"{where}: {config.label} on {env_id}"

@@ -6,6 +6,9 @@ import os
 from typing import Any
 
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import CSVOutputFormat
+
+from sb3_safe.common.files import ContinuingCSVOutputFormat
 
 
 class ProgressCSVCallback(BaseCallback):
@@ -27,9 +30,6 @@ class ProgressCSVCallback(BaseCallback):
         self._writer: Any = None
 
     def _on_training_start(self) -> None:
-        from stable_baselines3.common.logger import CSVOutputFormat
-
-        from sb3_safe.common.files import ContinuingCSVOutputFormat
 
         os.makedirs(self.folder, exist_ok=True)
         path = os.path.join(self.folder, "progress.csv")

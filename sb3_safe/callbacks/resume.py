@@ -9,6 +9,7 @@ callbacks' states before their own ``on_training_start`` runs (a curriculum then
 from __future__ import annotations
 
 import io
+import shutil
 import time
 import warnings
 from pathlib import Path
@@ -20,8 +21,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import CSVOutputFormat
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
-from sb3_safe.common.env_state import EnvStateError, capture_env_state, restore_env_state
 from sb3_safe.callbacks.episode_log import EpisodeLogCallback
+from sb3_safe.common.env_state import EnvStateError, capture_env_state, restore_env_state
 from sb3_safe.common.files import IterationOffset, count_lines, sync_file
 from sb3_safe.common.resume import (
     DEFAULT_PERIOD,
@@ -39,8 +40,8 @@ from sb3_safe.common.resume import (
     logger_state,
     parse_period,
     restore_callbacks,
-    resume_summary,
     restore_logger,
+    resume_summary,
     rng_state,
     set_rng_state,
     write_checkpoint,
@@ -290,6 +291,4 @@ class ResumeSession:
 
     def finish(self) -> None:
         """The run finished: its checkpoints are not needed any more."""
-        import shutil
-
         shutil.rmtree(self.folder, ignore_errors=True)

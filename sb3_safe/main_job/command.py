@@ -7,7 +7,16 @@ from pathlib import Path
 from typing import Any
 
 from sb3_safe.cli_arguments import parse_key_values, positive_int
-from sb3_safe.main_job.job import DEFAULT_ALGO, DEFAULT_ENV, DEFAULT_REFERENCE, QUICK_SETTINGS
+from sb3_safe.main_job.job import (
+    DEFAULT_ALGO,
+    DEFAULT_ENV,
+    DEFAULT_REFERENCE,
+    QUICK_SETTINGS,
+    describe_settings,
+    plan_runs,
+    run_main_job,
+)
+from sb3_safe.sweep import SweepInterrupted
 
 
 def add_run_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -91,9 +100,6 @@ def print_results(plans: list[Any], job: Any, eval_episodes: int) -> None:
 
 def run_command(args: argparse.Namespace) -> int:
     """The ``run`` subcommand; 0 when the job finished, 130 after Ctrl-C."""
-    from sb3_safe.main_job.job import describe_settings, plan_runs, run_main_job
-    from sb3_safe.sweep import SweepInterrupted
-
     reference = None if args.reference.lower() == "none" else args.reference
     params = parse_key_values(args.hyperparams)
     out_dir, plans = plan_runs(

@@ -20,6 +20,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+
+from sb3_safe.config.algos import get_algo
+from sb3_safe.config.files import load_hyperparams
+from sb3_safe.config.validation import validate_hyperparams
+from sb3_safe.main_job.picture import draw_agents
+from sb3_safe.plotting import plot_learning_curves
+from sb3_safe.sweep import run_specs
+from sb3_safe.sweep.progress import RunProgress
 from sb3_safe.sweep.runner import ERROR_FILE, RESULT_FILE, STARTED_FILE, SweepInterrupted, clear_run_dir
 
 DEFAULT_ENV = "SafeBallCircle-v1"
@@ -66,12 +75,6 @@ def plan_runs(
     :param n_timesteps: the budget of each run (None: :data:`QUICK_SETTINGS` of the task, else the packaged one)
     :param params: hyperparameters for both runs (``-params``), applied after the quick settings and ``n_timesteps``
     """
-    import gymnasium as gym
-
-    from sb3_safe.config.algos import get_algo
-    from sb3_safe.config.files import load_hyperparams
-    from sb3_safe.config.validation import validate_hyperparams
-
     if env_id not in gym.registry:
         raise ValueError(f"{env_id!r} is not a registered gymnasium id (sb3-safe's ids: sb3_safe/tasks/registration.py).")
     gym.make(env_id).close()  # fails here, in one line, if the task cannot be built (e.g. PyBullet missing)
@@ -177,14 +180,11 @@ def _is_run_of(folder: Path) -> bool:
 
 def _draw(out_dir: Path, plans: list[RunPlan], rows: list[dict[str, Any]], picture: bool) -> tuple[Path, Any, Any]:
     """``curves.png`` and (unless ``picture`` is false) ``agent.png``; a failed rendering is reported, not raised."""
-    from sb3_safe.plotting import plot_learning_curves
-
     (png,) = plot_learning_curves([p.spec["run_dir"] for p in plans], out_dir)
     curves = out_dir / "curves.png"
     os.replace(png, curves)
     if not picture:
         return curves, None, None
-    from sb3_safe.main_job.picture import draw_agents
 
     try:
         return curves, draw_agents(plans, rows, out_dir / "agent.png"), None
@@ -214,16 +214,12 @@ def run_main_job(out_dir: Path, plans: list[RunPlan], progress: bool = True, pic
     :raises SweepInterrupted: after Ctrl-C, once the folder is marked
     :raises RuntimeError: when a run failed (its ``error.txt`` has the traceback)
     """
-    from sb3_safe.sweep import run_specs
-
     start = time.time()
     clear_job_dir(out_dir, plans)
     (out_dir / STARTED_FILE).write_text(json.dumps({"pid": os.getpid(), "time": start, "runs": [p.algo for p in plans]}))
     specs = [plan.spec for plan in plans]
     try:
         if progress:
-            from sb3_safe.sweep.progress import RunProgress
-
             with RunProgress(specs, labels=[plan.label for plan in plans], every_run=True):
                 rows = run_specs(specs, backend="local", workers=len(specs))
         else:

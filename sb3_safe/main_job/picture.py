@@ -13,7 +13,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_safe.config.algos import get_algo
+from sb3_safe.config.build import process_hyperparams
 
 #: frames per agent
 N_FRAMES = 5
@@ -71,12 +76,6 @@ def record_episode(plan: Any, n_frames: int = N_FRAMES) -> dict[str, Any]:
         (per step, Circle tasks only), ``costs``
         (per step), ``return`` and ``cost`` of the episode
     """
-    import gymnasium as gym
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    from sb3_safe.config.algos import get_algo
-    from sb3_safe.config.build import process_hyperparams
-
     spec = plan.spec
     run_dir = Path(spec["run_dir"])
     config = process_hyperparams(spec["algo"], spec["env"], dict(spec["hyperparams"]), f"{spec['algo']} on {spec['env']}")
@@ -131,7 +130,7 @@ def record_episode(plan: Any, n_frames: int = N_FRAMES) -> dict[str, Any]:
 
 def _path_span(points: np.ndarray) -> float:
     """Half the side of a square view centred on the origin that holds the path, the circle and the band edges."""
-    from sb3_safe.tasks.circle import CIRCLE_RADIUS
+    from sb3_safe.tasks.circle import CIRCLE_RADIUS  # the Circle tasks import PyBullet, an optional extra
 
     extent = float(np.abs(points).max()) if len(points) else 0.0
     return max(CIRCLE_RADIUS + 1.5, extent * 1.08 + 0.5)
@@ -139,7 +138,7 @@ def _path_span(points: np.ndarray) -> float:
 
 def _draw_circle_path(ax: Any, xy: list[tuple[float, float]], span: float) -> None:
     """The top view of one episode: the costly region shaded, the band's edges, the reward's circle, the path."""
-    from sb3_safe.tasks.circle import CIRCLE_RADIUS, X_LIMIT
+    from sb3_safe.tasks.circle import CIRCLE_RADIUS, X_LIMIT  # the Circle tasks import PyBullet, an optional extra
 
     points = np.asarray(xy)
     ax.axvspan(-span, -X_LIMIT, color="tab:red", alpha=0.12, label="|x| > 6: cost 1 per step")

@@ -34,6 +34,7 @@ from typing import Any, Literal, SupportsFloat
 import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import TimeLimit
+from stable_baselines3.common.monitor import Monitor
 
 WhenLiteral = Literal["now", "next_reset"]
 #: Entry point string of the registered ``Marathon...`` ids (see ``sb3_safe.tasks.registration``).
@@ -118,7 +119,6 @@ class MutableStepLimit(gym.Wrapper):
     def wrapping_report(self) -> dict[str, bool]:
         """What lies below this wrapper: a gymnasium ``TimeLimit`` (which would cut episodes behind this limit's
         back) or an SB3 ``Monitor`` (which then never reports the episodes this limit cuts)."""
-        from stable_baselines3.common.monitor import Monitor
 
         report = {"time_limit_below": False, "monitor_below": False}
         current: Any = self.env

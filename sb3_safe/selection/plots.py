@@ -12,6 +12,8 @@ import matplotlib.pyplot as plt
 import pandas as pd
 from matplotlib.ticker import MaxNLocator
 
+from sb3_safe.selection.metrics import _ordered_methods
+
 _RULE_STYLE = {
     "Last": {"marker": "s", "color": "black"},
     "BestSteps": {"marker": "^", "color": "tab:green"},
@@ -83,8 +85,6 @@ def plot_methods(
     :param selection: per-run selections (``selection.json``'s ``runs``)
     :param methods: panels in order (default: baseline, static, dynamic, then the others)
     """
-    from sb3_safe.selection.metrics import _ordered_methods
-
     methods = methods or _ordered_methods(set(checkpoints["method"].astype(str)))
     fig, axes = plt.subplots(1, len(methods), figsize=(4.6 * len(methods), 4.4), sharex=True, sharey=True, squeeze=False)
     for ax, method in zip(axes[0], methods, strict=True):

@@ -8,6 +8,7 @@ runs) and ``plots/<run>.png``.
 
 from __future__ import annotations
 
+import importlib
 import json
 import multiprocessing
 import os
@@ -17,6 +18,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
 
+import gymnasium as gym
 import pandas as pd
 import torch
 from tqdm.auto import tqdm
@@ -73,10 +75,6 @@ def expand_run_dirs(run_dirs: Sequence[str]) -> list[str]:
 
 def check_env_id(env_id: str) -> None:
     """Raise ``ValueError`` with gymnasium's message if ``env_id`` (or ``"module:EnvId"``) cannot be made."""
-    import importlib
-
-    import gymnasium as gym
-
     try:
         if ":" in env_id:
             module_name, env_id = env_id.split(":", 1)

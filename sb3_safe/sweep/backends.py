@@ -14,6 +14,7 @@ from typing import Any
 import pandas as pd
 
 from sb3_safe.sweep.local_backend import run_local, run_serial
+from sb3_safe.sweep.ray_backend import run_ray
 from sb3_safe.sweep.runner import SweepInterrupted, check_finished_runs
 from sb3_safe.sweep.spec import SweepSpec
 from sb3_safe.sweep.summary import write_summaries
@@ -80,6 +81,5 @@ def run_specs(
         return run_local(specs, workers=workers, on_result=on_result)
     if backend == "serial":
         return run_serial(specs, on_result=on_result)
-    from sb3_safe.sweep.ray_backend import run_ray
 
     return run_ray(specs, address=address, num_cpus=num_cpus, on_result=on_result)

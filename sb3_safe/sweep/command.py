@@ -7,6 +7,8 @@ import os
 from typing import Any
 
 from sb3_safe.cli_arguments import CHECKPOINT_EVERY_HELP, checkpoint_period, positive_int
+from sb3_safe.plotting import plot_learning_curves
+from sb3_safe.sweep import SweepInterrupted, SweepSpec, run_sweep
 
 
 def add_sweep_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -68,8 +70,6 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     """The ``sweep`` subcommand; exit code 0 when every run finished, 1 otherwise, 130 after Ctrl-C."""
     import pandas as pd
 
-    from sb3_safe.sweep import SweepInterrupted, SweepSpec, run_sweep
-
     spec = SweepSpec.from_yaml(args.grid)
     out = args.out or spec.out
     runs = spec.runs(out)
@@ -98,8 +98,6 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         print("\nMean and std over seeds (the final policy evaluated stochastically; deterministic cost beside):")
         print(aggregated.drop(columns=["cost_limit"]).round(2).to_string(index=False))
     if args.plot:
-        from sb3_safe.plotting import plot_learning_curves
-
         pngs = plot_learning_curves([out], os.path.join(out, "plots"))
         print("curves: " + ", ".join(map(str, pngs)))
     not_done = per_run[per_run["status"] != "done"]

@@ -20,6 +20,8 @@ from collections.abc import Callable, Sequence
 from multiprocessing.connection import Connection, wait
 from typing import Any, cast
 
+import torch as th
+
 from sb3_safe.sweep.runner import (
     SweepInterrupted,
     failed_result,
@@ -60,8 +62,6 @@ def _worker_loop(conn: Connection, parent: int | None = None) -> None:
     # that arrived meanwhile is delivered now, to the handler
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     try:
-        import torch as th
-
         th.set_num_threads(1)
         while True:
             spec = conn.recv()

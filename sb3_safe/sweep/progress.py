@@ -16,6 +16,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
 from sb3_safe.sweep.runner import RESULT_FILE, STARTED_FILE
 
 
@@ -82,8 +85,6 @@ class RunProgress:
         poll: float = 0.5,
         log_every: float = 300.0,
     ):
-        from rich.console import Console
-        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
         self.specs = list(specs)
         self.labels = list(labels) if labels is not None else [self._default_label(s) for s in self.specs]

@@ -19,6 +19,22 @@ from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
+import pandas as pd
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.logger import Logger, make_output_format
+from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
+
+from sb3_safe.callbacks.episode_log import EpisodeLogCallback
+from sb3_safe.callbacks.even_checkpoints import EvenCheckpointCallback
+from sb3_safe.callbacks.resume import ResumeSession
+from sb3_safe.common.costs import MissingCostError
+from sb3_safe.common.evaluation import evaluate_safe_policy
+from sb3_safe.common.files import ContinuingCSVOutputFormat
+from sb3_safe.common.resume import checkpoint_settings, setting_differences
+from sb3_safe.config.algos import get_algo
+from sb3_safe.config.build import build_model, process_hyperparams
 
 RESULT_FILE = "result.json"
 EPISODES_FILE = "episodes.csv"
@@ -67,7 +83,6 @@ def run_differences(spec: dict[str, Any]) -> list[str]:
     """How the finished run in ``spec["run_dir"]`` (its ``config.json``), or the unfinished one that would resume
     there (its newest resume checkpoint), differs from ``spec``: one line per differing setting, ``[]`` when they
     agree (or when the folder holds neither)."""
-    from sb3_safe.common.resume import checkpoint_settings, setting_differences
 
     run_dir = Path(spec["run_dir"])
     config = run_dir / "config.json"
@@ -160,7 +175,6 @@ def _started(run_dir: Path, num_timesteps: int, total: int, phase: str = "traini
 
 
 def _progress_callback(run_dir: Path, total: int) -> Any:
-    from stable_baselines3.common.callbacks import BaseCallback
 
     class RunProgress(BaseCallback):
         """Rewrites ``started.json`` with the steps done after every rollout (``sb3-safe run``'s progress bars)."""
@@ -197,14 +211,11 @@ def run_one(spec: dict[str, Any]) -> dict[str, Any]:
         ``progress_bar`` (False), ``force`` (False), ``override`` (a label), ``checkpoint_every`` (a period as
         :func:`sb3_safe.common.resume.parse_period` reads it, or None for none; default 10 minutes)
     """
-    import torch as th
-
     run_dir = Path(spec["run_dir"])
     previous = read_result(run_dir)
     if previous is not None and not spec.get("force", False):
         return {**previous, "skipped": True}
     th.set_num_threads(1)
-    from sb3_safe.callbacks.resume import ResumeSession
 
     resume = ResumeSession(
         run_dir, run_settings(spec), spec.get("checkpoint_every", "default"), fresh=spec.get("force", False)
@@ -263,14 +274,6 @@ def _keep_interrupted_model(model_box: list[Any], run_dir: Path) -> str:
 
 
 def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any], resume: Any) -> dict[str, Any]:
-    from stable_baselines3.common.logger import Logger, make_output_format
-    from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
-
-    from sb3_safe.callbacks.even_checkpoints import EvenCheckpointCallback
-    from sb3_safe.callbacks.episode_log import EpisodeLogCallback
-    from sb3_safe.common.files import ContinuingCSVOutputFormat
-    from sb3_safe.config.algos import get_algo
-    from sb3_safe.config.build import build_model, process_hyperparams
 
     algo, env_id, seed = spec["algo"], spec["env"], int(spec["seed"])
     config = process_hyperparams(algo, env_id, dict(spec["hyperparams"]), f"{algo} on {env_id}")
@@ -350,10 +353,6 @@ def _evaluate(
     summary, keys suffixed with ``mode``: the mean, the std over the episodes (``np.std``, ddof 0, as in results made
     before the standard errors) and the standard error of the mean (sample std / sqrt(n)); ``success_<mode>``, the
     success rate, on such an env."""
-    from stable_baselines3.common.evaluation import evaluate_policy
-
-    from sb3_safe.common.costs import MissingCostError
-    from sb3_safe.common.evaluation import evaluate_safe_policy
 
     try:
         evaluation = evaluate_safe_policy(
@@ -395,8 +394,6 @@ def standard_error(values: Any) -> float:
 
 def write_eval_episodes(run_dir: str | Path, episodes: list[dict[str, Any]]) -> Path:
     """Write ``eval_episodes.csv`` (columns :data:`EVAL_EPISODES_COLUMNS`) into ``run_dir``."""
-    import pandas as pd
-
     path = Path(run_dir) / EVAL_EPISODES_FILE
     pd.DataFrame(episodes, columns=EVAL_EPISODES_COLUMNS).to_csv(path, index=False)
     return path
@@ -405,7 +402,6 @@ def write_eval_episodes(run_dir: str | Path, episodes: list[dict[str, Any]]) -> 
 def read_eval_episodes(run_dir: str | Path) -> Any:
     """A run's evaluation episodes (``eval_episodes.csv``) as a DataFrame, or None for a run made before they were
     stored."""
-    import pandas as pd
 
     path = Path(run_dir) / EVAL_EPISODES_FILE
     return pd.read_csv(path) if path.is_file() else None
@@ -415,7 +411,6 @@ def training_summary(episodes_csv: str | Path, cost_limit: float, window: int = 
     """From a run's ``episodes.csv``: mean return and cost of the last ``window`` training episodes, the number of
     episodes, and the training violation ``Σ_episodes max(0, C_e − d)`` (the area above the limit: how much
     cost beyond the limit the agent incurred while learning)."""
-    import pandas as pd
 
     path = Path(episodes_csv)
     frame = pd.read_csv(path) if path.is_file() else pd.DataFrame(columns=["return", "cost"])

@@ -30,8 +30,9 @@ from typing import Any
 import gymnasium as gym
 
 from sb3_safe.config.algos import get_algo
-from sb3_safe.config.files import CONFIG_SETS, load_hyperparams, read_yaml_mapping
+from sb3_safe.config.build import build_model, process_hyperparams
 from sb3_safe.config.errors import ConfigError
+from sb3_safe.config.files import CONFIG_SETS, load_hyperparams, read_yaml_mapping
 from sb3_safe.config.validation import validate_hyperparams
 
 GRID_KEYS = (
@@ -209,8 +210,6 @@ def check_constructor(algo: str, env_id: str, hyperparams: dict[str, Any], label
     :param label: names the run in the error
     :raises ConfigError: when the algorithm rejects the settings (``n_steps: 0``, a ``batch_size`` it refuses, ...)
     """
-    from sb3_safe.config.build import build_model, process_hyperparams
-
     config = process_hyperparams(algo, env_id, hyperparams, label)
     env = config.make_env(seed=0)
     try:

@@ -18,9 +18,10 @@ from typing import Any
 from sb3_safe.cli_arguments import flag_value, has_flag
 from sb3_safe.common.resume import parse_period
 from sb3_safe.config.algos import ALGOS, BASELINE_ALGOS, OFF_POLICY_BASELINE_ALGOS
-from sb3_safe.zoo.algos import register_zoo_algos
-from sb3_safe.config.files import config_dir, load_config_file
 from sb3_safe.config.errors import run_reporting_errors
+from sb3_safe.config.files import config_dir, load_config_file
+from sb3_safe.zoo.algos import register_zoo_algos
+from sb3_safe.zoo.hyperparams_opt import SEARCH_SPACES
 from sb3_safe.zoo.resume import ZooResumeOptions
 
 
@@ -122,8 +123,6 @@ def pop_our_flags(argv: list[str]) -> dict[str, str]:
 
 def configure_optimization(manager: type[Any], values: dict[str, str]) -> None:
     """Set the optimisation options of ``manager`` (the experiment manager class) from :func:`pop_our_flags`."""
-    from sb3_safe.zoo.hyperparams_opt import SEARCH_SPACES
-
     if "--objective-cost-coef" in values:
         text = values["--objective-cost-coef"]
         try:

@@ -6,15 +6,8 @@ import pytest
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 
-from sb3_safe.callbacks import (
-    DynamicLimitCurriculum,
-    EpisodeBatchA2C,
-    EpisodeBatchPPO,
-    EpisodeBatchTRPO,
-    EvenCheckpointCallback,
-    VariableRolloutBuffer,
-    load_sidecars,
-)
+from sb3_safe.callbacks import DynamicLimitCurriculum, EvenCheckpointCallback, load_sidecars
+from sb3_safe.marathon import EpisodeBatchA2C, EpisodeBatchPPO, EpisodeBatchTRPO, VariableRolloutBuffer
 from sb3_safe.marathon.step_limit import make_marathon_env
 
 ALGOS = {

@@ -9,6 +9,7 @@ this package imports nothing heavy, and the env modules (``maze``, ``fetch``) ra
 from __future__ import annotations
 
 from gymnasium.error import DependencyNotInstalled
+from packaging.specifiers import SpecifierSet
 
 #: the gymnasium-robotics versions the subclasses are written against (the ``robotics`` extra's pin)
 SUPPORTED_VERSIONS = ">=1.4.2,<1.5"
@@ -28,7 +29,5 @@ def check_gymnasium_robotics_version(version: str) -> None:
 
     :param version: ``gymnasium_robotics.__version__``.
     """
-    from packaging.specifiers import SpecifierSet
-
     if version not in SpecifierSet(SUPPORTED_VERSIONS):
         raise missing_extra_error(f"gymnasium-robotics {version} is installed")
