@@ -158,3 +158,72 @@ def test_one_helper_import_style_in_tests():
                 offenders.append(f"{path.relative_to(ROOT)}:{node.lineno} (relative import)")
             offenders += [f"{path.relative_to(ROOT)}:{node.lineno} ({n})" for n in names if n.split(".")[0] in helpers]
     assert not offenders, offenders
+
+
+def test_nothing_below_the_top_imports_the_package_itself():
+    """Issue 26.2: a module of the package imports what it needs from where it lives (``sb3_safe.ppo_lag``,
+    ``sb3_safe.version``), never ``sb3_safe`` itself, which imports everything."""
+    offenders = []
+    for path in PACKAGE.rglob("*.py"):
+        if path == PACKAGE / "__init__.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            top = isinstance(node, ast.Import) and any(alias.name == "sb3_safe" for alias in node.names)
+            if top or (isinstance(node, ast.ImportFrom) and node.level == 0 and node.module == "sb3_safe"):
+                offenders.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert not offenders, offenders
+
+
+def _folder(module: str) -> str:
+    """The first-level part of ``sb3_safe`` a module belongs to (``sb3_safe.common.costs`` -> ``common``)."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def test_no_import_cycles_between_folders():
+    """Issue 26.2: the first-level folders and modules of ``sb3_safe`` import each other without a loop (the
+    deprecated aliases look their target up when used, so they add no edge)."""
+    graph: dict[str, set[str]] = {}
+    for name, path in MODULES.items():
+        source = _folder(name)
+        for target in _imports(path):
+            folder = _folder(target)
+            if source not in ("__init__", folder) and folder != "__init__":
+                graph.setdefault(source, set()).add(folder)
+    state: dict[str, int] = {}
+
+    def visit(node, stack):
+        state[node] = 1
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                raise AssertionError("folder import loop: " + " -> ".join([*stack, node, nxt]))
+            if nxt not in state:
+                visit(nxt, [*stack, node])
+        state[node] = 2
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [])
+
+
+#: classes in callbacks/ that are not callbacks, and why they live there
+CALLBACK_COMPANIONS = {"ResumeSession": "makes a run's ResumeCallback and reads its history for result.json"}
+
+
+def test_callbacks_hold_callbacks():
+    """Issue 26.2: every public class defined in ``sb3_safe/callbacks/`` is an SB3 ``BaseCallback`` (the schedules
+    and the episode-batch algorithms live in ``sb3_safe.marathon``)."""
+    import importlib
+
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    others = []
+    for path in sorted((PACKAGE / "callbacks").glob("*.py")):
+        module = importlib.import_module(_module_name(path))
+        if module.__name__ != _module_name(path):  # a deprecated alias of a module that moved
+            continue
+        for name, obj in vars(module).items():
+            if inspect.isclass(obj) and obj.__module__ == module.__name__ and not name.startswith("_"):
+                if not issubclass(obj, BaseCallback) and name not in CALLBACK_COMPANIONS:
+                    others.append(f"{module.__name__}.{name}")
+    assert not others, others

@@ -42,13 +42,21 @@ COMMANDS = [c for b in _blocks("bash") for c in b.splitlines() if c.startswith("
 ZOO_COMMANDS = list(dict.fromkeys(c for c in COMMANDS if shlex.split(c.split("#")[0])[1] in ("train", "enjoy")))
 
 
-@pytest.mark.parametrize("command", list(dict.fromkeys(c for c in COMMANDS if c not in ZOO_COMMANDS)))
-def test_readme_commands_parse(command):
-    """The README's sb3-safe commands name real subcommands and flags."""
+@pytest.mark.parametrize("command", list(dict.fromkeys(COMMANDS)))
+def test_readme_commands_parse(command, capsys):
+    """The README's sb3-safe commands name real subcommands and flags: each parses (``-h`` prints the subcommand's
+    help and exits 0). ``train`` and ``enjoy`` hand their flags to rl-zoo3, whose own parser checks them in
+    :func:`test_readme_train_and_enjoy_commands_parse_with_rl_zoo3`; here their subcommand must exist."""
     argv = shlex.split(command.split("#")[0])[1:]
-    if "-h" in argv:
-        return
-    build_parser().parse_args(argv)
+    parser = build_parser()
+    if argv[0] in ("train", "enjoy"):
+        assert parser.parse_args(argv[:1]).command == argv[0] and command in ZOO_COMMANDS
+    elif "-h" in argv:
+        with pytest.raises(SystemExit) as exit_info:
+            parser.parse_args(argv)
+        assert exit_info.value.code == 0 and f"usage: sb3-safe {argv[0]}" in capsys.readouterr().out
+    else:
+        assert parser.parse_args(argv).command == argv[0]
 
 
 #: runs each command's sb3-safe part up to rl-zoo3's own argparse, which must accept it, then stops before training
@@ -84,14 +92,17 @@ def test_readme_train_and_enjoy_commands_parse_with_rl_zoo3(tmp_path):
 
     if importlib.util.find_spec("rl_zoo3") is None:  # find_spec: importing it here would patch gymnasium for all tests
         pytest.skip("rl-zoo3 is not installed (pip install -e '.[zoo]')")
-    argvs = [shlex.split(command.split("#")[0])[1:] for command in ZOO_COMMANDS if "--algo" in command]
-    assert len(argvs) >= 4 and any(argv[0] == "enjoy" for argv in argvs)
+    argvs = [shlex.split(command.split("#")[0])[1:] for command in ZOO_COMMANDS]
+    assert len(argvs) >= 5 and any(argv[0] == "enjoy" for argv in argvs) and ["train"] in argvs
     result = subprocess.run(
         [sys.executable, "-c", _PARSE_ZOO, json.dumps(argvs)], cwd=tmp_path, capture_output=True, text=True, timeout=300
     )
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
     parsed = [line.split()[1:] for line in result.stdout.splitlines() if line.startswith("PARSED")]
-    assert parsed == [[argv[0], argv[argv.index("--algo") + 1], argv[argv.index("--env") + 1]] for argv in argvs]
+    def given(argv, flag, zoo_default):
+        return argv[argv.index(flag) + 1] if flag in argv else zoo_default
+
+    assert parsed == [[argv[0], given(argv, "--algo", "ppo"), given(argv, "--env", "CartPole-v1")] for argv in argvs]
 
 
 def test_readme_toy_train_command_runs(tmp_path):

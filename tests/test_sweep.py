@@ -170,15 +170,16 @@ def test_failed_run_is_reported_and_others_go_on(tmp_path):
 
 
 def test_ray_backend(tmp_path):
-    pytest.importorskip("ray", reason="Ray is not installed (pip install -e '.[ray]'); CI installs only the test extra")
-    grid = _write_grid(tmp_path / "grid.yml", n_timesteps=1000)
+    """A grid on a local Ray instance (ray is in the test extra, so CI runs it): two algorithms on two envs, one
+    seed each, run as Ray tasks, with the same summaries as the local backend."""
+    grid = _write_grid(tmp_path / "grid.yml", n_timesteps=1000, seeds=1)
     out = tmp_path / "out"
     process = _sweep([str(grid), "--backend", "ray", "--num-cpus", "2", "--out", str(out)], cwd=tmp_path)
-    stdout, stderr = process.communicate(timeout=240)
+    stdout, stderr = process.communicate(timeout=600)  # Ray's start and its workers' imports: slow on a busy machine
     assert process.returncode == 0, stdout[-3000:] + stderr[-3000:]
     summary = pd.read_csv(out / "summary.csv")
-    assert len(summary) == 8 and (summary["status"] == "done").all()
-    assert len(pd.read_csv(out / "summary_aggregated.csv")) == 4
+    assert len(summary) == 4 and (summary["status"] == "done").all()
+    assert "ray backend" in stdout and len(pd.read_csv(out / "summary_aggregated.csv")) == 4
 
 
 def test_verdict_is_the_stochastic_policy(tmp_path, capsys):

@@ -11,10 +11,10 @@ from sb3_safe.common.deprecation import moved_names
 __getattr__ = moved_names(
     __name__,
     {
-        "CostLimitScheduleCallback": "sb3_safe.callbacks.cost_limit",
-        "ProgressCSVCallback": "sb3_safe.callbacks.progress_csv",
-        "SafeEvalCallback": "sb3_safe.callbacks.safe_eval",
+        **dict.fromkeys(
+            ("CostLimitScheduleCallback", "ProgressCSVCallback", "SafeEvalCallback", "parse_cost_limit_schedule"),
+            "sb3_safe.callbacks",
+        ),
         "SelectionLiteral": "sb3_safe.callbacks.safe_eval",
-        "parse_cost_limit_schedule": "sb3_safe.callbacks.cost_limit",
     },
 )

@@ -11,6 +11,7 @@ import importlib
 import sys
 import warnings
 from collections.abc import Callable
+from types import FrameType
 from typing import Any
 
 #: the release whose renames the aliases cover, and the release that removes them
@@ -18,17 +19,22 @@ RENAMED_IN = "0.2.0"
 REMOVED_IN = "0.3.0"
 
 
+def _is_import_machinery(frame: FrameType) -> bool:
+    """A frame of importlib's bootstrap, which ``warnings.warn`` does not count in ``stacklevel``."""
+    filename = frame.f_code.co_filename
+    return "importlib" in filename and "_bootstrap" in filename
+
+
 def _stacklevel(skip: set[str]) -> int:
-    """The ``stacklevel`` of the first frame outside the import machinery and the alias modules in ``skip``, so that
-    the warning points at the user's import line (Python's default filters show it there)."""
-    frame = sys._getframe(2)
+    """The ``stacklevel`` (of :func:`warn_moved`'s ``warnings.warn``) of the first frame outside the import machinery
+    and the alias modules in ``skip``, so that the warning points at the user's line (Python's default filters show
+    a ``DeprecationWarning`` there). Like ``warnings.warn``, it does not count importlib's frames."""
     level = 2
-    while frame is not None:
-        name = frame.f_globals.get("__name__", "")
-        if "importlib" not in frame.f_code.co_filename and name not in skip:
-            break
-        frame = frame.f_back  # type: ignore[assignment]
-        level += 1
+    frame: FrameType | None = sys._getframe(2)
+    while frame is not None and (_is_import_machinery(frame) or frame.f_globals.get("__name__") in skip):
+        if not _is_import_machinery(frame):
+            level += 1
+        frame = frame.f_back
     return level
 
 

@@ -5,23 +5,16 @@ import os
 
 import pandas as pd
 import pytest
-
-pytest.importorskip("mujoco")
-
 from sb3_contrib import TRPO
 from stable_baselines3 import A2C, PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
 
+from sb3_safe import PPOLag
 from sb3_safe.callbacks import DynamicLimitCurriculum, EvenCheckpointCallback, StaticLimitCurriculum, load_sidecars
 from sb3_safe.cli import main
 from sb3_safe.marathon.step_limit import make_marathon_env
-
-try:
-    from sb3_safe import PPOLag
-    from sb3_safe.wrappers.cost import CostWrapper
-except ImportError:  # the safe algorithms are developed in parallel
-    PPOLag = None
+from sb3_safe.wrappers.cost import CostWrapper
 
 ALGORITHMS = {
     "PPO": (PPO, {"batch_size": 50, "n_epochs": 1}),
@@ -46,8 +39,6 @@ def hopper_env(limit, with_cost=False):
 @pytest.mark.parametrize("curriculum_kind", ["dynamic", "static"])
 def test_callbacks_run_unchanged_with_on_policy_algorithms(algo_name, curriculum_kind, tmp_path):
     algo_class, kwargs = ALGORITHMS[algo_name]
-    if algo_class is None:
-        pytest.skip("sb3_safe.PPOLag is not available yet")
     env = hopper_env(1000, with_cost=algo_name == "PPOLag")
     if curriculum_kind == "dynamic":
         curriculum = DynamicLimitCurriculum([(4, 25), (2, 50), (1, 100)])  # N*L = 100 = n_steps * n_envs
