@@ -99,6 +99,7 @@ def test_readme_train_and_enjoy_commands_parse_with_rl_zoo3(tmp_path):
     )
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
     parsed = [line.split()[1:] for line in result.stdout.splitlines() if line.startswith("PARSED")]
+
     def given(argv, flag, zoo_default):
         return argv[argv.index(flag) + 1] if flag in argv else zoo_default
 

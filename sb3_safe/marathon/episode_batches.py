@@ -100,9 +100,10 @@ class _EpisodeQuota:
 class EpisodeBatchMixin:
     """Collect ``episodes_per_batch`` finished episodes per update; mix in before the on-policy algorithm class.
 
-    :param episodes_per_batch: N, episodes per update (the curricula overwrite it with their schedule's N)
     ``n_steps`` is the buffer capacity per env: a batch also ends at capacity. See the module docstring for what a
     batch holds with one and with several envs.
+
+    :param episodes_per_batch: N, episodes per update (the curricula overwrite it with their schedule's N)
     """
 
     # provided by the on-policy algorithm this is mixed into
