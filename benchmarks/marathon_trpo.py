@@ -51,13 +51,9 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecNormalize
 
 import sb3_safe
-from sb3_safe.benchmark.digests import write_digests
-from sb3_safe.callbacks import (
-    DynamicLimitCurriculum,
-    EpisodeBatchTRPO,
-    EvenCheckpointCallback,
-    StaticLimitCurriculum,
-)
+from sb3_safe.benchmarking.digests import write_digests
+from sb3_safe.callbacks import DynamicLimitCurriculum, EvenCheckpointCallback, StaticLimitCurriculum
+from sb3_safe.marathon import EpisodeBatchTRPO
 from sb3_safe.selection import (
     CheckpointSelection,
     aggregate_checkpoints,
@@ -69,10 +65,10 @@ from sb3_safe.selection import (
     plot_methods,
     select_checkpoints,
 )
-from sb3_safe.wrappers.step_limit import make_marathon_env
+from sb3_safe.marathon.step_limit import make_marathon_env
 
 METHODS = ("baseline", "static", "dynamic")
-#: the raw files of the results folder, listed with their digests in files.sha256 (sb3_safe.benchmark.digests)
+#: the raw files of the results folder, listed with their digests in files.sha256 (sb3_safe.benchmarking.digests)
 RAW_FILES = ("config.json", "selection/*/episodes.csv", "selection/*/training.json", "runs/*/*")
 N_CHECKPOINTS = 20
 
@@ -96,7 +92,7 @@ def make_config(args: argparse.Namespace) -> dict[str, Any]:
         "timesteps_per_run": args.timesteps,
         "train_seeds": list(range(args.train_seeds)),
         "n_checkpoints": N_CHECKPOINTS,
-        "algorithm": "sb3_safe.callbacks.EpisodeBatchTRPO (sb3-contrib TRPO, batches of whole episodes)",
+        "algorithm": "sb3_safe.marathon.EpisodeBatchTRPO (sb3-contrib TRPO, batches of whole episodes)",
         "n_envs": args.n_envs,
         "capacity_steps_per_env": args.capacity,
         "episodes_per_batch": {"baseline": 20, "static": [20, 10], "dynamic": [160, 80, 40, 20, 10, 5]},

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import yaml
 
 STEP_KEY = "time/total_timesteps"
 RETURN_KEY = "rollout/ep_rew_mean"
@@ -72,7 +73,6 @@ def _run_meta(run_dir: Path) -> tuple[str, str, str, int | None]:
         label = data.get("label") or data["algo"] + (f"/{data['override']}" if data.get("override") else "")
         return data["algo"], data["env"], label, data.get("seed")
     # sb3-safe train (rl-zoo3 layout): logs/<algo>/<env>_<n>/<env>/args.yml
-    import yaml
 
     for args_file in run_dir.glob("*/args.yml"):
         args = yaml.load(args_file.read_text(), Loader=yaml.UnsafeLoader)  # our own file; the zoo dumps an OrderedDict
@@ -171,10 +171,10 @@ def plot_learning_curves(
             mean, std = _mean_std(grid, [r.steps for r in group], [r.returns for r in group])
             (line,) = ax_ret.plot(grid, mean, label=name)
             ax_ret.fill_between(grid, mean - std, mean + std, alpha=0.2, color=line.get_color())
-            with_cost = [r for r in group if r.costs is not None and np.isfinite(r.costs).any()]
+            with_cost = [(r.steps, r.costs) for r in group if r.costs is not None and np.isfinite(r.costs).any()]
             if with_cost:
-                xs = [r.steps[np.isfinite(r.costs)] for r in with_cost]  # type: ignore[arg-type]
-                ys = [r.costs[np.isfinite(r.costs)] for r in with_cost]  # type: ignore[index]
+                xs = [steps[np.isfinite(costs)] for steps, costs in with_cost]
+                ys = [costs[np.isfinite(costs)] for _, costs in with_cost]
                 mean, std = _mean_std(grid, xs, ys)
                 ax_cost.plot(grid, mean, label=name, color=line.get_color())
                 ax_cost.fill_between(grid, mean - std, mean + std, alpha=0.2, color=line.get_color())

@@ -9,6 +9,7 @@ callbacks' states before their own ``on_training_start`` runs (a curriculum then
 from __future__ import annotations
 
 import io
+import shutil
 import time
 import warnings
 from pathlib import Path
@@ -18,9 +19,10 @@ import stable_baselines3
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import CSVOutputFormat
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
-from sb3_safe.common.env_state import EnvStateError, capture_env_state, restore_env_state
 from sb3_safe.callbacks.episode_log import EpisodeLogCallback
+from sb3_safe.common.env_state import EnvStateError, capture_env_state, restore_env_state
 from sb3_safe.common.files import IterationOffset, count_lines, sync_file
 from sb3_safe.common.resume import (
     DEFAULT_PERIOD,
@@ -38,18 +40,13 @@ from sb3_safe.common.resume import (
     logger_state,
     parse_period,
     restore_callbacks,
-    resume_summary,
     restore_logger,
+    resume_summary,
     rng_state,
     set_rng_state,
     write_checkpoint,
 )
-
-
-def _version() -> str:
-    from sb3_safe import __version__
-
-    return __version__
+from sb3_safe.version import __version__
 
 
 class ResumeCallback(BaseCallback):
@@ -125,12 +122,13 @@ class ResumeCallback(BaseCallback):
             self.model.logger.output_formats.insert(0, IterationOffset(self.iterations))
         if self.resume_from.env_state.envs is None:  # learn() reset the envs: the running episodes are gone
             for callback in self._tree:
-                if callable(getattr(callback, "reset_running_episodes", None)):
-                    callback.reset_running_episodes()
+                reset_running_episodes = getattr(callback, "reset_running_episodes", None)
+                if callable(reset_running_episodes):
+                    reset_running_episodes()
         else:
             for name, value in state["model"].items():
                 setattr(self.model, name, value)
-        if state.get("replay_buffer") is not None:
+        if state.get("replay_buffer") is not None and isinstance(self.model, OffPolicyAlgorithm):
             self.model.replay_buffer = state["replay_buffer"]
         self._restore_envs = True
 
@@ -215,7 +213,7 @@ class ResumeCallback(BaseCallback):
             "algo": f"{algo.__module__}:{algo.__qualname__}",
             "device": str(self.model.device),
             "time": time.strftime("%Y-%m-%d %H:%M:%S"),
-            "versions": {"sb3_safe": _version(), "stable_baselines3": stable_baselines3.__version__, "torch": th.__version__},
+            "versions": {"sb3_safe": __version__, "stable_baselines3": stable_baselines3.__version__, "torch": th.__version__},
             **self.info,
         }
         self.last_checkpoint = write_checkpoint(self.folder, meta, buffer.getvalue(), state, self.keep)
@@ -293,6 +291,4 @@ class ResumeSession:
 
     def finish(self) -> None:
         """The run finished: its checkpoints are not needed any more."""
-        import shutil
-
         shutil.rmtree(self.folder, ignore_errors=True)

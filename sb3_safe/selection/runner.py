@@ -8,6 +8,7 @@ runs) and ``plots/<run>.png``.
 
 from __future__ import annotations
 
+import importlib
 import json
 import multiprocessing
 import os
@@ -17,10 +18,12 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
 
+import gymnasium as gym
 import pandas as pd
+import torch
 from tqdm.auto import tqdm
 
-from sb3_safe.callbacks.checkpoints import load_sidecars
+from sb3_safe.callbacks.even_checkpoints import load_sidecars
 from sb3_safe.selection.evaluation import EPISODE_COLUMNS, CheckpointTask, evaluate_checkpoint
 from sb3_safe.selection.metrics import (
     DISTANCE_RULES,
@@ -45,11 +48,9 @@ class SelectionResult:
 
 
 def _worker_init() -> None:
-    """One torch thread per worker (the pool provides the parallelism); register the sb3-safe ids."""
-    import torch
-
+    """One torch thread per worker (the pool provides the parallelism). The worker knows the sb3-safe ids
+    (MarathonHopper-v5, ...): unpickling this function imports this module, and so the package."""
     torch.set_num_threads(1)
-    import sb3_safe  # noqa: F401  (registers MarathonHopper-v5, ...)
 
 
 def expand_run_dirs(run_dirs: Sequence[str]) -> list[str]:
@@ -74,10 +75,6 @@ def expand_run_dirs(run_dirs: Sequence[str]) -> list[str]:
 
 def check_env_id(env_id: str) -> None:
     """Raise ``ValueError`` with gymnasium's message if ``env_id`` (or ``"module:EnvId"``) cannot be made."""
-    import importlib
-
-    import gymnasium as gym
-
     try:
         if ":" in env_id:
             module_name, env_id = env_id.split(":", 1)

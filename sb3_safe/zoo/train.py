@@ -15,11 +15,13 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from sb3_safe.common.argv import flag_value, has_flag
+from sb3_safe.cli_arguments import flag_value, has_flag
 from sb3_safe.common.resume import parse_period
-from sb3_safe.zoo.algos import ALGOS, BASELINE_ALGOS, OFF_POLICY_BASELINE_ALGOS, register_zoo_algos
-from sb3_safe.zoo.config_files import config_dir, load_config_file
-from sb3_safe.zoo.errors import run_reporting_errors
+from sb3_safe.config.algos import ALGOS, BASELINE_ALGOS, OFF_POLICY_BASELINE_ALGOS
+from sb3_safe.config.errors import run_reporting_errors
+from sb3_safe.config.files import config_dir, load_config_file
+from sb3_safe.zoo.algos import register_zoo_algos
+from sb3_safe.zoo.hyperparams_opt import SEARCH_SPACES
 from sb3_safe.zoo.resume import ZooResumeOptions
 
 
@@ -121,8 +123,6 @@ def pop_our_flags(argv: list[str]) -> dict[str, str]:
 
 def configure_optimization(manager: type[Any], values: dict[str, str]) -> None:
     """Set the optimisation options of ``manager`` (the experiment manager class) from :func:`pop_our_flags`."""
-    from sb3_safe.zoo.hyperparams_opt import SEARCH_SPACES
-
     if "--objective-cost-coef" in values:
         text = values["--objective-cost-coef"]
         try:
@@ -196,7 +196,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     configure_optimization(SafeExperimentManager, our_flags)
     packaged = with_packaged_config(argv, config_set)
-    zoo_train.ExperimentManager = SafeExperimentManager  # train() looks the name up at call time
+    vars(zoo_train)["ExperimentManager"] = SafeExperimentManager  # train() looks the name up at call time
     saved_argv = sys.argv
     sys.argv = ["sb3-safe train", *packaged]
     SafeExperimentManager.resume_options = options
