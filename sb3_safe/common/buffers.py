@@ -44,6 +44,10 @@ class CostDictRolloutBufferSamples(NamedTuple):
     cost_returns: th.Tensor
 
 
+#: a batch of either cost buffer (what the updates train on)
+CostSamples = CostRolloutBufferSamples | CostDictRolloutBufferSamples
+
+
 def compute_gae(
     rewards: np.ndarray,
     values: np.ndarray,

@@ -4,8 +4,9 @@ It adds to ``OnPolicyAlgorithm``: the cost read from ``info[cost_info_key]`` at 
 critic's values and timeout bootstrap, cost GAE, episode-cost tracking (``rollout/ep_cost_mean``), the
 episode-cost estimate ``J_c`` used by multipliers and penalties, the penalty state module
 ``self.penalty_state`` (saved with the model), per-group learning rates (actor vs critics) and the optional
-fixed std schedule. ``docs/algorithms/common.rst`` describes the pipeline.
-The PPO-style update that the five algorithms share is in ``sb3_safe.common.ppo_base``.
+fixed std schedule, and the update's shared frame (:class:`~sb3_safe.common.update.SafeUpdateMixin`).
+``docs/algorithms/common.rst`` describes the pipeline; the update rules are in ``sb3_safe.common.ppo_base``
+(PPO-style) and ``sb3_safe.common.trust_region_algorithm`` (trust-region).
 """
 
 from __future__ import annotations
@@ -41,16 +42,18 @@ from sb3_safe.common.policies import (
     CostActorCriticPolicy,
     CostMultiInputActorCriticPolicy,
 )
+from sb3_safe.common.update import SafeUpdateMixin
 
 SelfSafeOnPolicyAlgorithm = TypeVar("SelfSafeOnPolicyAlgorithm", bound="SafeOnPolicyAlgorithm")
 
 EpCostSource = Literal["window", "last_rollout"]
 
 
-class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
+class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
     """On-policy algorithm for a constrained MDP: maximise return subject to ``J_c <= cost_limit``.
 
-    Subclasses provide ``_setup_penalty_state()`` and ``train()``.
+    Subclasses provide ``_setup_penalty_state()`` and ``train()`` (which starts with ``_start_update()`` and ends
+    with ``_record_shared_update_logs()``).
 
     :param cost_limit: d, the limit on the undiscounted episode cost
     :param cost_gamma: discount of the cost critic (None: ``gamma``)

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.distributions import DiagGaussianDistribution
+from stable_baselines3.common.distributions import DiagGaussianDistribution, Distribution
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import (
     CombinedExtractor,
@@ -204,14 +204,18 @@ class CostActorCriticPolicy(ActorCriticPolicy):
         actions = actions.reshape((-1, *self.action_space.shape))  # type: ignore[misc]
         return actions, self.value_net(latent_vf), self.cost_value_net(latent_vc), log_prob
 
+    def distribution_and_values_with_cost(self, obs: PyTorchObs) -> tuple[Distribution, th.Tensor, th.Tensor]:
+        """One features pass: the action distribution, the reward values and the cost values (the joint update's
+        forward)."""
+        latent_pi, latent_vf, latent_vc = self._latents(obs)
+        return self._get_action_dist_from_latent(latent_pi), self.value_net(latent_vf), self.cost_value_net(latent_vc)
+
     def evaluate_actions_with_cost(
         self, obs: PyTorchObs, actions: th.Tensor
     ) -> tuple[th.Tensor, th.Tensor, th.Tensor, th.Tensor | None]:
         """Like ``evaluate_actions`` plus the cost value: ``(values, cost_values, log_prob, entropy)``."""
-        latent_pi, latent_vf, latent_vc = self._latents(obs)
-        distribution = self._get_action_dist_from_latent(latent_pi)
-        log_prob = distribution.log_prob(actions)
-        return self.value_net(latent_vf), self.cost_value_net(latent_vc), log_prob, distribution.entropy()
+        distribution, values, cost_values = self.distribution_and_values_with_cost(obs)
+        return values, cost_values, distribution.log_prob(actions), distribution.entropy()
 
     def predict_cost_values(self, obs: PyTorchObs) -> th.Tensor:
         """Cost value ``V_c(s)``, shape ``(n, 1)``."""

@@ -6,21 +6,28 @@ One iteration is described in ``docs/algorithms/common.rst``, "One iteration". T
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from collections.abc import Iterator
+from typing import Any, ClassVar, Literal, cast
 
 import torch as th
 from gymnasium import spaces
+from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
-from stable_baselines3.common.utils import FloatSchedule, explained_variance
-from torch.nn import functional as F
+from stable_baselines3.common.utils import FloatSchedule
 
-from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.buffers import AdvNorm, CostSamples
 from sb3_safe.common.on_policy_algorithm import EpCostSource, SafeOnPolicyAlgorithm
 from sb3_safe.common.policies import CostActorCriticPolicy
-from sb3_safe.common.surrogates import MAX_LOG_RATIO, clipped_surrogate, exact_kl
+from sb3_safe.common.surrogates import (
+    MAX_LOG_RATIO,
+    AnyDistribution,
+    TorchDistribution,
+    clipped_surrogate,
+    clipped_value_loss,
+    exact_kl,
+)
 from sb3_safe.common.update import (
     UpdateRecord,
-    clip_grad_norm_per_group,
     signature_defaults,
     validate_update_schedule,
     warn_about_batch_sizes,
@@ -176,19 +183,12 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
             raise ValueError(f"n_epochs must be >= 1, got {n_epochs}.")
         if kl_check not in ("per_epoch_exact", "per_epoch_exact_dim_mean", "sb3"):
             raise ValueError(f"kl_check must be 'per_epoch_exact', 'per_epoch_exact_dim_mean' or 'sb3', got {kl_check!r}.")
-        if cost_adv_norm not in ("center", "standardize", "none"):
-            raise ValueError(f"cost_adv_norm must be 'center', 'standardize' or 'none', got {cost_adv_norm!r}.")
-        if self.env is not None and self.env.num_envs * self.n_steps < 2 and normalize_advantage:
-            raise ValueError(
-                f"n_steps * n_envs must be > 1 to standardise advantages (n_steps={self.n_steps}, n_envs={self.env.num_envs})."
-            )
+        self._set_advantage_normalization(normalize_advantage, cost_adv_norm)
         self.batch_size = batch_size
         self.n_epochs = n_epochs
         self.clip_range = clip_range
         self.clip_range_vf = clip_range_vf
         self.clip_range_cost_vf = clip_range_cost_vf
-        self.normalize_advantage = normalize_advantage
-        self.cost_adv_norm: AdvNorm = cost_adv_norm
         self.cost_vf_coef = cost_vf_coef
         self.critic_l2_coef = critic_l2_coef
         self.target_kl = target_kl
@@ -217,12 +217,11 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
                 setattr(self, name, FloatSchedule(value))
 
     # ------------------------------------------------------------------------------------------
-    # Hooks: what the five algorithms change
+    # Hooks: what the algorithms change
     # ------------------------------------------------------------------------------------------
-    def _update_penalty_state(self, jc: float) -> None:
-        """Advance the penalty state once per iteration with a fresh ``J_c`` and log what it returns."""
-        for key, value in self.penalty_state.update(jc, self.cost_limit).items():
-            self.logger.record(f"train/{key}", value)
+    #: the old policy's distribution on the whole rollout is computed before every update, and each batch gets its
+    #: rows (``_batch_loss``'s ``old_distribution``); otherwise only when an exact KL check or full-batch step needs it
+    uses_old_distribution: ClassVar[bool] = False
 
     def _cost_weight(self, jc: float) -> float:
         """The weight ``w`` of the cost advantage relative to the reward advantage, as in the mixed advantage
@@ -244,30 +243,33 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         mixed = (adv - weight * cost_adv) / (1.0 + weight)
         return -clipped_surrogate(ratio, mixed, clip_range), {}
 
+    def _batch_loss(
+        self,
+        batch: CostSamples,
+        distribution: Distribution,
+        old_distribution: TorchDistribution | None,
+        clip_range: float,
+        jc: float,
+    ) -> tuple[th.Tensor, dict[str, th.Tensor], th.Tensor]:
+        """The actor's loss on one batch, the per-batch hook of both schedules: by default the ratio's
+        ``_actor_loss`` plus the entropy term (``_actor_step_loss``); FOCOPS replaces it with its KL-indicator loss.
+
+        :param batch: the batch (a minibatch, or the whole rollout for a full-batch step)
+        :param distribution: the current policy's action distribution on the batch (with gradients)
+        :param old_distribution: the old policy's torch distribution on the batch's rows (``uses_old_distribution``)
+        :return: the loss, the per-batch statistics to log (detached 0-d tensors), and the approximate KL
+        """
+        actions = self._batch_actions(batch)
+        return self._actor_step_loss(batch, distribution.log_prob(actions), distribution.entropy(), clip_range, jc)
+
     def _record_penalty_logs(self, jc: float) -> None:
         """Algorithm-specific logs after the update (the multiplier, the penalty, ...)."""
 
     # ------------------------------------------------------------------------------------------
     # The shared update
     # ------------------------------------------------------------------------------------------
-    def _value_loss(self, values: th.Tensor, old_values: th.Tensor, returns: th.Tensor, clip: Any) -> th.Tensor:
-        if clip is not None:
-            values = old_values + th.clamp(values - old_values, -clip, clip)
-        return F.mse_loss(returns, values)
-
-    def _clip_gradients(self) -> None:
-        """Clip the gradient norm of each param group (actor, reward critic, cost critic) to ``max_grad_norm``."""
-        if self.max_grad_norm is not None:
-            clip_grad_norm_per_group(self.policy.optimizer.param_groups, self.max_grad_norm)
-
-    def _batch_actions(self, rollout_data: Any) -> th.Tensor:
-        """The batch's actions in the shape the distribution expects (Discrete: a flat long tensor)."""
-        if isinstance(self.action_space, spaces.Discrete):
-            return rollout_data.actions.long().flatten()
-        return rollout_data.actions
-
     def _actor_step_loss(
-        self, rollout_data: Any, log_prob: th.Tensor, entropy: th.Tensor | None, clip_range: float, jc: float
+        self, rollout_data: CostSamples, log_prob: th.Tensor, entropy: th.Tensor | None, clip_range: float, jc: float
     ) -> tuple[th.Tensor, dict[str, th.Tensor], th.Tensor]:
         """The actor's loss on one batch: the algorithm's ``_actor_loss`` plus the entropy term.
 
@@ -278,6 +280,19 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         policy_loss, extra = self._actor_loss(
             ratio, log_ratio, rollout_data.advantages, rollout_data.cost_advantages, clip_range, jc
         )
+        return self._with_entropy(policy_loss, log_prob, entropy, log_ratio, ratio, clip_range, extra)
+
+    def _with_entropy(
+        self,
+        policy_loss: th.Tensor,
+        log_prob: th.Tensor,
+        entropy: th.Tensor | None,
+        log_ratio: th.Tensor,
+        ratio: th.Tensor,
+        clip_range: float,
+        extra: dict[str, th.Tensor],
+    ) -> tuple[th.Tensor, dict[str, th.Tensor], th.Tensor]:
+        """``policy_loss`` plus the entropy term, SB3's per-batch statistics (and ``extra``), and the approximate KL."""
         entropy_loss = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
         with th.no_grad():
             approx_kl = th.mean((th.exp(log_ratio) - 1) - log_ratio)
@@ -290,25 +305,19 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         return policy_loss + self.ent_coef * entropy_loss, batch_stats, approx_kl
 
     def _critic_losses(
-        self, values: th.Tensor, cost_values: th.Tensor, rollout_data: Any, clip_vf: Any, clip_cost_vf: Any
+        self,
+        values: th.Tensor,
+        cost_values: th.Tensor,
+        rollout_data: CostSamples,
+        clip_vf: float | None,
+        clip_cost_vf: float | None,
     ) -> tuple[th.Tensor, th.Tensor]:
         """MSE losses of the reward and the cost critic on one batch."""
-        value_loss = self._value_loss(values.flatten(), rollout_data.old_values, rollout_data.returns, clip_vf)
-        cost_value_loss = self._value_loss(
+        value_loss = clipped_value_loss(values.flatten(), rollout_data.old_values, rollout_data.returns, clip_vf)
+        cost_value_loss = clipped_value_loss(
             cost_values.flatten(), rollout_data.old_cost_values, rollout_data.cost_returns, clip_cost_vf
         )
         return value_loss, cost_value_loss
-
-    def _gradient_step(self, loss: th.Tensor) -> bool:
-        """One optimizer step on ``loss`` with per-group gradient clipping; a non-finite loss is skipped
-        (never corrupt the weights with a NaN/Inf step). :return: whether the step was taken."""
-        if not th.isfinite(loss):
-            return False
-        self.policy.optimizer.zero_grad()
-        loss.backward()
-        self._clip_gradients()
-        self.policy.optimizer.step()
-        return True
 
     def train(self) -> None:
         """One update from the rollout buffer (``docs/algorithms/common.rst``, "One iteration").
@@ -318,24 +327,15 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         or the separate schedule (the actor's passes first, each checked against ``target_kl``, then the critics'
         passes, as SafePO-legacy).
         """
-        self.policy.set_training_mode(True)
-        self._update_learning_rate(self.policy.optimizer)
+        jc = self._start_update()
         progress = self._current_progress_remaining
-        clip_range = self.clip_range(progress)  # type: ignore[operator]
-        clip_vf = None if self.clip_range_vf is None else self.clip_range_vf(progress)  # type: ignore[operator]
-        clip_cost_vf = None if self.clip_range_cost_vf is None else self.clip_range_cost_vf(progress)  # type: ignore[operator]
+        clip_range = cast(Schedule, self.clip_range)(progress)
+        clip_vf = None if self.clip_range_vf is None else cast(Schedule, self.clip_range_vf)(progress)
+        clip_cost_vf = None if self.clip_range_cost_vf is None else cast(Schedule, self.clip_range_cost_vf)(progress)
 
-        # 1. advantages normalised once over the rollout; 2. J_c and the penalty update, once
-        self.rollout_buffer.normalize_advantages("standardize" if self.normalize_advantage else "none", self.cost_adv_norm)
-        jc, fresh = self._current_jc()
-        if fresh:
-            self._update_penalty_state(jc)
-        self.logger.record("train/penalty_update_skipped", int(not fresh))
-
-        exact_kl_check = self.target_kl is not None and self.kl_check != "sb3"
-        full = None
-        old_distribution = None
-        if exact_kl_check or (self.critic_batch_size is not None and self.actor_batch_size is None):
+        full = old_distribution = None
+        full_batch_steps = self.critic_batch_size is not None and self.actor_batch_size is None
+        if self.uses_old_distribution or self._exact_kl_check or full_batch_steps:
             full = next(self.rollout_buffer.get(None))
             with th.no_grad():  # the torch distribution: a snapshot (the SB3 wrapper is reused by later calls)
                 old_distribution = self.policy.get_distribution(full.observations).distribution
@@ -348,15 +348,16 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
             self._train_critics(run, clip_vf, clip_cost_vf)
         self._record_update_logs(run, clip_range, clip_vf, jc)
 
-    def _critic_l2(self) -> th.Tensor | float:
-        """``critic_l2_coef · Σ‖θ‖²`` over every critic parameter (OmniSafe's ``critic_norm_coef``)."""
-        if self.critic_l2_coef <= 0:
-            return 0.0
-        return self.critic_l2_coef * sum(w.pow(2).sum() for w in self.policy.critic_parameters())
+    @property
+    def _exact_kl_check(self) -> bool:
+        """Whether ``target_kl`` is checked with the exact KL over the whole rollout after each pass."""
+        return self.target_kl is not None and self.kl_check != "sb3"
 
-    def _check_kl(self, run: UpdateRecord, old_distribution: Any, new_distribution: Any) -> bool:
+    def _check_kl(
+        self, run: UpdateRecord, old_distribution: AnyDistribution | None, new_distribution: AnyDistribution | None
+    ) -> bool:
         """Exact KL of the whole rollout after a pass; :return: True when it exceeds ``target_kl`` (stop)."""
-        if old_distribution is None or self.target_kl is None or self.kl_check == "sb3":
+        if old_distribution is None or new_distribution is None or self.target_kl is None or self.kl_check == "sb3":
             return False
         with th.no_grad():
             dims = "mean" if self.kl_check == "per_epoch_exact_dim_mean" else "sum"
@@ -367,14 +368,26 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
             return True
         return False
 
+    def _batches(
+        self, full: CostSamples | None, old_distribution: TorchDistribution | None, batch_size: int | None
+    ) -> Iterator[tuple[CostSamples, TorchDistribution | None]]:
+        """The batches of one pass with the old distribution's matching rows (here None: only FOCOPS's override
+        needs them): shuffled minibatches of ``batch_size`` (SB3's buffer order), or the whole rollout (None)."""
+        if batch_size is None:
+            assert full is not None
+            yield full, old_distribution
+            return
+        for batch in self.rollout_buffer.get(batch_size):
+            yield batch, None
+
     def _train_joint(
         self,
         run: UpdateRecord,
-        full: Any,
-        old_distribution: Any,
+        full: CostSamples | None,
+        old_distribution: TorchDistribution | None,
         clip_range: float,
-        clip_vf: Any,
-        clip_cost_vf: Any,
+        clip_vf: float | None,
+        clip_cost_vf: float | None,
         jc: float,
     ) -> None:
         """``n_epochs`` passes of minibatches of ``batch_size``; each step trains actor and both critics."""
@@ -382,12 +395,10 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         for _ in range(self.n_epochs):
             run.approx_kls = []
             stop = False
-            for rollout_data in self.rollout_buffer.get(self.batch_size):
-                values, cost_values, log_prob, entropy = self.policy.evaluate_actions_with_cost(
-                    rollout_data.observations, self._batch_actions(rollout_data)
-                )
-                actor_loss, batch_stats, approx_kl = self._actor_step_loss(rollout_data, log_prob, entropy, clip_range, jc)
-                value_loss, cost_value_loss = self._critic_losses(values, cost_values, rollout_data, clip_vf, clip_cost_vf)
+            for batch, old_batch in self._batches(full, old_distribution, self.batch_size):
+                distribution, values, cost_values = self.policy.distribution_and_values_with_cost(batch.observations)
+                actor_loss, batch_stats, approx_kl = self._batch_loss(batch, distribution, old_batch, clip_range, jc)
+                value_loss, cost_value_loss = self._critic_losses(values, cost_values, batch, clip_vf, clip_cost_vf)
                 loss = actor_loss + self.vf_coef * value_loss + cost_vf_coef * cost_value_loss + self._critic_l2()
                 run.add(batch_stats, approx_kl, value_loss=value_loss.detach(), cost_value_loss=cost_value_loss.detach())
                 if self.kl_check == "sb3" and self.target_kl is not None and approx_kl.item() > 1.5 * self.target_kl:
@@ -403,12 +414,20 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
                     run.skipped += 1
             self._n_updates += 1
             run.epochs_run += 1
-            if full is not None and not stop:
-                stop = self._check_kl(run, old_distribution, self.policy.get_distribution(full.observations))
+            if self._exact_kl_check and not stop and full is not None:
+                with th.no_grad():
+                    stop = self._check_kl(run, old_distribution, self.policy.get_distribution(full.observations))
             if stop:
                 break
 
-    def _train_actor(self, run: UpdateRecord, full: Any, old_distribution: Any, clip_range: float, jc: float) -> None:
+    def _train_actor(
+        self,
+        run: UpdateRecord,
+        full: CostSamples | None,
+        old_distribution: TorchDistribution | None,
+        clip_range: float,
+        jc: float,
+    ) -> None:
         """``actor_epochs`` passes over the rollout (full-batch steps when ``actor_batch_size`` is None), the exact
         KL checked after each pass.
 
@@ -419,19 +438,12 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         next_distribution = None
         for _ in range(actor_epochs):
             run.approx_kls = []
-            if self.actor_batch_size is None:
-                batches: Any = [full]
-            else:
-                batches = self.rollout_buffer.get(self.actor_batch_size)
-            for rollout_data in batches:
+            for batch, old_batch in self._batches(full, old_distribution, self.actor_batch_size):
                 distribution = next_distribution
                 if distribution is None:
-                    distribution = self.policy.get_distribution(rollout_data.observations)
+                    distribution = self.policy.get_distribution(batch.observations)
                 next_distribution = None
-                actions = self._batch_actions(rollout_data)
-                loss, batch_stats, approx_kl = self._actor_step_loss(
-                    rollout_data, distribution.log_prob(actions), distribution.entropy(), clip_range, jc
-                )
+                loss, batch_stats, approx_kl = self._batch_loss(batch, distribution, old_batch, clip_range, jc)
                 run.add(batch_stats, approx_kl)
                 run.loss = loss.detach()
                 if self._gradient_step(loss):
@@ -440,19 +452,20 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
                     run.skipped += 1
             run.epochs_run += 1
             if self.actor_batch_size is None:
+                assert full is not None
                 # with gradients: this forward is also the next step's (nothing calls the policy in between, which
                 # would overwrite the reused SB3 distribution object)
                 next_distribution = self.policy.get_distribution(full.observations)
                 if self._check_kl(run, old_distribution, next_distribution):
                     break
-            elif full is not None:
+            elif self._exact_kl_check and full is not None:
                 with th.no_grad():
                     kl_distribution = self.policy.get_distribution(full.observations)
                 if self._check_kl(run, old_distribution, kl_distribution):
                     break
         self._n_updates += run.epochs_run
 
-    def _train_critics(self, run: UpdateRecord, clip_vf: Any, clip_cost_vf: Any) -> None:
+    def _train_critics(self, run: UpdateRecord, clip_vf: float | None, clip_cost_vf: float | None) -> None:
         """``critic_epochs`` passes of minibatches of ``critic_batch_size`` over both critics (no actor forward)."""
         cost_vf_coef = self.vf_coef if self.cost_vf_coef is None else self.cost_vf_coef
         critic_epochs = self.n_epochs if self.critic_epochs is None else self.critic_epochs
@@ -468,22 +481,13 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
                 else:
                     run.skipped += 1
 
-    def _record_update_logs(self, run: UpdateRecord, clip_range: float, clip_vf: Any, jc: float) -> None:
-        buffer = self.rollout_buffer
+    def _record_update_logs(self, run: UpdateRecord, clip_range: float, clip_vf: float | None, jc: float) -> None:
         for key, values_ in run.stats.items():  # SB3's keys (policy_gradient_loss, value_loss, ...) and the algorithm's
             self.logger.record(f"train/{key}", th.stack(values_).float().mean().item())
         self.logger.record("train/approx_kl", th.stack(run.approx_kls).mean().item() if run.approx_kls else 0.0)
-        if self.target_kl is not None and self.kl_check != "sb3":
+        if self._exact_kl_check:
             self.logger.record("train/kl", run.kl)
         self.logger.record("train/loss", run.loss.item())
-        self.logger.record("train/explained_variance", explained_variance(buffer.values.flatten(), buffer.returns.flatten()))
-        self.logger.record(
-            "train/cost_explained_variance",
-            explained_variance(buffer.cost_values.flatten(), buffer.cost_returns.flatten()),
-        )
-        if hasattr(self.policy, "log_std"):
-            self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
-        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/n_epochs_run", run.epochs_run)
         self.logger.record("train/actor_updates", run.actor_updates)
         self.logger.record("train/critic_updates", run.critic_updates)
@@ -492,9 +496,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
             self.logger.record("train/clip_range_vf", clip_vf)
         if run.skipped:
             self.logger.record("train/skipped_nonfinite", run.skipped)
-        self.logger.record("train/ep_cost_estimate", jc)
-        self.logger.record("train/cost_limit", self.cost_limit)
-        self.logger.record("train/cost_violation", jc - self.cost_limit)
+        self._record_shared_update_logs(jc)
         if "cost_weight" not in run.stats:
             self.logger.record("train/cost_weight", self._cost_weight(jc))
         self._record_penalty_logs(jc)

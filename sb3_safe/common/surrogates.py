@@ -6,9 +6,16 @@ factor of ``J_c − d`` in a penalty's violation, and the exact KL between the o
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Literal
 
 import torch as th
+from stable_baselines3.common.distributions import Distribution
+from torch.nn import functional as F
+
+#: a torch action distribution as SB3's ``Distribution.distribution`` holds it (a list for MultiDiscrete)
+TorchDistribution = th.distributions.Distribution | list[th.distributions.Distribution]
+#: an SB3 ``Distribution`` or the torch distribution it holds
+AnyDistribution = Distribution | TorchDistribution
 
 #: ratio = exp(log_ratio) with log_ratio clamped here: an unclipped cost surrogate ρ·A_c stays finite
 MAX_LOG_RATIO = 20.0
@@ -34,6 +41,13 @@ def cost_surrogate(ratio: th.Tensor, cost_advantages: th.Tensor, clip_range: flo
     raise ValueError(f"Unknown cost-ratio clipping {mode!r}: use 'none' or 'pessimistic'.")
 
 
+def clipped_value_loss(values: th.Tensor, old_values: th.Tensor, returns: th.Tensor, clip: float | None) -> th.Tensor:
+    """A critic's MSE loss, its values clipped to ``old ± clip`` first (SB3's PPO ``clip_range_vf``; None: off)."""
+    if clip is not None:
+        values = old_values + th.clamp(values - old_values, -clip, clip)
+    return F.mse_loss(returns, values)
+
+
 def resolve_violation_scale(scale: float | str, gamma: float) -> float:
     """The factor ``s`` of ``J_c − d`` in a penalty's violation ``S_C + s·(J_c − d)`` (P3O, P2BPO): a number, or
     ``"1-gamma"`` for ``1 − γ`` (which puts the episode-cost gap on the scale of a per-step advantage)."""
@@ -44,7 +58,7 @@ def resolve_violation_scale(scale: float | str, gamma: float) -> float:
     raise ValueError(f"violation_scale must be a number or '1-gamma', got {scale!r}.")
 
 
-def exact_kl(old: Any, new: Any, dims: Literal["sum", "mean"] = "sum") -> th.Tensor:
+def exact_kl(old: AnyDistribution, new: AnyDistribution, dims: Literal["sum", "mean"] = "sum") -> th.Tensor:
     """Mean over states of ``KL(π_old(·|s) ‖ π_new(·|s))``.
 
     ``old`` and ``new`` are SB3 ``Distribution`` objects or the torch distributions they hold
@@ -56,11 +70,20 @@ def exact_kl(old: Any, new: Any, dims: Literal["sum", "mean"] = "sum") -> th.Ten
         distribution; OmniSafe) or ``"mean"`` (averaged over action dimensions, as SafePO-legacy's
         ``kl_divergence(...).mean()``)
     """
-    old_dist, new_dist = getattr(old, "distribution", old), getattr(new, "distribution", new)
-    if isinstance(old_dist, list):  # MultiCategorical
-        kl = sum(th.distributions.kl_divergence(o, n) for o, n in zip(old_dist, new_dist, strict=True))  # type: ignore[arg-type]
+    old_dist, new_dist = _torch_distribution(old), _torch_distribution(new)
+    if isinstance(old_dist, list) or isinstance(new_dist, list):  # MultiCategorical
+        assert isinstance(old_dist, list) and isinstance(new_dist, list)
+        kls = [th.distributions.kl_divergence(o, n) for o, n in zip(old_dist, new_dist, strict=True)]
+        kl = kls[0]
+        for term in kls[1:]:
+            kl = kl + term
     else:
         kl = th.distributions.kl_divergence(old_dist, new_dist)
         if kl.dim() > 1:  # per-dimension (Gaussian, Bernoulli)
             kl = kl.sum(dim=-1) if dims == "sum" else kl.mean(dim=-1)
-    return kl.mean()  # type: ignore[union-attr]
+    return kl.mean()
+
+
+def _torch_distribution(distribution: AnyDistribution) -> TorchDistribution:
+    """The torch distribution an SB3 ``Distribution`` holds (a torch distribution itself is returned as it is)."""
+    return distribution.distribution if isinstance(distribution, Distribution) else distribution

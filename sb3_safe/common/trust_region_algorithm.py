@@ -19,11 +19,10 @@ import torch as th
 from gymnasium import spaces
 from sb3_contrib.common.utils import flat_grad
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
-from stable_baselines3.common.utils import explained_variance
 from torch import nn
 from torch.nn import functional as F
 
-from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.buffers import AdvNorm, CostSamples
 from sb3_safe.common.on_policy_algorithm import EpCostSource, SafeOnPolicyAlgorithm
 from sb3_safe.common.policies import ACTOR_GROUP, CostActorCriticPolicy
 from sb3_safe.common.profiles import SAFEPO_LEGACY_PROFILE
@@ -34,7 +33,7 @@ from sb3_safe.common.trust_region import (
     conjugate_gradient,
     fisher_vector_product,
 )
-from sb3_safe.common.update import clip_grad_norm_per_group, signature_defaults, warn_about_batch_sizes
+from sb3_safe.common.update import signature_defaults, warn_about_batch_sizes
 
 KLDims = Literal["mean", "sum"]
 
@@ -232,12 +231,7 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
             raise ValueError(f"cg_damping must be >= 0, got {cg_damping}.")
         if kl_dims not in ("mean", "sum"):
             raise ValueError(f"kl_dims must be 'mean' or 'sum', got {kl_dims!r}.")
-        if cost_adv_norm not in ("center", "standardize", "none"):
-            raise ValueError(f"cost_adv_norm must be 'center', 'standardize' or 'none', got {cost_adv_norm!r}.")
-        if self.env is not None and self.env.num_envs * self.n_steps < 2 and normalize_advantage:
-            raise ValueError(
-                f"n_steps * n_envs must be > 1 to standardise advantages (n_steps={self.n_steps}, n_envs={self.env.num_envs})."
-            )
+        self._set_advantage_normalization(normalize_advantage, cost_adv_norm)
         self.batch_size = batch_size
         self.cg_max_steps = cg_max_steps
         self.cg_damping = cg_damping
@@ -245,8 +239,6 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
         self.line_search_max_iter = line_search_max_iter
         self.line_search_kl_factor = line_search_kl_factor
         self.n_critic_updates = n_critic_updates
-        self.normalize_advantage = normalize_advantage
-        self.cost_adv_norm: AdvNorm = cost_adv_norm
         self.target_kl = target_kl
         self.kl_dims: KLDims = kl_dims
         self.fisher_sub_sampling = fisher_sub_sampling
@@ -263,11 +255,6 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
     # ------------------------------------------------------------------------------------------
     # Hooks: what CPO, PCPO and TRPOLag change
     # ------------------------------------------------------------------------------------------
-    def _update_penalty_state(self, jc: float) -> None:
-        """Advance the penalty state once per iteration with a fresh ``J_c`` and log what it returns."""
-        for key, value in self.penalty_state.update(jc, self.cost_limit).items():
-            self.logger.record(f"train/{key}", value)
-
     def _reward_advantages(self, advantages: th.Tensor, cost_advantages: th.Tensor) -> th.Tensor:
         """The advantages of the surrogate the step increases: ``A_r`` (CPO, PCPO); TRPOLag mixes in ``A_c``."""
         return advantages
@@ -283,12 +270,6 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
     def _actor_parameters(self) -> list[nn.Parameter]:
         """The actor's trainable parameters (the optimizer's ``actor`` group: a fixed std is not among them)."""
         return [p for group in self.policy.optimizer.param_groups if group.get("name") == ACTOR_GROUP for p in group["params"]]
-
-    def _batch_actions(self, rollout_data: Any) -> th.Tensor:
-        """The batch's actions in the shape the distribution expects (Discrete: a flat long tensor)."""
-        if isinstance(self.action_space, spaces.Discrete):
-            return rollout_data.actions.long().flatten()
-        return rollout_data.actions
 
     def _mean_episode_length(self) -> float:
         """Mean length of the episodes ``J_c`` is computed from (for ``violation_scale="1/ep_len"``).
@@ -306,20 +287,14 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
 
     def train(self) -> None:
         """One update from the rollout buffer (``docs/algorithms/cpo.rst``, "One iteration")."""
-        self.policy.set_training_mode(True)
-        self._update_learning_rate(self.policy.optimizer)
-        self.rollout_buffer.normalize_advantages("standardize" if self.normalize_advantage else "none", self.cost_adv_norm)
-        jc, fresh = self._current_jc()
-        if fresh:
-            self._update_penalty_state(jc)
-        self.logger.record("train/penalty_update_skipped", int(not fresh))
+        jc = self._start_update()
         full = next(self.rollout_buffer.get(None))
         logs = self._actor_update(full, jc)
         logs.update(self._critic_update())
         self._n_updates += 1
         self._record_update_logs(logs, jc)
 
-    def _actor_update(self, full: Any, jc: float) -> dict[str, float]:
+    def _actor_update(self, full: CostSamples, jc: float) -> dict[str, float]:
         """The trust-region step on the whole rollout; :return: values to log."""
         params = self._actor_parameters()
         observations, actions = full.observations, self._batch_actions(full)
@@ -432,22 +407,13 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
                 values, cost_values = self.policy.predict_values_with_cost(rollout_data.observations)
                 value_loss = F.mse_loss(rollout_data.returns, values.flatten())
                 cost_value_loss = F.mse_loss(rollout_data.cost_returns, cost_values.flatten())
-                loss = value_loss + cost_value_loss
-                if self.critic_l2_coef > 0:
-                    loss = loss + self.critic_l2_coef * sum(w.pow(2).sum() for w in self.policy.critic_parameters())
+                loss = value_loss + cost_value_loss + self._critic_l2()
                 value_losses.append(value_loss.detach())
                 cost_value_losses.append(cost_value_loss.detach())
-                if not th.isfinite(loss):
+                if self._gradient_step(loss, frozen=actor_params):
+                    updates += 1
+                else:
                     skipped += 1
-                    continue
-                self.policy.optimizer.zero_grad()
-                loss.backward()
-                for param in actor_params:
-                    param.grad = None
-                if self.max_grad_norm is not None:
-                    clip_grad_norm_per_group(self.policy.optimizer.param_groups, self.max_grad_norm)
-                self.policy.optimizer.step()
-                updates += 1
         logs = {
             "value_loss": th.stack(value_losses).mean().item(),
             "cost_value_loss": th.stack(cost_value_losses).mean().item(),
@@ -458,17 +424,6 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
         return logs
 
     def _record_update_logs(self, logs: dict[str, float], jc: float) -> None:
-        buffer = self.rollout_buffer
         for key, value in logs.items():
             self.logger.record(f"train/{key}", value)
-        self.logger.record("train/explained_variance", explained_variance(buffer.values.flatten(), buffer.returns.flatten()))
-        self.logger.record(
-            "train/cost_explained_variance",
-            explained_variance(buffer.cost_values.flatten(), buffer.cost_returns.flatten()),
-        )
-        if hasattr(self.policy, "log_std"):
-            self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
-        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        self.logger.record("train/ep_cost_estimate", jc)
-        self.logger.record("train/cost_limit", self.cost_limit)
-        self.logger.record("train/cost_violation", jc - self.cost_limit)
+        self._record_shared_update_logs(jc)

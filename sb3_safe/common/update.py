@@ -1,14 +1,148 @@
-"""Pieces of the shared update (``docs/algorithms/common.rst``, "One iteration"): the record of what one update
-did, per-group gradient clipping, and the check of the update-schedule settings."""
+"""The update's shared pieces (``docs/algorithms/common.rst``, "One iteration"): what every safe on-policy update
+does around its rule (:class:`SafeUpdateMixin`, inherited by
+:class:`~sb3_safe.common.on_policy_algorithm.SafeOnPolicyAlgorithm`), the record of what one update did, per-group
+gradient clipping, and the checks of the update-schedule settings.
+
+The rules themselves are in :mod:`sb3_safe.common.ppo_base` (PPO-style) and
+:mod:`sb3_safe.common.trust_region_algorithm` (trust-region).
+"""
 
 from __future__ import annotations
 
 import inspect
 import warnings
-from typing import Any
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.utils import explained_variance
+from torch import nn
+
+from sb3_safe.common.buffers import AdvNorm, CostSamples
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.logger import Logger
+    from stable_baselines3.common.vec_env import VecEnv
+
+    from sb3_safe.common.buffers import CostDictRolloutBuffer, CostRolloutBuffer
+    from sb3_safe.common.penalty_state import PenaltyState
+    from sb3_safe.common.policies import CostActorCriticPolicy
+
+ADV_NORMS = ("center", "standardize", "none")
+
+
+class SafeUpdateMixin:
+    """What every safe on-policy update does around its rule, so that the PPO-style and the trust-region bases
+    hold only their rule: the start of ``train()`` (training mode, learning rates, the advantages normalised once,
+    this iteration's ``J_c`` and the penalty update), the batch's actions, the critics' L2 term, a checked gradient
+    step, and the logging tail.
+
+    It uses :class:`~sb3_safe.common.on_policy_algorithm.SafeOnPolicyAlgorithm`'s attributes (annotated below),
+    which inherits it; the bases set ``normalize_advantage``, ``cost_adv_norm`` and ``critic_l2_coef``
+    (:meth:`_set_advantage_normalization`).
+    """
+
+    policy: CostActorCriticPolicy
+    rollout_buffer: CostRolloutBuffer | CostDictRolloutBuffer
+    penalty_state: PenaltyState
+    action_space: spaces.Space
+    env: VecEnv | None
+    logger: Logger
+    n_steps: int
+    cost_limit: float
+    max_grad_norm: float | None
+    normalize_advantage: bool
+    cost_adv_norm: AdvNorm
+    critic_l2_coef: float
+    _n_updates: int
+
+    if TYPE_CHECKING:  # SafeOnPolicyAlgorithm's
+
+        def _update_learning_rate(self, optimizers: list[th.optim.Optimizer] | th.optim.Optimizer) -> None: ...
+
+        def _current_jc(self) -> tuple[float, bool]: ...
+
+    def _set_advantage_normalization(self, normalize_advantage: bool, cost_adv_norm: AdvNorm) -> None:
+        """Check and set how ``train()`` normalises the two advantage streams over the rollout."""
+        if cost_adv_norm not in ADV_NORMS:
+            raise ValueError(f"cost_adv_norm must be 'center', 'standardize' or 'none', got {cost_adv_norm!r}.")
+        if self.env is not None and self.env.num_envs * self.n_steps < 2 and normalize_advantage:
+            raise ValueError(
+                f"n_steps * n_envs must be > 1 to standardise advantages (n_steps={self.n_steps}, n_envs={self.env.num_envs})."
+            )
+        self.normalize_advantage = normalize_advantage
+        self.cost_adv_norm = cost_adv_norm
+
+    def _start_update(self) -> float:
+        """The start of every ``train()``: training mode and learning rates, both advantage streams normalised once
+        over the rollout, then this iteration's ``J_c`` and, when it is fresh, the penalty update.
+
+        :return: this iteration's ``J_c``
+        """
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(self.policy.optimizer)
+        self.rollout_buffer.normalize_advantages("standardize" if self.normalize_advantage else "none", self.cost_adv_norm)
+        jc, fresh = self._current_jc()
+        if fresh:
+            self._update_penalty_state(jc)
+        self.logger.record("train/penalty_update_skipped", int(not fresh))
+        return jc
+
+    def _update_penalty_state(self, jc: float) -> None:
+        """Advance the penalty state once per iteration with a fresh ``J_c`` and log what it returns."""
+        for key, value in self.penalty_state.update(jc, self.cost_limit).items():
+            self.logger.record(f"train/{key}", value)
+
+    def _batch_actions(self, rollout_data: CostSamples) -> th.Tensor:
+        """The batch's actions in the shape the distribution expects (Discrete: a flat long tensor)."""
+        if isinstance(self.action_space, spaces.Discrete):
+            return rollout_data.actions.long().flatten()
+        return rollout_data.actions
+
+    def _critic_l2(self) -> th.Tensor | float:
+        """``critic_l2_coef · Σ‖θ‖²`` over every critic parameter (OmniSafe's ``critic_norm_coef``)."""
+        if self.critic_l2_coef <= 0:
+            return 0.0
+        return self.critic_l2_coef * sum(w.pow(2).sum() for w in self.policy.critic_parameters())
+
+    def _clip_gradients(self) -> None:
+        """Clip the gradient norm of each param group (actor, reward critic, cost critic) to ``max_grad_norm``."""
+        if self.max_grad_norm is not None:
+            clip_grad_norm_per_group(self.policy.optimizer.param_groups, self.max_grad_norm)
+
+    def _gradient_step(self, loss: th.Tensor, frozen: Iterable[nn.Parameter] = ()) -> bool:
+        """One optimizer step on ``loss`` with per-group gradient clipping; a non-finite loss is skipped (never
+        corrupt the weights with a NaN/Inf step). The ``frozen`` parameters' gradients are dropped before the step.
+
+        :return: whether the step was taken
+        """
+        if not th.isfinite(loss):
+            return False
+        self.policy.optimizer.zero_grad()
+        loss.backward()
+        for param in frozen:
+            param.grad = None
+        self._clip_gradients()
+        self.policy.optimizer.step()
+        return True
+
+    def _record_shared_update_logs(self, jc: float) -> None:
+        """The logging tail of every update: both critics' explained variance, the std, the update count and the
+        constraint (``J_c``, the limit, the violation)."""
+        buffer = self.rollout_buffer
+        self.logger.record("train/explained_variance", explained_variance(buffer.values.flatten(), buffer.returns.flatten()))
+        self.logger.record(
+            "train/cost_explained_variance",
+            explained_variance(buffer.cost_values.flatten(), buffer.cost_returns.flatten()),
+        )
+        if hasattr(self.policy, "log_std"):
+            self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/ep_cost_estimate", jc)
+        self.logger.record("train/cost_limit", self.cost_limit)
+        self.logger.record("train/cost_violation", jc - self.cost_limit)
 
 
 class UpdateRecord:
@@ -31,7 +165,7 @@ class UpdateRecord:
             self.stats.setdefault(key, []).append(value)
 
 
-def clip_grad_norm_per_group(param_groups: list[dict[str, Any]], max_norm: float) -> None:
+def clip_grad_norm_per_group(param_groups: Sequence[dict[str, Any]], max_norm: float) -> None:
     """Clip the gradient norm of each param group to ``max_norm`` (actor, reward critic, cost critic separately).
 
     The same as ``torch.nn.utils.clip_grad_norm_`` group by group, but with one norm pass over all gradients (the
@@ -76,7 +210,7 @@ def validate_update_schedule(
             raise ValueError(f"{name} must be a positive integer or None, got {value!r}.")
 
 
-def signature_defaults(cls: type, names: Any) -> dict[str, Any]:
+def signature_defaults(cls: type, names: Iterable[str]) -> dict[str, Any]:
     """The defaults of the constructor arguments ``names`` of ``cls`` (those that have one)."""
     parameters = inspect.signature(cls.__init__).parameters
     return {

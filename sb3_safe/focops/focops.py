@@ -2,41 +2,52 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import Any, ClassVar, Literal
 
 import numpy as np
 import torch as th
+from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from torch.distributions import Bernoulli, Categorical, Normal
 
-from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.buffers import AdvNorm, CostSamples
+from sb3_safe.common.lagrangian import LagrangianMixin, MultiplierOptimizer
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.penalty_state import LagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
 from sb3_safe.common.profiles import OMNISAFE_PROFILE, SAFEPO_LEGACY_PROFILE
-from sb3_safe.common.surrogates import MAX_LOG_RATIO
+from sb3_safe.common.surrogates import MAX_LOG_RATIO, AnyDistribution, TorchDistribution
 from sb3_safe.common.update import UpdateRecord
-
 
 KLDirection = Literal["forward", "reverse"]
 
 
-def per_state_kl(p: Any, q: Any) -> th.Tensor:
+def per_state_kl(p: TorchDistribution, q: TorchDistribution) -> th.Tensor:
     """``KL(p(·|s) ‖ q(·|s))`` for each state, summed over the action dimensions (the joint distribution's KL).
 
     ``p`` and ``q`` are torch distributions (or lists of them, one per MultiDiscrete dimension), shape ``(n,)``.
     """
-    if isinstance(p, list):
-        return sum(per_state_kl(a, b) for a, b in zip(p, q, strict=True))  # type: ignore[return-value]
+    if isinstance(p, list) or isinstance(q, list):
+        assert isinstance(p, list) and isinstance(q, list)
+        kls = [per_state_kl(a, b) for a, b in zip(p, q, strict=True)]
+        total = kls[0]
+        for term in kls[1:]:
+            total = total + term
+        return total
     kl = th.distributions.kl_divergence(p, q)
     return kl.sum(dim=-1) if kl.dim() > 1 else kl
 
 
-def take_distribution(distribution: Any, index: th.Tensor) -> Any:
+def take_distribution(distribution: TorchDistribution, index: th.Tensor) -> TorchDistribution:
     """The rows ``index`` of a batch of SB3's action distributions (Normal, Categorical, Bernoulli, or a list)."""
     if isinstance(distribution, list):
-        return [take_distribution(d, index) for d in distribution]
+        return [_take_rows(d, index) for d in distribution]
+    return _take_rows(distribution, index)
+
+
+def _take_rows(distribution: th.distributions.Distribution, index: th.Tensor) -> th.distributions.Distribution:
     if isinstance(distribution, Normal):
         return Normal(distribution.loc[index], distribution.scale[index])
     if isinstance(distribution, Categorical):
@@ -46,10 +57,10 @@ def take_distribution(distribution: Any, index: th.Tensor) -> Any:
     raise TypeError(f"FOCOPS cannot slice a {type(distribution).__name__} action distribution.")
 
 
-def take_batch(samples: Any, index: th.Tensor) -> Any:
+def take_batch(samples: CostSamples, index: th.Tensor) -> CostSamples:
     """The rows ``index`` of a rollout-buffer sample (a NamedTuple of tensors; Dict observations: a dict)."""
     fields = [{k: v[index] for k, v in f.items()} if isinstance(f, dict) else f[index] for f in samples]
-    return type(samples)(*fields)
+    return type(samples)(*fields)  # type: ignore[arg-type]
 
 
 def focops_loss(
@@ -75,7 +86,7 @@ def focops_loss(
     return ((kl - ratio * mixed / temperature) * active).mean(), active.mean()
 
 
-class FOCOPS(SafePPOBase):
+class FOCOPS(LagrangianMixin, SafePPOBase):
     """FOCOPS (Zhang, Vuong & Ross, NeurIPS 2020, "First Order Constrained Optimization in Policy Space").
 
     Two steps per iteration. The optimal update policy in the non-parametric policy space,
@@ -193,6 +204,7 @@ class FOCOPS(SafePPOBase):
         "kl_direction": "forward",
     }
     penalty_state: LagrangeMultiplier
+    uses_old_distribution: ClassVar[bool] = True
 
     def __init__(
         self,
@@ -232,7 +244,7 @@ class FOCOPS(SafePPOBase):
         critic_learning_rate: float | Schedule | None = None,
         multiplier_init: float = 0.001,
         multiplier_lr: float = 0.035,
-        multiplier_optimizer: Literal["Adam", "SGD"] = "Adam",
+        multiplier_optimizer: MultiplierOptimizer = "Adam",
         multiplier_max: float | None = 2.0,
         temperature: float = 1.5,
         eta: float = 0.02,
@@ -299,19 +311,13 @@ class FOCOPS(SafePPOBase):
         if kl_direction not in ("forward", "reverse"):
             raise ValueError(f"kl_direction must be 'forward' or 'reverse', got {kl_direction!r}.")
         self.ep_cost_discounted = ep_cost_discounted
-        self.multiplier_init = multiplier_init
-        self.multiplier_lr = multiplier_lr
-        self.multiplier_optimizer = multiplier_optimizer
-        self.multiplier_max = multiplier_max
+        self._set_multiplier_parameters(multiplier_init, multiplier_lr, multiplier_optimizer, multiplier_max)
         self.temperature = temperature
         self.eta = eta
         self.normalize_loss = normalize_loss
         self.kl_direction: KLDirection = kl_direction
         if _init_setup_model:
             self._setup_model()
-
-    def _setup_penalty_state(self) -> LagrangeMultiplier:
-        return LagrangeMultiplier(self.multiplier_init, self.multiplier_lr, self.multiplier_optimizer, self.multiplier_max)
 
     @property
     def lagrange_multiplier(self) -> float:
@@ -324,18 +330,12 @@ class FOCOPS(SafePPOBase):
     # ------------------------------------------------------------------------------------------
     # The update: the shared schedules, with the old policy's distribution carried into every batch
     # ------------------------------------------------------------------------------------------
-    def _full_and_old(self, full: Any, old_distribution: Any) -> tuple[Any, Any]:
-        """The whole rollout and the old policy's (torch) distribution on it (the base computes them only when it
-        needs them itself)."""
-        if full is None or old_distribution is None:
-            full = next(self.rollout_buffer.get(None))
-            with th.no_grad():
-                old_distribution = self.policy.get_distribution(full.observations).distribution
-        return full, old_distribution
-
-    def _batches(self, full: Any, old_distribution: Any, batch_size: int | None) -> Any:
+    def _batches(
+        self, full: CostSamples | None, old_distribution: TorchDistribution | None, batch_size: int | None
+    ) -> Iterator[tuple[CostSamples, TorchDistribution | None]]:
         """Shuffled minibatches of the rollout with the old distribution's matching rows (SB3's buffer order:
         one ``np.random.permutation`` per pass); ``batch_size=None``: the whole rollout."""
+        assert full is not None and old_distribution is not None  # uses_old_distribution
         if batch_size is None:
             yield full, old_distribution
             return
@@ -345,10 +345,16 @@ class FOCOPS(SafePPOBase):
             index = indices[start : start + batch_size]
             yield take_batch(full, index), take_distribution(old_distribution, index)
 
-    def _focops_step_loss(
-        self, batch: Any, distribution: Any, old_distribution: Any, clip_range: float
+    def _batch_loss(
+        self,
+        batch: CostSamples,
+        distribution: Distribution,
+        old_distribution: TorchDistribution | None,
+        clip_range: float,
+        jc: float,
     ) -> tuple[th.Tensor, dict[str, th.Tensor], th.Tensor]:
         """FOCOPS's loss on one batch plus the entropy term; :return: the loss, statistics to log, approx. KL."""
+        assert old_distribution is not None  # uses_old_distribution
         actions = self._batch_actions(batch)
         log_prob, entropy = distribution.log_prob(actions), distribution.entropy()
         log_ratio = log_prob - batch.old_log_prob
@@ -358,91 +364,11 @@ class FOCOPS(SafePPOBase):
         policy_loss, active = focops_loss(
             kl, ratio, batch.advantages, batch.cost_advantages, nu, self.temperature, self.eta, self.normalize_loss
         )
-        entropy_loss = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
-        with th.no_grad():
-            approx_kl = th.mean((th.exp(log_ratio) - 1) - log_ratio)
-            stats = {
-                "policy_gradient_loss": policy_loss.detach(),
-                "entropy_loss": entropy_loss.detach(),
-                "clip_fraction": th.mean((th.abs(ratio - 1) > clip_range).float()),
-                "kl_active_frac": active.detach(),
-            }
-        return policy_loss + self.ent_coef * entropy_loss, stats, approx_kl
+        return self._with_entropy(policy_loss, log_prob, entropy, log_ratio, ratio, clip_range, {"kl_active_frac": active})
 
-    def _check_kl(self, run: UpdateRecord, old_distribution: Any, new_distribution: Any) -> bool:
+    def _check_kl(
+        self, run: UpdateRecord, old_distribution: AnyDistribution | None, new_distribution: AnyDistribution | None
+    ) -> bool:
         if self.kl_direction == "reverse" and old_distribution is not None and new_distribution is not None:
             return super()._check_kl(run, new_distribution, old_distribution)
         return super()._check_kl(run, old_distribution, new_distribution)
-
-    def _train_joint(
-        self,
-        run: UpdateRecord,
-        full: Any,
-        old_distribution: Any,
-        clip_range: float,
-        clip_vf: Any,
-        clip_cost_vf: Any,
-        jc: float,
-    ) -> None:
-        """OmniSafe's loop: ``n_epochs`` passes of minibatches; each step trains the actor and both critics."""
-        full, old_distribution = self._full_and_old(full, old_distribution)
-        cost_vf_coef = self.vf_coef if self.cost_vf_coef is None else self.cost_vf_coef
-        exact = self.target_kl is not None and self.kl_check != "sb3"
-        for _ in range(self.n_epochs):
-            run.approx_kls = []
-            stop = False
-            for batch, old_batch in self._batches(full, old_distribution, self.batch_size):
-                distribution = self.policy.get_distribution(batch.observations)
-                values, cost_values = self.policy.predict_values_with_cost(batch.observations)
-                actor_loss, stats, approx_kl = self._focops_step_loss(batch, distribution, old_batch, clip_range)
-                value_loss, cost_value_loss = self._critic_losses(values, cost_values, batch, clip_vf, clip_cost_vf)
-                loss = actor_loss + self.vf_coef * value_loss + cost_vf_coef * cost_value_loss + self._critic_l2()
-                run.add(stats, approx_kl, value_loss=value_loss.detach(), cost_value_loss=cost_value_loss.detach())
-                if self.kl_check == "sb3" and self.target_kl is not None and approx_kl.item() > 1.5 * self.target_kl:
-                    stop = True
-                    break
-                run.loss = loss.detach()
-                if self._gradient_step(loss):
-                    run.actor_updates += 1
-                    run.critic_updates += 1
-                else:
-                    run.skipped += 1
-            self._n_updates += 1
-            run.epochs_run += 1
-            if exact and not stop:
-                with th.no_grad():
-                    stop = self._check_kl(run, old_distribution, self.policy.get_distribution(full.observations))
-            if stop:
-                break
-
-    def _train_actor(self, run: UpdateRecord, full: Any, old_distribution: Any, clip_range: float, jc: float) -> None:
-        """SafePO-legacy's actor loop: ``actor_epochs`` passes (full-batch steps when ``actor_batch_size`` is None),
-        the KL checked after each; with full-batch steps the KL check's forward pass is the next step's."""
-        full, old_distribution = self._full_and_old(full, old_distribution)
-        actor_epochs = self.n_epochs if self.actor_epochs is None else self.actor_epochs
-        next_distribution = None
-        for _ in range(actor_epochs):
-            run.approx_kls = []
-            for batch, old_batch in self._batches(full, old_distribution, self.actor_batch_size):
-                distribution = next_distribution
-                if distribution is None:
-                    distribution = self.policy.get_distribution(batch.observations)
-                next_distribution = None
-                loss, stats, approx_kl = self._focops_step_loss(batch, distribution, old_batch, clip_range)
-                run.add(stats, approx_kl)
-                run.loss = loss.detach()
-                if self._gradient_step(loss):
-                    run.actor_updates += 1
-                else:
-                    run.skipped += 1
-            run.epochs_run += 1
-            if self.actor_batch_size is None:
-                next_distribution = self.policy.get_distribution(full.observations)
-                if self._check_kl(run, old_distribution, next_distribution):
-                    break
-            else:
-                with th.no_grad():
-                    kl_distribution = self.policy.get_distribution(full.observations)
-                if self._check_kl(run, old_distribution, kl_distribution):
-                    break
-        self._n_updates += run.epochs_run

@@ -9,6 +9,7 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from torch.nn import functional as F
 
 from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.lagrangian import LagrangianMixin, MultiplierOptimizer
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.penalty_state import LagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
@@ -34,7 +35,7 @@ def p2bpo_barrier(
     raise ValueError(f"barrier_form must be 'chi_inside' (R1) or 'chi_outside' (R2), got {form!r}.")
 
 
-class P2BPO(SafePPOBase):
+class P2BPO(LagrangianMixin, SafePPOBase):
     """P2BPO (Dey, Dasgupta & Dey, AAAI 2024, "P2BPO: Permeable Penalty Barrier-based Policy Optimization
     for Safe RL").
 
@@ -196,7 +197,7 @@ class P2BPO(SafePPOBase):
         critic_learning_rate: float | Schedule | None = None,
         multiplier_init: float = 0.001,
         multiplier_lr: float = 0.2,
-        multiplier_optimizer: Literal["Adam", "SGD"] = "Adam",
+        multiplier_optimizer: MultiplierOptimizer = "Adam",
         multiplier_max: float | None = None,
         beta: float = 10.0,
         barrier_form: Literal["chi_inside", "chi_outside"] = "chi_inside",
@@ -265,10 +266,7 @@ class P2BPO(SafePPOBase):
         if beta <= 0:
             raise ValueError(f"beta must be > 0, got {beta}.")
         resolve_violation_scale(violation_scale, self.gamma)
-        self.multiplier_init = multiplier_init
-        self.multiplier_lr = multiplier_lr
-        self.multiplier_optimizer = multiplier_optimizer
-        self.multiplier_max = multiplier_max
+        self._set_multiplier_parameters(multiplier_init, multiplier_lr, multiplier_optimizer, multiplier_max)
         self.beta = beta
         self.barrier_form = barrier_form
         self.violation_scale = violation_scale
@@ -277,9 +275,6 @@ class P2BPO(SafePPOBase):
         self.softplus_threshold = softplus_threshold
         if _init_setup_model:
             self._setup_model()
-
-    def _setup_penalty_state(self) -> LagrangeMultiplier:
-        return LagrangeMultiplier(self.multiplier_init, self.multiplier_lr, self.multiplier_optimizer, self.multiplier_max)
 
     @property
     def chi(self) -> float:

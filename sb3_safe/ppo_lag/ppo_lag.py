@@ -8,6 +8,7 @@ import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
 from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.lagrangian import LagrangianMixin, MultiplierOptimizer
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.penalty_state import LagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
@@ -16,7 +17,7 @@ from sb3_safe.common.profiles import OMNISAFE_PROFILE, SAFEPO_LEGACY_PROFILE
 from sb3_safe.common.surrogates import clipped_surrogate
 
 
-class PPOLag(SafePPOBase):
+class PPOLag(LagrangianMixin, SafePPOBase):
     """PPO-Lagrangian (Ray, Achiam & Amodei 2019, "Benchmarking Safe Exploration in Deep RL").
 
     Solves ``max J_r s.t. J_c <= d`` at the saddle point of ``J_r − λ(J_c − d)``. Once per iteration the
@@ -146,7 +147,7 @@ class PPOLag(SafePPOBase):
         critic_learning_rate: float | Schedule | None = None,
         multiplier_init: float = 0.001,
         multiplier_lr: float = 0.035,
-        multiplier_optimizer: Literal["Adam", "SGD"] = "Adam",
+        multiplier_optimizer: MultiplierOptimizer = "Adam",
         multiplier_max: float | None = None,
         loss_form: Literal["mixed", "separate"] = "mixed",
         rollout_buffer_class: Any = None,
@@ -205,16 +206,10 @@ class PPOLag(SafePPOBase):
         )
         if loss_form not in ("mixed", "separate"):
             raise ValueError(f"loss_form must be 'mixed' or 'separate', got {loss_form!r}.")
-        self.multiplier_init = multiplier_init
-        self.multiplier_lr = multiplier_lr
-        self.multiplier_optimizer = multiplier_optimizer
-        self.multiplier_max = multiplier_max
+        self._set_multiplier_parameters(multiplier_init, multiplier_lr, multiplier_optimizer, multiplier_max)
         self.loss_form = loss_form
         if _init_setup_model:
             self._setup_model()
-
-    def _setup_penalty_state(self) -> LagrangeMultiplier:
-        return LagrangeMultiplier(self.multiplier_init, self.multiplier_lr, self.multiplier_optimizer, self.multiplier_max)
 
     @property
     def lagrange_multiplier(self) -> float:

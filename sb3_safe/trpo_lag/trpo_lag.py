@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar
 
 import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
 from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.lagrangian import LagrangianMixin, MultiplierOptimizer
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.penalty_state import LagrangeMultiplier
@@ -22,7 +23,7 @@ from sb3_safe.common.trust_region_algorithm import (
 )
 
 
-class TRPOLag(SafeTrustRegionBase):
+class TRPOLag(LagrangianMixin, SafeTrustRegionBase):
     """TRPO-Lagrangian (Ray, Achiam & Amodei 2019, "Benchmarking Safe Exploration in Deep RL").
 
     TRPO on the mixed advantage ``(A_r − λ·A_c)/(1 + λ)``: the step ``√(2δ/q)·H⁻¹g`` with a line search on the
@@ -133,7 +134,7 @@ class TRPOLag(SafeTrustRegionBase):
         ep_cost_source: EpCostSource = "window",
         multiplier_init: float = 0.001,
         multiplier_lr: float = 0.035,
-        multiplier_optimizer: Literal["Adam", "SGD"] = "Adam",
+        multiplier_optimizer: MultiplierOptimizer = "Adam",
         multiplier_max: float | None = None,
         rollout_buffer_class: Any = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
@@ -184,15 +185,9 @@ class TRPOLag(SafeTrustRegionBase):
             device=device,
             _init_setup_model=False,
         )
-        self.multiplier_init = multiplier_init
-        self.multiplier_lr = multiplier_lr
-        self.multiplier_optimizer = multiplier_optimizer
-        self.multiplier_max = multiplier_max
+        self._set_multiplier_parameters(multiplier_init, multiplier_lr, multiplier_optimizer, multiplier_max)
         if _init_setup_model:
             self._setup_model()
-
-    def _setup_penalty_state(self) -> LagrangeMultiplier:
-        return LagrangeMultiplier(self.multiplier_init, self.multiplier_lr, self.multiplier_optimizer, self.multiplier_max)
 
     @property
     def lagrange_multiplier(self) -> float:

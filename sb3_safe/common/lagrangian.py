@@ -1,0 +1,53 @@
+"""``LagrangianMixin``: the ``multiplier_*`` parameters of a Lagrangian algorithm and the multiplier they build.
+
+PPOLag's λ, P2BPO's χ, FOCOPS's ν and TRPOLag's λ are the same object, a
+:class:`~sb3_safe.common.penalty_state.LagrangeMultiplier` trained by gradient ascent on ``λ·(J_c − d)``
+(``docs/algorithms/common.rst``, "The penalty state"); this mix-in is its one home.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from sb3_safe.common.penalty_state import LagrangeMultiplier
+
+MultiplierOptimizer = Literal["Adam", "SGD"]
+
+
+class LagrangianMixin:
+    """The multiplier group of a Lagrangian algorithm: ``multiplier_init``, ``multiplier_lr``,
+    ``multiplier_optimizer`` and ``multiplier_max``, and the multiplier built from them.
+
+    The algorithm keeps its explicit SB3-style signature (each of the four with its ``:param`` line), stores them
+    with :meth:`_set_multiplier_parameters` in its ``__init__`` and lists the mix-in before its base class
+    (``class PPOLag(LagrangianMixin, SafePPOBase)``), so that :meth:`_setup_penalty_state` builds the multiplier.
+
+    It assumes nothing of the base: no rollout buffer, no on-policy ``train()``, only the four attributes it
+    sets. An on-policy base (:class:`~sb3_safe.common.on_policy_algorithm.SafeOnPolicyAlgorithm`) calls
+    ``_setup_penalty_state()`` in its ``_setup_model()``; an off-policy Lagrangian (SACLag on SB3's ``SAC``) calls
+    it in its own ``_setup_model()``, stores the result (e.g. as ``penalty_state``, so that it is saved with the
+    model) and steps it with ``update(J_c, cost_limit)`` as often as its rule says.
+    """
+
+    multiplier_init: float
+    multiplier_lr: float
+    multiplier_optimizer: MultiplierOptimizer
+    multiplier_max: float | None
+
+    def _set_multiplier_parameters(
+        self,
+        multiplier_init: float,
+        multiplier_lr: float,
+        multiplier_optimizer: MultiplierOptimizer,
+        multiplier_max: float | None,
+    ) -> None:
+        """Store the multiplier group (checked when :meth:`_setup_penalty_state` builds the multiplier)."""
+        self.multiplier_init = multiplier_init
+        self.multiplier_lr = multiplier_lr
+        self.multiplier_optimizer = multiplier_optimizer
+        self.multiplier_max = multiplier_max
+
+    def _setup_penalty_state(self) -> LagrangeMultiplier:
+        """The multiplier: ``multiplier_init``, one ``multiplier_optimizer`` step of rate ``multiplier_lr`` per
+        update, clamped to ``[0, multiplier_max]``."""
+        return LagrangeMultiplier(self.multiplier_init, self.multiplier_lr, self.multiplier_optimizer, self.multiplier_max)
