@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from stable_baselines3.common.vec_env import VecEnv
 
 _MISSING_COST_HELP = (
     "A safe algorithm needs the per-step cost in info[{key!r}]. Fix it by one of: "
@@ -174,3 +175,14 @@ def check_cost_limit(cost_limit: Any) -> float:
             "(0 allows no cost at all)."
         )
     return float(cost_limit)
+
+
+def describe_env(env: VecEnv) -> str:
+    """A name for the env in error messages (only computed when an error is raised)."""
+    try:
+        spec = env.get_attr("spec", [0])[0]
+        if spec is not None:
+            return f"The env {spec.id!r}"
+    except Exception:  # an env without spec, or a VecEnv that cannot answer
+        pass
+    return f"The env ({type(env).__name__})"

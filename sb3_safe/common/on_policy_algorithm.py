@@ -34,6 +34,7 @@ from sb3_safe.common.costs import (
     MissingCostError,
     NonFiniteCostError,
     check_cost_limit,
+    describe_env,
     extract_costs,
 )
 from sb3_safe.common.policies import (
@@ -286,17 +287,6 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
     # ------------------------------------------------------------------------------------------
     # Rollouts (SB3's collect_rollouts, step for step, with costs)
     # ------------------------------------------------------------------------------------------
-    @staticmethod
-    def _describe_env(env: VecEnv) -> str:
-        """A name for the env in error messages (only computed when an error is raised)."""
-        try:
-            spec = env.get_attr("spec", [0])[0]
-            if spec is not None:
-                return f"The env {spec.id!r}"
-        except Exception:  # an env without spec, or a VecEnv that cannot answer
-            pass
-        return f"The env ({type(env).__name__})"
-
     def collect_rollouts(
         self,
         env: VecEnv,
@@ -347,7 +337,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
             try:
                 costs = extract_costs(infos, self.cost_info_key)
             except (MissingCostError, NonFiniteCostError) as error:
-                raise type(error)(f"{self._describe_env(env)}: {error}") from None
+                raise type(error)(f"{describe_env(env)}: {error}") from None
 
             self.num_timesteps += env.num_envs
 

@@ -1,7 +1,7 @@
-"""``SafePPOBase``: the PPO-style update shared by PPO-Lag, CPPO-PID, IPO, P3O, P2BPO and UnconstrainedPPO.
+"""``SafePPOBase``: the PPO-style update of PPO-Lag, CPPO-PID, IPO, P3O, P2BPO, FOCOPS and UnconstrainedPPO.
 
 One iteration is described in ``docs/algorithms/common.rst``, "One iteration". The algorithms differ only in
-``_setup_penalty_state``, ``_update_penalty_state`` (optional), ``_cost_weight`` and ``_actor_loss``.
+``_setup_penalty_state``, ``_cost_weight`` and ``_actor_loss``, or (FOCOPS) the per-batch ``_batch_loss``.
 """
 
 from __future__ import annotations
@@ -26,12 +26,7 @@ from sb3_safe.common.surrogates import (
     clipped_value_loss,
     exact_kl,
 )
-from sb3_safe.common.update import (
-    UpdateRecord,
-    signature_defaults,
-    validate_update_schedule,
-    warn_about_batch_sizes,
-)
+from sb3_safe.common.update import UpdateRecord, signature_defaults, validate_update_schedule, warn_about_batch_sizes
 
 KLCheck = Literal["per_epoch_exact", "per_epoch_exact_dim_mean", "sb3"]
 
