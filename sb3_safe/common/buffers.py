@@ -147,15 +147,27 @@ class _CostBufferMixin:
         super().reset()  # type: ignore[misc]
 
     def add(
-        self, *args, cost: np.ndarray, cost_value: th.Tensor | None = None, raw_cost: np.ndarray | None = None, **kwargs
+        self,
+        obs: np.ndarray | dict[str, np.ndarray],
+        action: np.ndarray,
+        reward: np.ndarray,
+        episode_start: np.ndarray,
+        value: th.Tensor,
+        log_prob: th.Tensor,
+        *,
+        cost: np.ndarray | None = None,
+        cost_value: th.Tensor | None = None,
+        raw_cost: np.ndarray | None = None,
     ) -> None:
-        """SB3's ``add`` plus the keyword-only ``cost`` (after the timeout bootstrap), ``raw_cost`` (as the env
-        gave it) and ``cost_value`` (may be left out and filled for the whole rollout afterwards)."""
+        """SB3's ``add`` plus the keyword-only ``cost`` (after the timeout bootstrap; required), ``raw_cost`` (as the
+        env gave it) and ``cost_value`` (may be left out and filled for the whole rollout afterwards)."""
+        if cost is None:
+            raise TypeError(f"{type(self).__name__}.add() needs the step's costs: add(..., cost=costs).")
         self.costs[self.pos] = cost
         self.raw_costs[self.pos] = cost if raw_cost is None else raw_cost
         if cost_value is not None:
             self.cost_values[self.pos] = cost_value.detach().cpu().numpy().flatten()
-        super().add(*args, **kwargs)  # type: ignore[misc]
+        super().add(obs, action, reward, episode_start, value, log_prob)  # type: ignore[misc]
 
     def compute_cost_returns_and_advantage(self, last_cost_values: th.Tensor, dones: np.ndarray) -> None:
         """Cost GAE with ``cost_gamma`` and ``cost_gae_lambda``; ``cost_returns`` is the TD(λ) target."""
@@ -214,3 +226,7 @@ class CostDictRolloutBuffer(_CostBufferMixin, DictRolloutBuffer):
     ) -> CostDictRolloutBufferSamples:
         base = super()._get_samples(batch_inds, env)
         return CostDictRolloutBufferSamples(*base, *self._cost_fields(batch_inds))
+
+
+#: the ``rollout_buffer_class`` a safe algorithm accepts (None: chosen from the observation space)
+CostBufferClass = type[CostRolloutBuffer] | type[CostDictRolloutBuffer]

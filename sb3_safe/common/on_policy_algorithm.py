@@ -26,7 +26,7 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor, safe_mean
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_safe.common.buffers import CostDictRolloutBuffer, CostRolloutBuffer
+from sb3_safe.common.buffers import CostBufferClass, CostDictRolloutBuffer, CostRolloutBuffer
 from sb3_safe.common.checkpoint import CHECKPOINT_KEY, check_loadable, check_spaces, read_checkpoint_data
 from sb3_safe.common.penalty_state import PenaltyState
 from sb3_safe.common.costs import (
@@ -81,6 +81,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
     policy: CostActorCriticPolicy
     rollout_buffer: CostRolloutBuffer | CostDictRolloutBuffer
     penalty_state: PenaltyState
+    max_grad_norm: float | None  # type: ignore[assignment]  # None: no clipping (SB3's OnPolicyAlgorithm says float)
 
     def __init__(
         self,
@@ -92,7 +93,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
         gae_lambda: float,
         ent_coef: float,
         vf_coef: float,
-        max_grad_norm: float,
+        max_grad_norm: float | None,
         use_sde: bool,
         sde_sample_freq: int,
         cost_limit: float = 25.0,
@@ -102,7 +103,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
         ep_cost_source: EpCostSource = "window",
         critic_learning_rate: float | Schedule | None = None,
         std_schedule: float | Schedule | None = None,
-        rollout_buffer_class: type[CostRolloutBuffer] | type[CostDictRolloutBuffer] | None = None,
+        rollout_buffer_class: CostBufferClass | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
@@ -123,7 +124,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
             gae_lambda=gae_lambda,
             ent_coef=ent_coef,
             vf_coef=vf_coef,
-            max_grad_norm=max_grad_norm,
+            max_grad_norm=max_grad_norm,  # type: ignore[arg-type]
             use_sde=use_sde,
             sde_sample_freq=sde_sample_freq,
             rollout_buffer_class=rollout_buffer_class,
@@ -217,7 +218,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
             self.policy_kwargs = policy_kwargs
 
     @classmethod
-    def load(cls, path: Any, env: Any = None, device: th.device | str = "auto", *args: Any, **kwargs: Any):  # type: ignore[override]
+    def load(cls, path: Any, env: Any = None, device: th.device | str = "auto", *args: Any, **kwargs: Any):
         """SB3's ``load``, refusing with a clear message a file that is truncated or not a saved model, a
         checkpoint of another class (PPOLag's loaded as P2BPO, SB3 PPO's loaded as PPOLag), and an env whose
         spaces differ from the training env's."""
@@ -300,7 +301,8 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
         bootstrap ``γ_c·V_c(terminal_obs)`` goes into the buffer for the cost GAE.
         """
         assert self._last_obs is not None, "No previous observation was provided"
-        assert self._ep_cost_running is not None and self.ep_cost_buffer is not None
+        assert self._ep_cost_running is not None and self.ep_cost_buffer is not None and self._jc_costs is not None
+        jc_costs = self._jc_costs
         self.policy.set_training_mode(False)
 
         n_steps = 0
@@ -351,7 +353,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
 
             # Episode costs: raw costs, never the bootstrapped ones
             self._ep_cost_running += costs
-            discounted = self._jc_costs.step(costs, dones) if self.ep_cost_discounted else []  # type: ignore[union-attr]
+            discounted = jc_costs.step(costs, dones) if self.ep_cost_discounted else []
             buffer_costs = costs
             done_idx = np.flatnonzero(dones)
             if done_idx.size > 0:
@@ -363,7 +365,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
                     if info.get("terminal_observation") is not None and info.get("TimeLimit.truncated", False):
                         terminal_obs = self.policy.obs_to_tensor(info["terminal_observation"])[0]
                         with th.no_grad():
-                            terminal_value, terminal_cost_value = self.policy.predict_values_with_cost(terminal_obs)  # type: ignore[arg-type]
+                            terminal_value, terminal_cost_value = self.policy.predict_values_with_cost(terminal_obs)
                         rewards[idx] += self.gamma * terminal_value[0].item()
                         if buffer_costs is costs:
                             buffer_costs = costs.copy()
@@ -399,13 +401,15 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
 
     def _end_episode_costs(self, done_idx: np.ndarray, discounted: dict[int, float]) -> None:
         """The ended episodes' costs: undiscounted for the logs, J_c's samples (``discounted`` with ep_cost_discounted)."""
+        running, window, jc_window = self._ep_cost_running, self.ep_cost_buffer, self._jc_window
+        assert running is not None and window is not None and jc_window is not None  # set by _setup_learn
         for idx in done_idx:
-            cost = float(self._ep_cost_running[idx])
-            self.ep_cost_buffer.append(cost)  # type: ignore[union-attr]
+            cost = float(running[idx])
+            window.append(cost)
             if self.ep_cost_discounted:
-                self._jc_window.append(discounted[int(idx)])  # type: ignore[union-attr]
+                jc_window.append(discounted[int(idx)])
             self._rollout_ep_costs.append(discounted.get(int(idx), cost))
-            self._ep_cost_running[idx] = 0.0  # type: ignore[index]
+            running[idx] = 0.0
 
     def _fill_cost_values(self, rollout_buffer: CostRolloutBuffer | CostDictRolloutBuffer, chunk: int = 4096) -> None:
         """``V_c`` of every observation of the rollout, batched (the policy does not change during a rollout).
@@ -430,7 +434,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
                     batch = flat[start : start + chunk]
                 out[start : start + chunk] = (
                     self.policy.predict_cost_values(obs_as_tensor(batch, self.device)).cpu().numpy().ravel()
-                )  # type: ignore[arg-type]
+                )
         rollout_buffer.cost_values = out.reshape(rollout_buffer.buffer_size, rollout_buffer.n_envs)
 
     # ------------------------------------------------------------------------------------------

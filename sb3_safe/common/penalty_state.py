@@ -23,6 +23,8 @@ class PenaltyState(nn.Module):
 
     #: a torch optimizer when the state is trained by gradient steps, else None
     optimizer: th.optim.Optimizer | None = None
+    last_jc: th.Tensor
+    has_jc: th.Tensor
 
     def __init__(self) -> None:
         super().__init__()
@@ -94,6 +96,13 @@ class PIDLagrangeMultiplier(PenaltyState):
     mode is on; with ``diff_norm`` both ``I`` and ``λ`` are clamped to [0, 1].
     The history of ``C`` is a fixed-size tensor ring buffer so it is saved with the model.
     """
+
+    integral: th.Tensor
+    p_ema: th.Tensor
+    c_ema: th.Tensor
+    multiplier: th.Tensor
+    history: th.Tensor
+    history_len: th.Tensor
 
     def __init__(
         self,

@@ -15,7 +15,7 @@ from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import FloatSchedule
 
-from sb3_safe.common.buffers import AdvNorm, CostSamples
+from sb3_safe.common.buffers import AdvNorm, CostBufferClass, CostSamples
 from sb3_safe.common.on_policy_algorithm import EpCostSource, SafeOnPolicyAlgorithm
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.surrogates import (
@@ -132,7 +132,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         cost_info_key: str = "cost",
         ep_cost_source: EpCostSource = "window",
         critic_learning_rate: float | Schedule | None = None,
-        rollout_buffer_class: Any = None,
+        rollout_buffer_class: CostBufferClass | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
@@ -355,7 +355,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         if old_distribution is None or new_distribution is None or self.target_kl is None or self.kl_check == "sb3":
             return False
         with th.no_grad():
-            dims = "mean" if self.kl_check == "per_epoch_exact_dim_mean" else "sum"
+            dims: Literal["mean", "sum"] = "mean" if self.kl_check == "per_epoch_exact_dim_mean" else "sum"
             run.kl = exact_kl(old_distribution, new_distribution, dims).item()
         if run.kl > self.target_kl:
             if self.verbose >= 1:

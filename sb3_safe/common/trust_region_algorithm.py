@@ -22,7 +22,7 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from torch import nn
 from torch.nn import functional as F
 
-from sb3_safe.common.buffers import AdvNorm, CostSamples
+from sb3_safe.common.buffers import AdvNorm, CostBufferClass, CostSamples
 from sb3_safe.common.on_policy_algorithm import EpCostSource, SafeOnPolicyAlgorithm
 from sb3_safe.common.policies import ACTOR_GROUP, CostActorCriticPolicy
 from sb3_safe.common.profiles import SAFEPO_LEGACY_PROFILE
@@ -87,7 +87,7 @@ class TrustRegionProblem:
     logs: dict[str, float] = field(default_factory=dict)
 
 
-def _sub_sample(observations: Any, factor: int) -> Any:
+def _sub_sample(observations: th.Tensor | dict[str, th.Tensor], factor: int) -> th.Tensor | dict[str, th.Tensor]:
     if isinstance(observations, dict):
         return {key: value[::factor] for key, value in observations.items()}
     return observations[::factor]
@@ -175,7 +175,7 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
         cost_gae_lambda: float | None = None,
         cost_info_key: str = "cost",
         ep_cost_source: EpCostSource = "window",
-        rollout_buffer_class: Any = None,
+        rollout_buffer_class: CostBufferClass | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
@@ -194,7 +194,7 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
             gae_lambda=gae_lambda,
             ent_coef=0.0,
             vf_coef=1.0,
-            max_grad_norm=max_grad_norm,  # type: ignore[arg-type]
+            max_grad_norm=max_grad_norm,
             use_sde=use_sde,
             sde_sample_freq=sde_sample_freq,
             cost_limit=cost_limit,
@@ -224,9 +224,9 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
                 raise ValueError(f"{name} must be a positive integer, got {value!r}.")
         if not 0 < line_search_shrinking_factor < 1:
             raise ValueError(f"line_search_shrinking_factor must be in (0, 1), got {line_search_shrinking_factor}.")
-        for name, value in (("target_kl", target_kl), ("line_search_kl_factor", line_search_kl_factor)):
-            if value is None or not value > 0:
-                raise ValueError(f"{name} must be a number > 0 (the trust region's size), got {value!r}.")
+        for name, size in (("target_kl", target_kl), ("line_search_kl_factor", line_search_kl_factor)):
+            if size is None or not size > 0:
+                raise ValueError(f"{name} must be a number > 0 (the trust region's size), got {size!r}.")
         if cg_damping < 0:
             raise ValueError(f"cg_damping must be >= 0, got {cg_damping}.")
         if kl_dims not in ("mean", "sum"):

@@ -212,7 +212,7 @@ def validate_update_schedule(
 
 def signature_defaults(cls: type, names: Iterable[str]) -> dict[str, Any]:
     """The defaults of the constructor arguments ``names`` of ``cls`` (those that have one)."""
-    parameters = inspect.signature(cls.__init__).parameters
+    parameters = inspect.signature(cls).parameters
     return {
         name: parameters[name].default
         for name in names

@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
-from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.buffers import AdvNorm, CostBufferClass
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.profiles import OMNISAFE_TRUST_REGION_PROFILE
@@ -127,7 +127,7 @@ class CPO(SafeTrustRegionBase):
         cost_info_key: str = "cost",
         ep_cost_source: EpCostSource = "window",
         violation_scale: float | str = 1.0,
-        rollout_buffer_class: Any = None,
+        rollout_buffer_class: CostBufferClass | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,

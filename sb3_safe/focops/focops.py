@@ -11,7 +11,7 @@ from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from torch.distributions import Bernoulli, Categorical, Normal
 
-from sb3_safe.common.buffers import AdvNorm, CostSamples
+from sb3_safe.common.buffers import AdvNorm, CostBufferClass, CostSamples
 from sb3_safe.common.lagrangian import LagrangianMixin, MultiplierOptimizer
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.penalty_state import LagrangeMultiplier
@@ -250,7 +250,7 @@ class FOCOPS(LagrangianMixin, SafePPOBase):
         eta: float = 0.02,
         normalize_loss: bool = True,
         kl_direction: KLDirection = "forward",
-        rollout_buffer_class: Any = None,
+        rollout_buffer_class: CostBufferClass | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,

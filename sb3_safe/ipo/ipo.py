@@ -9,7 +9,7 @@ from typing import Any, ClassVar, Literal
 import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
-from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.buffers import AdvNorm, CostBufferClass
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
@@ -161,7 +161,7 @@ class IPO(SafePPOBase):
         kappa: float = 0.01,
         cost_weight_max: float = 1.0,
         loss_form: Literal["mixed", "separate", "log_barrier"] = "mixed",
-        rollout_buffer_class: Any = None,
+        rollout_buffer_class: CostBufferClass | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
@@ -249,8 +249,8 @@ class IPO(SafePPOBase):
             slack = self.cost_limit - estimated_cost
             if slack.item() > LOG_BARRIER_EPS:
                 # ∂/∂S_C of −κ·log(slack) is κ/((1 − γ)·slack): the barrier's cost weight on this minibatch
-                weight = self.kappa / ((1.0 - self.gamma) * slack.detach())
-                extra = {"barrier_active": th.ones(()), "cost_weight": weight}
+                barrier_weight = self.kappa / ((1.0 - self.gamma) * slack.detach())
+                extra = {"barrier_active": th.ones(()), "cost_weight": barrier_weight}
                 return -reward_surrogate - self.kappa * th.log(slack), extra
             # Outside the barrier's domain: the capped weight (finite, pushes the cost down)
             weight = self._cost_weight(jc)

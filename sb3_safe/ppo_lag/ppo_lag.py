@@ -7,7 +7,7 @@ from typing import Any, ClassVar, Literal
 import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
-from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.buffers import AdvNorm, CostBufferClass
 from sb3_safe.common.lagrangian import LagrangianMixin, MultiplierOptimizer
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.penalty_state import LagrangeMultiplier
@@ -150,7 +150,7 @@ class PPOLag(LagrangianMixin, SafePPOBase):
         multiplier_optimizer: MultiplierOptimizer = "Adam",
         multiplier_max: float | None = None,
         loss_form: Literal["mixed", "separate"] = "mixed",
-        rollout_buffer_class: Any = None,
+        rollout_buffer_class: CostBufferClass | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,

@@ -7,7 +7,7 @@ from typing import Any, ClassVar
 import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
-from sb3_safe.common.buffers import AdvNorm
+from sb3_safe.common.buffers import AdvNorm, CostBufferClass
 from sb3_safe.common.lagrangian import LagrangianMixin, MultiplierOptimizer
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.policies import CostActorCriticPolicy
@@ -136,7 +136,7 @@ class TRPOLag(LagrangianMixin, SafeTrustRegionBase):
         multiplier_lr: float = 0.035,
         multiplier_optimizer: MultiplierOptimizer = "Adam",
         multiplier_max: float | None = None,
-        rollout_buffer_class: Any = None,
+        rollout_buffer_class: CostBufferClass | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
