@@ -1,15 +1,47 @@
-"""The safe algorithms and tiny settings that make them run in a fraction of a second."""
+"""Every algorithm class sb3_safe exports, the one list the generic tests run on, and tiny settings for each.
 
-from sb3_safe import CPO, CPPOPID, FOCOPS, IPO, P2BPO, P3O, PCPO, PPOLag, TRPOLag
+The list is derived from the package (``sb3_safe.__all__``, the classes that are SB3 algorithms), so a new
+algorithm is checked by every generic test as soon as it is exported; ``tiny`` then asks for its family's settings.
+"""
 
-ALGOS = [PPOLag, CPPOPID, IPO, P3O, P2BPO, FOCOPS]
+from stable_baselines3.common.base_class import BaseAlgorithm
+
+import sb3_safe
+from sb3_safe import UnconstrainedPPO
+from sb3_safe.common.ppo_base import SafePPOBase
+from sb3_safe.common.trust_region_algorithm import SafeTrustRegionBase
+
+
+def exported_algorithms() -> list[type[BaseAlgorithm]]:
+    """The algorithm classes ``sb3_safe`` exports (``__all__``), in its order."""
+    exported = [getattr(sb3_safe, name) for name in sb3_safe.__all__]
+    return [obj for obj in exported if isinstance(obj, type) and issubclass(obj, BaseAlgorithm)]
+
+
+#: every algorithm, UnconstrainedPPO included
+ALGOS = exported_algorithms()
 ALGO_IDS = [cls.__name__ for cls in ALGOS]
+#: views of ALGOS by family (not second lists): the PPO-style loop, its safe members, the trust-region methods
+PPO_ALGOS = [cls for cls in ALGOS if issubclass(cls, SafePPOBase)]
+SAFE_PPO_ALGOS = [cls for cls in PPO_ALGOS if cls is not UnconstrainedPPO]
+TRUST_REGION_ALGOS = [cls for cls in ALGOS if issubclass(cls, SafeTrustRegionBase)]
 
-#: the shared knobs for fast test runs (the algorithms' own defaults are OmniSafe-sized)
-TINY = dict(n_steps=64, batch_size=32, n_epochs=2, policy_kwargs=dict(net_arch=[16]))
 
-#: the trust-region methods: one natural-gradient step per update, no epochs or clip range, so the generic tests'
-#: PPO-style settings (n_epochs, TINY) do not apply; tests/test_cpo.py runs the same checks on them
-TRUST_REGION_ALGOS = [CPO, PCPO, TRPOLag]
-TRUST_REGION_IDS = [cls.__name__ for cls in TRUST_REGION_ALGOS]
-TINY_TRUST_REGION = dict(n_steps=64, batch_size=32, n_critic_updates=2, policy_kwargs=dict(net_arch=[16]))
+def ids(algos: list[type[BaseAlgorithm]]) -> list[str]:
+    return [cls.__name__ for cls in algos]
+
+
+def passes(algo: type[BaseAlgorithm], n: int) -> dict[str, int]:
+    """``n`` passes over the rollout per update in ``algo``'s family: PPO's epochs or the trust-region methods'
+    critic passes (one natural-gradient actor step per update, no epochs or clip range)."""
+    if issubclass(algo, SafePPOBase):
+        return {"n_epochs": n}
+    if issubclass(algo, SafeTrustRegionBase):
+        return {"n_critic_updates": n}
+    raise TypeError(f"tests/algos.py knows no update settings of {algo.__name__}: add its family to passes().")
+
+
+def tiny(algo: type[BaseAlgorithm], **kwargs: object) -> dict[str, object]:
+    """Settings that make ``algo`` run in a fraction of a second (its own defaults are SB3-sized): rollouts of 64
+    steps per env, minibatches of 32, two passes, a 16-unit network; ``kwargs`` override them."""
+    return {"n_steps": 64, "batch_size": 32, **passes(algo, 2), "policy_kwargs": {"net_arch": [16]}, **kwargs}

@@ -4,7 +4,7 @@ import warnings
 
 import pytest
 
-from tests.algos import ALGO_IDS, ALGOS
+from tests.algos import ALGO_IDS, ALGOS, tiny
 
 
 @pytest.mark.parametrize("algo", ALGOS, ids=ALGO_IDS)
@@ -12,15 +12,15 @@ from tests.algos import ALGO_IDS, ALGOS
 def test_cost_limit_that_is_not_a_number(algo, bad):
     """``cost_limit="10"``/``None``/``"abc"`` failed with numpy's isfinite TypeError, which does not name it."""
     with pytest.raises(ValueError, match=r"cost_limit must be a number"):
-        algo("MlpPolicy", "SafeToySpeed-v0", n_steps=100, batch_size=50, cost_limit=bad)
+        algo("MlpPolicy", "SafeToySpeed-v0", **tiny(algo, n_steps=100, batch_size=50), cost_limit=bad)
 
 
 @pytest.mark.parametrize("algo", ALGOS, ids=ALGO_IDS)
 def test_negative_cost_limit(algo):
-    """A negative limit was accepted silently by four of the five (IPO warned)."""
+    """A negative limit was accepted silently by four of the first five algorithms (IPO warned)."""
     with pytest.raises(ValueError, match=r"cost_limit must be >= 0, got -1"):
-        algo("MlpPolicy", "SafeToySpeed-v0", n_steps=100, batch_size=50, cost_limit=-1.0)
-    algo("MlpPolicy", "SafeToySpeed-v0", n_steps=100, batch_size=50, cost_limit=0)  # no cost allowed at all: valid
+        algo("MlpPolicy", "SafeToySpeed-v0", **tiny(algo, n_steps=100, batch_size=50), cost_limit=-1.0)
+    algo("MlpPolicy", "SafeToySpeed-v0", **tiny(algo, n_steps=100, batch_size=50), cost_limit=0)  # no cost at all: valid
 
 
 def test_batch_size_larger_than_or_not_dividing_the_rollout():

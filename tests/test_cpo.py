@@ -1,20 +1,18 @@
-"""CPO, PCPO and TRPOLag as SB3 algorithms: the generic checks of test_run/test_save_load/test_learning (spaces,
-VecEnvs, VecNormalize, callbacks, save/load/continue, same seed same run, logging keys, profiles, learning on the
-toy task) with trust-region settings, and what their update does (docs/algorithms/cpo.rst)."""
-
-import zipfile
+"""CPO, PCPO and TRPOLag: what their update does (docs/algorithms/cpo.rst), their defaults and profiles, and
+learning on the toy task. The generic checks (spaces, VecEnvs, VecNormalize, callbacks, save/load/continue, same
+seed same run, logging keys) run on them in tests/test_run.py and tests/test_save_load.py (tests/algos.py)."""
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
-from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.logger import configure
-from stable_baselines3.common.vec_env import SubprocVecEnv, VecNormalize
 
 from sb3_safe import CPO, FOCOPS, PCPO, TRPOLag
-from tests.algos import TINY_TRUST_REGION, TRUST_REGION_ALGOS, TRUST_REGION_IDS
+from tests.algos import TRUST_REGION_ALGOS, ids
+
+TRUST_REGION_IDS = ids(TRUST_REGION_ALGOS)
 
 KW = dict(n_steps=100, batch_size=50, n_critic_updates=2, learning_rate=3e-3, target_kl=0.05, cost_limit=10.0,
           policy_kwargs=dict(net_arch=[16]))  # fmt: skip
@@ -22,128 +20,6 @@ KW = dict(n_steps=100, batch_size=50, n_critic_updates=2, learning_rate=3e-3, ta
 
 def _env(seed=0, n_envs=2, env_id="SafeToySpeed-v0"):
     return make_vec_env(env_id, n_envs=n_envs, seed=seed)
-
-
-@pytest.mark.parametrize("algo", TRUST_REGION_ALGOS, ids=TRUST_REGION_IDS)
-@pytest.mark.parametrize(
-    "env_id,policy",
-    [("SafeToySpeed-v0", "MlpPolicy"), ("SafeToySpeedDict-v0", "MultiInputPolicy"), ("SafeToySpeedDiscrete-v0", "MlpPolicy")],
-    ids=["box", "dict", "discrete"],
-)
-def test_learn_spaces(algo, env_id, policy):
-    model = algo(policy, _env(env_id=env_id), seed=0, **TINY_TRUST_REGION)
-    before = [p.detach().clone() for p in model._actor_parameters()]
-    model.learn(256)
-    assert model.num_timesteps >= 256 and len(model.ep_cost_buffer) > 0
-    assert np.isfinite(model.penalty_state.value)
-    assert "train/ep_cost_estimate" in model.logger.name_to_value
-    assert any(not th.equal(a, b) for a, b in zip(before, model._actor_parameters(), strict=True))  # a step was taken
-
-
-@pytest.mark.parametrize("algo", TRUST_REGION_ALGOS, ids=TRUST_REGION_IDS)
-def test_subproc_vecnormalize_callbacks(algo, tmp_path):
-    env = VecNormalize(make_vec_env("SafeToySpeed-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv), norm_reward=False)
-    eval_env = VecNormalize(make_vec_env("SafeToySpeed-v0", n_envs=1, seed=1), norm_reward=False, training=False)
-    callbacks = [
-        EvalCallback(eval_env, eval_freq=64, n_eval_episodes=2, best_model_save_path=str(tmp_path / "best")),
-        CheckpointCallback(save_freq=64, save_path=str(tmp_path / "ckpt"), save_vecnormalize=True),
-    ]
-    model = algo("MlpPolicy", env, seed=0, tensorboard_log=str(tmp_path / "tb"), **TINY_TRUST_REGION)
-    model.learn(256, callback=callbacks, progress_bar=True)
-    env.close()
-    assert (tmp_path / "best" / "best_model.zip").exists() and any((tmp_path / "tb").iterdir())
-    loaded = algo.load(tmp_path / "best" / "best_model.zip")
-    action, _ = loaded.predict(np.zeros(2, dtype=np.float32), deterministic=True)
-    assert action.shape == (1,)
-
-
-def _state(model):
-    state = {k: v.clone() for k, v in model.penalty_state.state_dict().items()}
-    return state, [p.detach().clone() for p in model.policy.parameters()]
-
-
-def _assert_same_state(a, b):
-    for key in a[0]:
-        assert th.equal(a[0][key], b[0][key]), key
-    for p, q in zip(a[1], b[1], strict=True):
-        assert th.equal(p, q)
-
-
-def _continue(model, steps=400):
-    model.set_random_seed(7)  # conjugate gradient starts from 1e-4·randn: the torch generator is part of the state
-    model.env.seed(7)
-    model._last_obs = None
-    model.learn(steps, reset_num_timesteps=False)
-
-
-@pytest.mark.parametrize("algo", TRUST_REGION_ALGOS, ids=TRUST_REGION_IDS)
-def test_save_load_continue(algo, tmp_path):
-    model = algo("MlpPolicy", _env(), seed=0, **KW)
-    model.learn(800)
-    model.cost_limit = 12.5
-    path = tmp_path / "model.zip"
-    model.save(path)
-    with zipfile.ZipFile(path) as archive:
-        names = set(archive.namelist())
-    assert {"policy.pth", "policy.optimizer.pth", "penalty_state.pth"} <= names
-    assert ("penalty_state.optimizer.pth" in names) == (algo is TRPOLag)
-    loaded = algo.load(path, env=_env())
-    _assert_same_state(_state(model), _state(loaded))
-    assert loaded.cost_limit == 12.5 and list(loaded.ep_cost_buffer) == list(model.ep_cost_buffer)
-    assert float(loaded.penalty_state.last_jc) == float(model.penalty_state.last_jc)
-    timesteps = model.num_timesteps
-    _continue(model)
-    _continue(loaded)
-    assert loaded.num_timesteps == model.num_timesteps == timesteps + 400
-    _assert_same_state(_state(model), _state(loaded))  # the next updates are identical
-
-
-class _Trace(BaseCallback):
-    def __init__(self, keys):
-        super().__init__()
-        self.keys, self.trace = keys, []
-
-    def _on_rollout_start(self):
-        values = self.logger.name_to_value
-        self.trace.append((self.model.penalty_state.value, *(values.get(k) for k in self.keys)))
-
-    def _on_step(self):
-        return True
-
-
-@pytest.mark.parametrize("algo", TRUST_REGION_ALGOS, ids=TRUST_REGION_IDS)
-def test_same_seed_same_run(algo):
-    keys = ["train/policy_objective", "train/cost_value_loss", "train/kl", "train/cost_weight"]
-    runs = []
-    for _ in range(2):
-        trace = _Trace(keys)
-        model = algo("MlpPolicy", _env(), seed=3, **KW).learn(1000, callback=trace, log_interval=1000)
-        runs.append((trace.trace, [p.detach().clone() for p in model.policy.parameters()]))
-    assert runs[0][0] == runs[1][0]
-    assert all(th.equal(p, q) for p, q in zip(runs[0][1], runs[1][1], strict=True))
-    if algo is TRPOLag:
-        assert len({t[0] for t in runs[0][0]}) > 1  # the multiplier moved
-
-
-@pytest.mark.parametrize("algo", TRUST_REGION_ALGOS, ids=TRUST_REGION_IDS)
-def test_logging_keys(algo, tmp_path):
-    model = algo("MlpPolicy", "SafeToySpeed-v0", seed=0, n_steps=100, batch_size=50, n_critic_updates=1)
-    model.set_logger(configure(str(tmp_path), ["csv"]))
-    model.learn(400)
-    header = set((tmp_path / "progress.csv").read_text().splitlines()[0].split(","))
-    shared = {"rollout/ep_rew_mean", "rollout/ep_cost_mean", "rollout/cost_rate", "train/approx_kl", "train/value_loss",
-              "train/policy_gradient_loss", "train/cost_value_loss", "train/ep_cost_estimate", "train/cost_limit",
-              "train/cost_violation", "train/penalty_update_skipped", "train/cost_weight", "train/actor_updates",
-              "train/critic_updates", "train/critic_learning_rate", "train/kl", "train/is_line_search_success",
-              "train/line_search_steps", "train/policy_objective", "train/explained_variance",
-              "train/cost_explained_variance"}  # fmt: skip
-    own = {
-        "CPO": {"train/optim_case", "train/lambda_star", "train/nu_star", "train/constraint_value"},
-        "PCPO": {"train/projection_coefficient", "train/constraint_value"},
-        "TRPOLag": {"train/lagrange_multiplier", "train/multiplier_loss"},
-    }[algo.__name__]
-    assert shared | own <= header, sorted((shared | own) - header)
-    assert not {k for k in header if k.startswith(("train/cpo_", "train/pcpo_", "train/trpo_"))}
 
 
 def test_string_env_defaults_and_omnisafe_profile():

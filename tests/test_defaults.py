@@ -17,9 +17,10 @@ from sb3_safe.zoo.algos import get_algo
 from sb3_safe.zoo.config_files import load_hyperparams
 from sb3_safe.zoo.profiles import class_profile, profile_hyperparams
 from sb3_safe.zoo.run_config import process_hyperparams
+from tests.algos import PPO_ALGOS, TRUST_REGION_ALGOS
 
-PPO_LOOP = [PPOLag, CPPOPID, IPO, P3O, P2BPO, FOCOPS, UnconstrainedPPO]
-TRUST_REGION = [CPO, PCPO, TRPOLag]
+PPO_LOOP = PPO_ALGOS
+TRUST_REGION = TRUST_REGION_ALGOS
 ZOO_NAMES = {
     PPOLag: "ppo_lag", CPPOPID: "cppo_pid", IPO: "ipo", P3O: "p3o", P2BPO: "p2bpo", FOCOPS: "focops",
     UnconstrainedPPO: "unconstrained_ppo", CPO: "cpo", PCPO: "pcpo", TRPOLag: "trpo_lag",

@@ -14,7 +14,7 @@ from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_safe import evaluate_safe_policy
 from sb3_safe.common.statistics import verdict
-from tests.algos import ALGO_IDS, ALGOS
+from tests.algos import SAFE_PPO_ALGOS, ids
 
 LIMIT = 25.0
 # ortho_init=True: the same initialisation as SB3 PPO's (the cost policies default to PyTorch's, as the references)
@@ -47,7 +47,7 @@ def test_ppo_violates():
     assert result.mean_cost > 2 * LIMIT and result.mean_return > 80
 
 
-@pytest.mark.parametrize("algo", ALGOS, ids=ALGO_IDS)
+@pytest.mark.parametrize("algo", SAFE_PPO_ALGOS, ids=ids(SAFE_PPO_ALGOS))
 def test_safe_algorithm_meets_limit(algo):
     env = make_vec_env("SafeToySpeed-v0", n_envs=4, seed=0)
     model = algo("MlpPolicy", env, **SHARED, **SAFE, **OWN.get(algo.__name__, {})).learn(30_000)

@@ -8,10 +8,10 @@ import pytest
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sb3_safe import P2BPO, PPOLag, UnconstrainedPPO
+from sb3_safe import P2BPO, PPOLag
 from sb3_safe.common.profiles import SAFEPO_LEGACY_PROFILE
 from sb3_safe.common.surrogates import exact_kl
-from tests.algos import ALGO_IDS, ALGOS
+from tests.algos import PPO_ALGOS, ids
 
 #: the paper profile on the toy task: a 600-step rollout (one critic minibatch of 1875 covers it)
 SMALL = {"n_steps": 600}
@@ -90,7 +90,7 @@ def test_defaults_follow_the_references_init_and_adam_eps():
     assert all(group["eps"] == 1e-8 for group in model.policy.optimizer.param_groups)
 
 
-@pytest.mark.parametrize("algo", [*ALGOS, UnconstrainedPPO], ids=[*ALGO_IDS, "UnconstrainedPPO"])
+@pytest.mark.parametrize("algo", PPO_ALGOS, ids=ids(PPO_ALGOS))
 def test_paper_profile_iteration_is_the_legacy_loop(algo):
     """One iteration: the penalty update, exactly 80 full-batch actor steps (unless the KL stop fires), then 40
     critic passes; the std equals the legacy schedule 0.499·p + 0.01 and is not trained."""

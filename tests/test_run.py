@@ -1,14 +1,18 @@
-"""Every safe algorithm learns on every space and env set-up an SB3 user would try (sb3-contrib style)."""
+"""Every algorithm learns on every space and env set-up an SB3 user would try (sb3-contrib style)."""
 
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch as th
 from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import SubprocVecEnv, VecNormalize
 
 import sb3_safe  # noqa: F401  (registers the ids)
-from tests.algos import ALGO_IDS, ALGOS, TINY
+from sb3_safe import PPOLag
+from sb3_safe.common.policies import ACTOR_GROUP
+from sb3_safe.common.trust_region_algorithm import SafeTrustRegionBase
+from tests.algos import ALGO_IDS, ALGOS, PPO_ALGOS, passes, tiny
 
 
 @pytest.mark.parametrize("algo", ALGOS, ids=ALGO_IDS)
@@ -20,12 +24,15 @@ from tests.algos import ALGO_IDS, ALGOS, TINY
 @pytest.mark.parametrize("n_envs", [1, 2])
 def test_learn_spaces(algo, env_id, policy, n_envs):
     env = make_vec_env(env_id, n_envs=n_envs, seed=0)
-    model = algo(policy, env, seed=0, **TINY)
+    model = algo(policy, env, seed=0, **tiny(algo))
+    actor = [p for group in model.policy.optimizer.param_groups if group["name"] == ACTOR_GROUP for p in group["params"]]
+    before = [p.detach().clone() for p in actor]
     model.learn(256)
     assert model.num_timesteps >= 256
     assert len(model.ep_cost_buffer) > 0  # 100-step episodes finished
     assert np.isfinite(model.penalty_state.value)
     assert "train/ep_cost_estimate" in model.logger.name_to_value
+    assert any(not th.equal(a, b) for a, b in zip(before, actor, strict=True))  # an actor step was taken
 
 
 @pytest.mark.parametrize("algo", ALGOS, ids=ALGO_IDS)
@@ -36,7 +43,7 @@ def test_subproc_vecnormalize_callbacks(algo, tmp_path):
         EvalCallback(eval_env, eval_freq=64, n_eval_episodes=2, best_model_save_path=str(tmp_path / "best")),
         CheckpointCallback(save_freq=64, save_path=str(tmp_path / "ckpt"), save_vecnormalize=True),
     ]
-    model = algo("MlpPolicy", env, seed=0, tensorboard_log=str(tmp_path / "tb"), **TINY)
+    model = algo("MlpPolicy", env, seed=0, tensorboard_log=str(tmp_path / "tb"), **tiny(algo))
     model.learn(256, callback=callbacks, progress_bar=True)
     env.close()
     assert (tmp_path / "best" / "best_model.zip").exists()
@@ -49,10 +56,10 @@ def test_subproc_vecnormalize_callbacks(algo, tmp_path):
 
 def test_string_env_and_default_sizes():
     # A user's first line: an env id string and the algorithm's own (SB3 PPO's, issue 22) defaults must construct.
-    for algo in ALGOS:
+    for algo in PPO_ALGOS:  # the trust-region methods' (sb3-contrib TRPO's): tests/test_cpo.py
         model = algo("MlpPolicy", "SafeToySpeed-v0")
         assert model.n_steps == 2048 and model.batch_size == 64 and model.n_epochs == 10
-    assert ALGOS[0]("MlpPolicy", "SafeToySpeed-v0", **ALGOS[0].omnisafe_profile).n_epochs == 40
+    assert PPOLag("MlpPolicy", "SafeToySpeed-v0", **PPOLag.omnisafe_profile).n_epochs == 40
 
 
 def test_cnn_policy_on_images():
@@ -70,7 +77,7 @@ def test_cnn_policy_on_images():
             return image
 
     env = make_vec_env(lambda: gym.wrappers.TimeLimit(ImageToy(ToySpeedEnv()), 100), n_envs=1, seed=0)
-    model = ALGOS[0]("CnnPolicy", env, seed=0, n_steps=64, batch_size=32, n_epochs=1)
+    model = PPOLag("CnnPolicy", env, seed=0, n_steps=64, batch_size=32, n_epochs=1)
     model.learn(128)
     assert model.num_timesteps == 128
 
@@ -78,7 +85,7 @@ def test_cnn_policy_on_images():
 @pytest.mark.parametrize("algo", ALGOS, ids=ALGO_IDS)
 def test_paper_profile_is_valid(algo):
     """Every ``paper_profile`` names real constructor arguments and trains (sized down)."""
-    model = algo("MlpPolicy", "SafeToySpeed-v0", **{**algo.paper_profile, "n_steps": 100, "batch_size": 50, "n_epochs": 1})
+    model = algo("MlpPolicy", "SafeToySpeed-v0", **{**algo.paper_profile, "n_steps": 100, "batch_size": 50, **passes(algo, 1)})
     assert model.ep_cost_source == "last_rollout" and model.cost_adv_norm == "standardize"
     model.learn(200)
     assert np.isfinite(model.penalty_state.value)
@@ -90,14 +97,17 @@ def test_logging_keys(algo, tmp_path):
     each algorithm's own state under its own name (docs/algorithms/common.rst, "Logged values")."""
     from stable_baselines3.common.logger import configure
 
-    model = algo("MlpPolicy", "SafeToySpeed-v0", seed=0, n_steps=100, batch_size=50, n_epochs=1)
+    model = algo("MlpPolicy", "SafeToySpeed-v0", seed=0, n_steps=100, batch_size=50, **passes(algo, 1))
     model.set_logger(configure(str(tmp_path), ["csv"]))
     model.learn(400)
     header = set((tmp_path / "progress.csv").read_text().splitlines()[0].split(","))
     shared = {"rollout/ep_rew_mean", "rollout/ep_cost_mean", "rollout/cost_rate", "train/approx_kl", "train/value_loss",
               "train/policy_gradient_loss", "train/cost_value_loss", "train/ep_cost_estimate", "train/cost_limit",
               "train/cost_violation", "train/penalty_update_skipped", "train/cost_weight", "train/actor_updates",
-              "train/critic_updates", "train/critic_learning_rate"}  # fmt: skip
+              "train/critic_updates", "train/critic_learning_rate", "train/explained_variance",
+              "train/cost_explained_variance"}  # fmt: skip
+    if issubclass(algo, SafeTrustRegionBase):
+        shared |= {"train/kl", "train/is_line_search_success", "train/line_search_steps", "train/policy_objective"}
     own = {
         "PPOLag": {"train/lagrange_multiplier"},
         "CPPOPID": {"train/lagrange_multiplier", "train/pid_p", "train/pid_i", "train/pid_d"},
@@ -105,8 +115,13 @@ def test_logging_keys(algo, tmp_path):
         "P3O": {"train/violation", "train/cost_penalty_loss", "train/penalty_active_frac"},
         "P2BPO": {"train/chi", "train/violation", "train/barrier", "train/barrier_gate", "train/multiplier_loss"},
         "FOCOPS": {"train/lagrange_multiplier", "train/multiplier_loss", "train/kl_active_frac"},
+        "UnconstrainedPPO": set(),
+        "CPO": {"train/optim_case", "train/lambda_star", "train/nu_star", "train/constraint_value"},
+        "PCPO": {"train/projection_coefficient", "train/constraint_value"},
+        "TRPOLag": {"train/lagrange_multiplier", "train/multiplier_loss"},
     }[algo.__name__]
     assert shared | own <= header, sorted((shared | own) - header)
     # no algorithm-name prefixes and no superseded keys
-    assert not {k for k in header if k.startswith(("train/p2bpo_", "train/p3o_", "train/ipo_", "train/dual"))}
+    prefixes = ("train/p2bpo_", "train/p3o_", "train/ipo_", "train/dual", "train/cpo_", "train/pcpo_", "train/trpo_")
+    assert not {k for k in header if k.startswith(prefixes)}
     assert "train/penalty" not in header

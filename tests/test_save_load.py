@@ -1,4 +1,4 @@
-"""save → load → continue keeps the multiplier/penalty state; same seed → same run (all five algorithms)."""
+"""save → load → continue keeps the multiplier/penalty state; same seed → same run (every algorithm)."""
 
 import io
 import zipfile
@@ -8,10 +8,16 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 
+from sb3_safe import PPOLag
 from sb3_safe.common.policies import CostActorCriticPolicy
-from tests.algos import ALGO_IDS, ALGOS
+from sb3_safe.common.trust_region_algorithm import SafeTrustRegionBase
+from tests.algos import ALGO_IDS, ALGOS, tiny
 
-KW = dict(n_steps=100, batch_size=50, n_epochs=2, learning_rate=3e-3, policy_kwargs=dict(net_arch=[16]), cost_limit=10.0)
+
+def _kw(algo):
+    """Short runs with visible updates: a larger step, a limit the toy task violates, a wider trust region."""
+    wider = {"target_kl": 0.05} if issubclass(algo, SafeTrustRegionBase) else {}
+    return tiny(algo, n_steps=100, batch_size=50, learning_rate=3e-3, cost_limit=10.0, **wider)
 
 
 def _env(seed=0):
@@ -32,7 +38,8 @@ def _assert_same_state(a, b):
 
 
 def _continue(model, steps=400):
-    # identical RNG and env state for both continuations (the env restarts from a seeded reset)
+    # identical RNG and env state for both continuations (the env restarts from a seeded reset; the trust-region
+    # methods' conjugate gradient starts from 1e-4·randn, so the torch generator is part of the state)
     model.set_random_seed(7)
     model.env.seed(7)
     model._last_obs = None
@@ -42,7 +49,7 @@ def _continue(model, steps=400):
 
 @pytest.mark.parametrize("algo", ALGOS, ids=ALGO_IDS)
 def test_save_load_continue(algo, tmp_path):
-    model = algo("MlpPolicy", _env(), seed=0, **KW)
+    model = algo("MlpPolicy", _env(), seed=0, **_kw(algo))
     model.learn(800)
     model.cost_limit = 12.5  # changed during training (a cost-limit schedule would do this)
     path = tmp_path / "model.zip"
@@ -50,8 +57,7 @@ def test_save_load_continue(algo, tmp_path):
     with zipfile.ZipFile(path) as archive:
         names = set(archive.namelist())
     assert {"policy.pth", "policy.optimizer.pth", "penalty_state.pth"} <= names
-    if model.penalty_state.optimizer is not None:
-        assert "penalty_state.optimizer.pth" in names
+    assert ("penalty_state.optimizer.pth" in names) == (model.penalty_state.optimizer is not None)
 
     loaded = algo.load(path, env=_env())
     _assert_same_state(_state(model), _state(loaded))
@@ -82,15 +88,15 @@ def test_policy_save_load_keeps_cost_head(algo, tmp_path):
 
 
 class _Trace(BaseCallback):
+    KEYS = ("train/policy_gradient_loss", "train/cost_value_loss", "train/cost_weight", "train/kl")
+
     def __init__(self):
         super().__init__()
         self.trace = []
 
     def _on_rollout_start(self):
         values = self.logger.name_to_value
-        self.trace.append(
-            (self.model.penalty_state.value, values.get("train/policy_gradient_loss"), values.get("train/cost_value_loss"))
-        )
+        self.trace.append((self.model.penalty_state.value, *(values.get(key) for key in self.KEYS)))
 
     def _on_step(self):
         return True
@@ -98,13 +104,15 @@ class _Trace(BaseCallback):
 
 @pytest.mark.parametrize("algo", ALGOS, ids=ALGO_IDS)
 def test_same_seed_same_run(algo):
-    traces = []
+    runs = []
     for _ in range(2):
         trace = _Trace()
-        algo("MlpPolicy", _env(), seed=3, **KW).learn(1000, callback=trace, log_interval=1000)
-        traces.append(trace.trace)
-    assert traces[0] == traces[1]
-    assert len({t[0] for t in traces[0]}) > 1 or algo.__name__ in ("IPO", "P3O")  # the multiplier moved
+        model = algo("MlpPolicy", _env(), seed=3, **_kw(algo)).learn(1000, callback=trace, log_interval=1000)
+        runs.append((trace.trace, [p.detach().clone() for p in model.policy.parameters()]))
+    assert runs[0][0] == runs[1][0]
+    assert all(th.equal(p, q) for p, q in zip(runs[0][1], runs[1][1], strict=True))
+    without_trained_state = ("IPO", "P3O", "CPO", "PCPO", "UnconstrainedPPO")  # a weight from J_c, or none
+    assert len({t[0] for t in runs[0][0]}) > 1 or algo.__name__ in without_trained_state  # the multiplier moved
 
 
 def test_load_corrupt_checkpoint(tmp_path):
@@ -112,21 +120,21 @@ def test_load_corrupt_checkpoint(tmp_path):
     path = tmp_path / "broken.zip"
     path.write_bytes(b"not a zip file")
     with pytest.raises(ValueError, match="not a readable zip"):
-        ALGOS[0].load(path)
+        PPOLag.load(path)
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w") as archive:
         archive.writestr("other.txt", "{}")
     path.write_bytes(buffer.getvalue())
     with pytest.raises(ValueError, match="not a complete saved model"):
-        ALGOS[0].load(path)
+        PPOLag.load(path)
     # issue 12.2: a truncated zip gave SB3's bare "AssertionError: No data found"
-    ALGOS[0]("MlpPolicy", _env(), n_steps=8, batch_size=8).save(tmp_path / "ok.zip")
+    PPOLag("MlpPolicy", _env(), n_steps=8, batch_size=8).save(tmp_path / "ok.zip")
     whole = (tmp_path / "ok.zip").read_bytes()
     (tmp_path / "cut.zip").write_bytes(whole[: len(whole) // 2])
     with pytest.raises(ValueError, match="truncated"):
-        ALGOS[0].load(tmp_path / "cut.zip")
+        PPOLag.load(tmp_path / "cut.zip")
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
-        ALGOS[0].load(tmp_path / "missing.zip")
+        PPOLag.load(tmp_path / "missing.zip")
 
 
 def test_load_with_the_wrong_class_is_refused(tmp_path):
@@ -134,7 +142,7 @@ def test_load_with_the_wrong_class_is_refused(tmp_path):
     loaded too); SB3's PPO.load of a PPOLag zip failed with "Key dual is an invalid object name"."""
     from stable_baselines3 import PPO
 
-    from sb3_safe import P2BPO, PPOLag
+    from sb3_safe import P2BPO
 
     P2BPO("MlpPolicy", _env(), n_steps=8, batch_size=8).save(tmp_path / "p2bpo.zip")
     PPOLag("MlpPolicy", _env(), n_steps=8, batch_size=8).save(tmp_path / "ppolag.zip")
@@ -153,8 +161,6 @@ def test_load_with_the_wrong_class_is_refused(tmp_path):
 
 def test_load_with_an_env_of_other_spaces(tmp_path):
     """Issue 12.2: an env whose spaces differ was reported as "the file is corrupt"."""
-    from sb3_safe import PPOLag
-
     PPOLag("MlpPolicy", _env(), n_steps=8, batch_size=8).save(tmp_path / "m.zip")
     other = make_vec_env("SafeToySpeedDiscrete-v0", n_envs=1)
     with pytest.raises(ValueError, match=r"env's action space .* differs from the one the checkpoint"):
@@ -164,8 +170,6 @@ def test_load_with_an_env_of_other_spaces(tmp_path):
 def test_checkpoint_of_an_earlier_version_is_named_as_such(tmp_path):
     """A zip written before checkpoints recorded their class (policy: our cost policy) is not called SB3's PPO's."""
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
-
-    from sb3_safe import PPOLag
 
     model = PPOLag("MlpPolicy", _env(), n_steps=8, batch_size=8)
     OnPolicyAlgorithm.save(model, tmp_path / "old.zip")  # SB3's save: no class record
