@@ -4,8 +4,9 @@ It adds to ``OnPolicyAlgorithm``: the cost read from ``info[cost_info_key]`` at 
 critic's values and timeout bootstrap, cost GAE, episode-cost tracking (``rollout/ep_cost_mean``), the
 episode-cost estimate ``J_c`` used by multipliers and penalties, the penalty state module
 ``self.penalty_state`` (saved with the model), per-group learning rates (actor vs critics) and the optional
-fixed std schedule. ``docs/algorithms/common.rst`` describes the pipeline.
-The PPO-style update that the five algorithms share is in ``sb3_safe.common.ppo_base``.
+fixed std schedule, and the update's shared frame (:class:`~sb3_safe.common.update.SafeUpdateMixin`).
+``docs/algorithms/common.rst`` describes the pipeline; the update rules are in ``sb3_safe.common.ppo_base``
+(PPO-style) and ``sb3_safe.common.trust_region_algorithm`` (trust-region).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor, safe_mean
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_safe.common.buffers import CostDictRolloutBuffer, CostRolloutBuffer
+from sb3_safe.common.buffers import CostBufferClass, CostDictRolloutBuffer, CostRolloutBuffer
 from sb3_safe.common.checkpoint import CHECKPOINT_KEY, check_loadable, check_spaces, read_checkpoint_data
 from sb3_safe.common.penalty_state import PenaltyState
 from sb3_safe.common.costs import (
@@ -33,6 +34,7 @@ from sb3_safe.common.costs import (
     MissingCostError,
     NonFiniteCostError,
     check_cost_limit,
+    describe_env,
     extract_costs,
 )
 from sb3_safe.common.policies import (
@@ -41,16 +43,18 @@ from sb3_safe.common.policies import (
     CostActorCriticPolicy,
     CostMultiInputActorCriticPolicy,
 )
+from sb3_safe.common.update import SafeUpdateMixin
 
 SelfSafeOnPolicyAlgorithm = TypeVar("SelfSafeOnPolicyAlgorithm", bound="SafeOnPolicyAlgorithm")
 
 EpCostSource = Literal["window", "last_rollout"]
 
 
-class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
+class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
     """On-policy algorithm for a constrained MDP: maximise return subject to ``J_c <= cost_limit``.
 
-    Subclasses provide ``_setup_penalty_state()`` and ``train()``.
+    Subclasses provide ``_setup_penalty_state()`` and ``train()`` (which starts with ``_start_update()`` and ends
+    with ``_record_shared_update_logs()``).
 
     :param cost_limit: d, the limit on the undiscounted episode cost
     :param cost_gamma: discount of the cost critic (None: ``gamma``)
@@ -77,6 +81,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
     policy: CostActorCriticPolicy
     rollout_buffer: CostRolloutBuffer | CostDictRolloutBuffer
     penalty_state: PenaltyState
+    max_grad_norm: float | None  # type: ignore[assignment]  # None: no clipping (SB3's OnPolicyAlgorithm says float)
 
     def __init__(
         self,
@@ -88,7 +93,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         gae_lambda: float,
         ent_coef: float,
         vf_coef: float,
-        max_grad_norm: float,
+        max_grad_norm: float | None,
         use_sde: bool,
         sde_sample_freq: int,
         cost_limit: float = 25.0,
@@ -98,7 +103,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         ep_cost_source: EpCostSource = "window",
         critic_learning_rate: float | Schedule | None = None,
         std_schedule: float | Schedule | None = None,
-        rollout_buffer_class: type[CostRolloutBuffer] | type[CostDictRolloutBuffer] | None = None,
+        rollout_buffer_class: CostBufferClass | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
@@ -119,7 +124,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
             gae_lambda=gae_lambda,
             ent_coef=ent_coef,
             vf_coef=vf_coef,
-            max_grad_norm=max_grad_norm,
+            max_grad_norm=max_grad_norm,  # type: ignore[arg-type]
             use_sde=use_sde,
             sde_sample_freq=sde_sample_freq,
             rollout_buffer_class=rollout_buffer_class,
@@ -213,7 +218,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
             self.policy_kwargs = policy_kwargs
 
     @classmethod
-    def load(cls, path: Any, env: Any = None, device: th.device | str = "auto", *args: Any, **kwargs: Any):  # type: ignore[override]
+    def load(cls, path: Any, env: Any = None, device: th.device | str = "auto", *args: Any, **kwargs: Any):
         """SB3's ``load``, refusing with a clear message a file that is truncated or not a saved model, a
         checkpoint of another class (PPOLag's loaded as P2BPO, SB3 PPO's loaded as PPOLag), and an env whose
         spaces differ from the training env's."""
@@ -283,17 +288,6 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
     # ------------------------------------------------------------------------------------------
     # Rollouts (SB3's collect_rollouts, step for step, with costs)
     # ------------------------------------------------------------------------------------------
-    @staticmethod
-    def _describe_env(env: VecEnv) -> str:
-        """A name for the env in error messages (only computed when an error is raised)."""
-        try:
-            spec = env.get_attr("spec", [0])[0]
-            if spec is not None:
-                return f"The env {spec.id!r}"
-        except Exception:  # an env without spec, or a VecEnv that cannot answer
-            pass
-        return f"The env ({type(env).__name__})"
-
     def collect_rollouts(
         self,
         env: VecEnv,
@@ -307,7 +301,8 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
         bootstrap ``γ_c·V_c(terminal_obs)`` goes into the buffer for the cost GAE.
         """
         assert self._last_obs is not None, "No previous observation was provided"
-        assert self._ep_cost_running is not None and self.ep_cost_buffer is not None
+        assert self._ep_cost_running is not None and self.ep_cost_buffer is not None and self._jc_costs is not None
+        jc_costs = self._jc_costs
         self.policy.set_training_mode(False)
 
         n_steps = 0
@@ -344,7 +339,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
             try:
                 costs = extract_costs(infos, self.cost_info_key)
             except (MissingCostError, NonFiniteCostError) as error:
-                raise type(error)(f"{self._describe_env(env)}: {error}") from None
+                raise type(error)(f"{describe_env(env)}: {error}") from None
 
             self.num_timesteps += env.num_envs
 
@@ -358,7 +353,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
 
             # Episode costs: raw costs, never the bootstrapped ones
             self._ep_cost_running += costs
-            discounted = self._jc_costs.step(costs, dones) if self.ep_cost_discounted else []  # type: ignore[union-attr]
+            discounted = jc_costs.step(costs, dones) if self.ep_cost_discounted else []
             buffer_costs = costs
             done_idx = np.flatnonzero(dones)
             if done_idx.size > 0:
@@ -370,7 +365,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
                     if info.get("terminal_observation") is not None and info.get("TimeLimit.truncated", False):
                         terminal_obs = self.policy.obs_to_tensor(info["terminal_observation"])[0]
                         with th.no_grad():
-                            terminal_value, terminal_cost_value = self.policy.predict_values_with_cost(terminal_obs)  # type: ignore[arg-type]
+                            terminal_value, terminal_cost_value = self.policy.predict_values_with_cost(terminal_obs)
                         rewards[idx] += self.gamma * terminal_value[0].item()
                         if buffer_costs is costs:
                             buffer_costs = costs.copy()
@@ -406,13 +401,15 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
 
     def _end_episode_costs(self, done_idx: np.ndarray, discounted: dict[int, float]) -> None:
         """The ended episodes' costs: undiscounted for the logs, J_c's samples (``discounted`` with ep_cost_discounted)."""
+        running, window, jc_window = self._ep_cost_running, self.ep_cost_buffer, self._jc_window
+        assert running is not None and window is not None and jc_window is not None  # set by _setup_learn
         for idx in done_idx:
-            cost = float(self._ep_cost_running[idx])
-            self.ep_cost_buffer.append(cost)  # type: ignore[union-attr]
+            cost = float(running[idx])
+            window.append(cost)
             if self.ep_cost_discounted:
-                self._jc_window.append(discounted[int(idx)])  # type: ignore[union-attr]
+                jc_window.append(discounted[int(idx)])
             self._rollout_ep_costs.append(discounted.get(int(idx), cost))
-            self._ep_cost_running[idx] = 0.0  # type: ignore[index]
+            running[idx] = 0.0
 
     def _fill_cost_values(self, rollout_buffer: CostRolloutBuffer | CostDictRolloutBuffer, chunk: int = 4096) -> None:
         """``V_c`` of every observation of the rollout, batched (the policy does not change during a rollout).
@@ -437,7 +434,7 @@ class SafeOnPolicyAlgorithm(OnPolicyAlgorithm):
                     batch = flat[start : start + chunk]
                 out[start : start + chunk] = (
                     self.policy.predict_cost_values(obs_as_tensor(batch, self.device)).cpu().numpy().ravel()
-                )  # type: ignore[arg-type]
+                )
         rollout_buffer.cost_values = out.reshape(rollout_buffer.buffer_size, rollout_buffer.n_envs)
 
     # ------------------------------------------------------------------------------------------
