@@ -12,11 +12,11 @@ from stable_baselines3.common.utils import LinearSchedule
 from torch import nn
 
 from sb3_safe import CPO, CPPOPID, FOCOPS, IPO, P2BPO, P3O, PCPO, PPOLag, TRPOLag, UnconstrainedPPO
-from sb3_safe.benchmark.suite import BenchmarkSuite
-from sb3_safe.zoo.algos import get_algo
-from sb3_safe.zoo.config_files import load_hyperparams
-from sb3_safe.zoo.profiles import class_profile, profile_hyperparams
-from sb3_safe.zoo.run_config import process_hyperparams
+from sb3_safe.benchmarking.suite import BenchmarkSuite
+from sb3_safe.config.algos import get_algo
+from sb3_safe.config.build import process_hyperparams
+from sb3_safe.config.files import load_hyperparams
+from sb3_safe.config.profile_entries import class_profile, profile_hyperparams
 from tests.algos import PPO_ALGOS, TRUST_REGION_ALGOS
 
 PPO_LOOP = PPO_ALGOS
@@ -145,7 +145,7 @@ def test_omnisafe_suite_runs_the_omnisafe_profile():
 
 
 def test_a_profile_needs_the_class_defaults_source():
-    from sb3_safe.zoo.errors import ConfigError
+    from sb3_safe.config.errors import ConfigError
 
     data = {"envs": ["SafeToySpeed-v0"], "n_timesteps": 1000, "configs": [{"algo": "ppo_lag", "profile": "omnisafe"}]}
     with pytest.raises(ConfigError, match="needs source: defaults"):
