@@ -9,12 +9,15 @@ from sb3_safe._bootstrap import __version__
 from sb3_safe.common.evaluation import evaluate_safe_policy
 from sb3_safe.cppo_pid import CPPOPID
 from sb3_safe.cpo import CPO
+from sb3_safe.ddpg_lag import DDPGLag
 from sb3_safe.focops import FOCOPS
 from sb3_safe.ipo import IPO
 from sb3_safe.p2bpo import P2BPO
 from sb3_safe.p3o import P3O
 from sb3_safe.pcpo import PCPO
 from sb3_safe.ppo_lag import PPOLag
+from sb3_safe.sac_lag import SACLag
+from sb3_safe.td3_lag import TD3Lag
 from sb3_safe.trpo_lag import TRPOLag
 from sb3_safe.unconstrained_ppo import UnconstrainedPPO
 
@@ -26,7 +29,10 @@ __all__ = [
     "P2BPO",
     "P3O",
     "PCPO",
+    "DDPGLag",
     "PPOLag",
+    "SACLag",
+    "TD3Lag",
     "TRPOLag",
     "UnconstrainedPPO",
     "__version__",

@@ -11,6 +11,7 @@ from sb3_safe.zoo.algos import (
     ALGOS,
     BASELINE_ALGOS,
     OFF_POLICY_BASELINE_ALGOS,
+    OFF_POLICY_ALGO_CLASS_NAMES,
     SAFE_ALGO_CLASS_NAMES,
     baseline_algos,
     get_algo,
@@ -22,6 +23,7 @@ from sb3_safe.zoo.config_files import config_dir, config_path
 __all__ = [
     "ALGOS",
     "BASELINE_ALGOS",
+    "OFF_POLICY_ALGO_CLASS_NAMES",
     "OFF_POLICY_BASELINE_ALGOS",
     "SAFE_ALGO_CLASS_NAMES",
     "baseline_algos",

@@ -24,6 +24,9 @@ SAFE_ALGO_CLASS_NAMES: dict[str, str] = {
     "focops": "FOCOPS",
     "trpo_lag": "TRPOLag",
 }
+#: the off-policy safe algorithms (zoo name -> class name); their configs cover the toy and Circle v1 ids only, and
+#: they have no optuna search space yet
+OFF_POLICY_ALGO_CLASS_NAMES: dict[str, str] = {"sac_lag": "SACLag", "td3_lag": "TD3Lag", "ddpg_lag": "DDPGLag"}
 #: the unconstrained baselines that rl-zoo3 already knows (their configs ship with sb3-safe too)
 BASELINE_ALGOS: tuple[str, ...] = ("ppo", "trpo")
 #: SB3's off-policy baselines, for the goal tasks (with a HerReplayBuffer): configs for those ids only
@@ -34,7 +37,7 @@ def safe_algos() -> dict[str, type[Any]]:
     """The safe algorithms ``sb3_safe`` exports now, keyed by their zoo name."""
     return {
         name: getattr(sb3_safe, class_name)
-        for name, class_name in SAFE_ALGO_CLASS_NAMES.items()
+        for name, class_name in {**SAFE_ALGO_CLASS_NAMES, **OFF_POLICY_ALGO_CLASS_NAMES}.items()
         if hasattr(sb3_safe, class_name)
     }
 

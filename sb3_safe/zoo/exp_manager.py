@@ -37,6 +37,7 @@ from stable_baselines3.common.utils import ConstantSchedule
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_safe.callbacks import EvenCheckpointCallback, ProgressCSVCallback, SafeEvalCallback
+from sb3_safe.common.off_policy_algorithm import SafeOffPolicyMixin
 from sb3_safe.common.on_policy_algorithm import SafeOnPolicyAlgorithm
 from sb3_safe.callbacks.resume import ResumeSession
 from sb3_safe.common.schedules import parse_linear_schedule
@@ -223,7 +224,7 @@ class SafeExperimentManager(ExperimentManager):
 
     # -- callbacks ---------------------------------------------------------------------------------------------------
     def _uses_costs(self) -> bool:
-        if issubclass(ALGOS[self.algo], SafeOnPolicyAlgorithm):
+        if issubclass(ALGOS[self.algo], (SafeOnPolicyAlgorithm, SafeOffPolicyMixin)):
             return True
         return env_reports_cost(self.env_name.gym_id, self.eval_env_kwargs)
 

@@ -45,6 +45,8 @@ ZOO_KEYS: frozenset[str] = frozenset(
         "env_kwargs",
         "replay_buffer_class",
         "replay_buffer_kwargs",
+        "noise_type",
+        "noise_std",
     }
 )
 #: the replay buffers a config may name without a module path (``replay_buffer_class: HerReplayBuffer``, as in
@@ -334,6 +336,18 @@ def validate_hyperparams(algo: str, hyperparams: dict[str, Any], where: str) -> 
             )
 
 
+def _validate_noise_or_class_key(key: str, value: Any, where: str) -> None:
+    """The off-policy algorithms' action noise (rl-zoo3's ``noise_type`` and ``noise_std``), or a list of classes
+    (``env_wrapper``, ``vec_env_wrapper``, ``callback``)."""
+    if key not in ("noise_type", "noise_std"):
+        parse_class_list(value, key, where)
+    elif key == "noise_type":
+        if value is not None and (not isinstance(value, str) or value.strip() not in ("normal", "ornstein-uhlenbeck")):
+            raise ConfigError(f"{where}: noise_type must be 'normal' or 'ornstein-uhlenbeck', got {value!r}.")
+    elif not _is_number(value) or value < 0:
+        raise ConfigError(f"{where}: noise_std must be a number >= 0, got {value!r}.")
+
+
 def _validate_zoo_key(algo_cls: type, key: str, value: Any, hyperparams: dict[str, Any], where: str) -> None:
     if key == "n_timesteps":
         if not _is_number(value) or value <= 0:
@@ -354,10 +368,10 @@ def _validate_zoo_key(algo_cls: type, key: str, value: Any, hyperparams: dict[st
             _check_kwargs_against(policy_cls, kwargs, "policy_kwargs", where, skip=skip)
     elif key in ("replay_buffer_class", "replay_buffer_kwargs"):
         _validate_replay_buffer_key(algo_cls, key, value, hyperparams, where)
-    elif key in ("monitor_kwargs",):
+    elif key == "monitor_kwargs":
         eval_dict(value, key, where)
     elif key == "env_kwargs":
         if value is not None and not isinstance(value, dict):
             raise ConfigError(f"{where}: env_kwargs must be a dict, got {value!r}.")
-    else:  # env_wrapper, vec_env_wrapper, callback
-        parse_class_list(value, key, where)
+    else:  # env_wrapper, vec_env_wrapper, callback; noise_type, noise_std
+        _validate_noise_or_class_key(key, value, where)

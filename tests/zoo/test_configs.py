@@ -3,7 +3,16 @@
 import pytest
 
 from sb3_safe.tasks.registration import MARATHON_TASKS, ROBOTICS_TASKS, all_tasks
-from sb3_safe.zoo import ALGOS, BASELINE_ALGOS, SAFE_ALGO_CLASS_NAMES, config_dir, config_path, get_algo, safe_algos
+from sb3_safe.zoo import (
+    ALGOS,
+    BASELINE_ALGOS,
+    OFF_POLICY_ALGO_CLASS_NAMES,
+    SAFE_ALGO_CLASS_NAMES,
+    config_dir,
+    config_path,
+    get_algo,
+    safe_algos,
+)
 from sb3_safe.zoo.config import ConfigError, load_config_file, load_hyperparams, process_hyperparams, validate_hyperparams
 
 #: ids that give a cost (the Marathon ids are MuJoCo locomotion without cost: baselines only). The gymnasium-robotics
@@ -16,7 +25,9 @@ MARATHON_IDS = [t.id for t in MARATHON_TASKS]
 def test_algos_follow_the_package_exports():
     import sb3_safe
 
-    assert set(safe_algos()) == {name for name, cls in SAFE_ALGO_CLASS_NAMES.items() if hasattr(sb3_safe, cls)}
+    names = {**SAFE_ALGO_CLASS_NAMES, **OFF_POLICY_ALGO_CLASS_NAMES}
+    assert set(safe_algos()) == {name for name, cls in names.items() if hasattr(sb3_safe, cls)}
+    assert {"sac_lag", "td3_lag", "ddpg_lag"} <= set(ALGOS)
     assert "ppo_lag" in ALGOS and set(BASELINE_ALGOS) <= set(ALGOS)
     with pytest.raises(ValueError, match=r"unknown algorithm 'ppolag'.*ppo_lag"):
         get_algo("ppolag")

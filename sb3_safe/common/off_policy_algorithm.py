@@ -1,0 +1,288 @@
+"""``SafeOffPolicyMixin``: what SACLag, TD3Lag and DDPGLag add to SB3's SAC, TD3 and DDPG (``docs/algorithms/off_policy.rst``).
+
+Placed before the SB3 class (``class SACLag(SafeOffPolicyMixin, SAC)``), it adds: the per-step cost stored in the
+replay buffer (``sb3_safe.common.replay_buffers``; SB3's buffer classes are swapped for their cost versions), the
+episode costs (``rollout/ep_cost_mean``), the twin cost critic's update and Polyak average, the Lagrange multiplier
+(``self.penalty_state``, saved with the model) updated from the episodes that finished since its last update, and
+the actor loss's cost term scaled by ``1/(1 + λ)``. Each algorithm's ``train()`` is SB3's with these calls added.
+
+The ``multiplier_*`` parameters are PPOLag's (same names, defaults and meaning), so one Lagrangian mix-in can
+own them for on- and off-policy algorithms alike.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from collections import deque
+from typing import Any, Literal
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.utils import get_parameters_by_name, polyak_update, safe_mean
+from torch.nn import functional as F
+
+from sb3_safe.common.checkpoint import CHECKPOINT_KEY, check_loadable, check_spaces, read_checkpoint_data
+from sb3_safe.common.costs import MissingCostError, NonFiniteCostError, check_cost_limit
+from sb3_safe.common.on_policy_algorithm import SafeOnPolicyAlgorithm
+from sb3_safe.common.penalty_state import LagrangeMultiplier, PenaltyState, PIDLagrangeMultiplier
+from sb3_safe.common.replay_buffers import CostReplayBufferMixin, cost_replay_buffer_class
+
+#: keys of ``multiplier_pid``: the arguments of :class:`~sb3_safe.common.penalty_state.PIDLagrangeMultiplier`
+PID_KEYS = ("kp", "ki", "kd", "d_delay", "delta_p_ema_alpha", "delta_d_ema_alpha", "sum_norm", "diff_norm")
+
+
+class SafeOffPolicyMixin:
+    """Costs, cost critic and Lagrange multiplier for an SB3 off-policy algorithm (SAC, TD3, DDPG).
+
+    The parameters are set by :meth:`_init_safe`, called by the algorithm's ``__init__`` after SB3's and before
+    ``_setup_model``:
+
+    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_gamma: discount of the cost critic (None: ``gamma``)
+    :param cost_info_key: the ``info`` key holding the per-step cost
+    :param multiplier_init: initial λ
+    :param multiplier_lr: learning rate of the multiplier's optimizer
+    :param multiplier_optimizer: ``"Adam"`` (steps of about ±multiplier_lr) or ``"SGD"`` (steps ``lr·(J_c − d)``)
+    :param multiplier_max: upper bound of λ (None: unbounded)
+    :param multiplier_pid: None (λ by gradient ascent) or the gains of a PID Lagrangian (Stooke et al. 2020) as a
+        dict with keys among ``kp, ki, kd, d_delay, delta_p_ema_alpha, delta_d_ema_alpha, sum_norm, diff_norm``
+        (``PIDLagrangeMultiplier``'s arguments; FSRL's SACL uses ``dict(kp=0.05, ki=0.0005, kd=0.1)``); the
+        integral starts at ``multiplier_init`` and ``multiplier_max`` caps λ when no norm mode is on
+    """
+
+    penalty_state: PenaltyState
+    replay_buffer: Any
+    policy: Any
+    cost_critic: Any
+    cost_critic_target: Any
+
+    def _init_safe(
+        self,
+        cost_limit: float,
+        cost_gamma: float | None,
+        cost_info_key: str,
+        multiplier_init: float,
+        multiplier_lr: float,
+        multiplier_optimizer: Literal["Adam", "SGD"],
+        multiplier_max: float | None,
+        multiplier_pid: dict[str, Any] | None,
+    ) -> None:
+        self.cost_limit = check_cost_limit(cost_limit)
+        self.cost_gamma = cost_gamma
+        self.cost_info_key = cost_info_key
+        self.multiplier_init = multiplier_init
+        self.multiplier_lr = multiplier_lr
+        self.multiplier_optimizer = multiplier_optimizer
+        self.multiplier_max = multiplier_max
+        if multiplier_pid is not None:
+            unknown = sorted(set(multiplier_pid) - set(PID_KEYS))
+            if unknown:
+                raise ValueError(f"multiplier_pid has unknown keys {unknown}: use keys among {', '.join(PID_KEYS)}.")
+        self.multiplier_pid = multiplier_pid
+        self.ep_cost_buffer: deque[float] | None = None
+        self._ep_cost_running: np.ndarray | None = None
+        self._recent_ep_costs: list[float] = []
+
+    # ------------------------------------------------------------------------------------------
+    # Model set-up
+    # ------------------------------------------------------------------------------------------
+    def _setup_model(self) -> None:
+        self.policy_kwargs = {k: v for k, v in self.policy_kwargs.items() if k != CHECKPOINT_KEY}
+        if getattr(self, "n_steps", 1) > 1:
+            raise ValueError(
+                f"{type(self).__name__} does not support n-step returns (n_steps={self.n_steps}): the cost critic "
+                "learns from one-step targets. Use n_steps=1."
+            )
+        self.replay_buffer_class = cost_replay_buffer_class(self.replay_buffer_class, self.observation_space)
+        self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "cost_info_key": self.cost_info_key}
+        super()._setup_model()  # type: ignore[misc]
+        if not hasattr(self.policy, "cost_critic"):
+            raise TypeError(
+                f"{type(self).__name__} needs a policy with a cost critic (sb3_safe.common.off_policy_policies), got "
+                f"{type(self.policy).__name__}. Use 'MlpPolicy', 'CnnPolicy' or 'MultiInputPolicy'."
+            )
+        self.cost_critic_batch_norm_stats = get_parameters_by_name(self.cost_critic, ["running_"])
+        self.cost_critic_batch_norm_stats_target = get_parameters_by_name(self.cost_critic_target, ["running_"])
+        self.penalty_state = self._setup_penalty_state().to(self.device)
+
+    def _create_aliases(self) -> None:
+        super()._create_aliases()  # type: ignore[misc]
+        self.cost_critic = self.policy.cost_critic
+        self.cost_critic_target = self.policy.cost_critic_target
+
+    def _setup_penalty_state(self) -> PenaltyState:
+        if self.multiplier_pid is None:
+            return LagrangeMultiplier(self.multiplier_init, self.multiplier_lr, self.multiplier_optimizer, self.multiplier_max)
+        cap = float("inf") if self.multiplier_max is None else self.multiplier_max
+        return PIDLagrangeMultiplier(**self.multiplier_pid, init=self.multiplier_init, multiplier_max=cap)
+
+    @property
+    def lagrange_multiplier(self) -> float:
+        """The current λ (>= 0)."""
+        return self.penalty_state.value
+
+    @property
+    def cost_discount(self) -> float:
+        """γ_c: ``cost_gamma``, or ``gamma`` when it is None."""
+        return self.gamma if self.cost_gamma is None else self.cost_gamma  # type: ignore[attr-defined]
+
+    # ------------------------------------------------------------------------------------------
+    # Save and load
+    # ------------------------------------------------------------------------------------------
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        state_dicts, variables = super()._get_torch_save_params()  # type: ignore[misc]
+        state_dicts = [*state_dicts, "cost_critic.optimizer", "penalty_state"]
+        if self.penalty_state.optimizer is not None:
+            state_dicts.append("penalty_state.optimizer")
+        return state_dicts, variables
+
+    def _excluded_save_params(self) -> list[str]:
+        excluded = super()._excluded_save_params()  # type: ignore[misc]
+        return [*excluded, "cost_critic", "cost_critic_target", "penalty_state", "_ep_cost_running"]
+
+    def save(self, path: Any, exclude: Any = None, include: Any = None) -> None:
+        """SB3's ``save``; the zip also records this class's name, so that ``load`` with another class fails with a
+        clear message (``sb3_safe.common.checkpoint``). The replay buffer is saved by ``save_replay_buffer``."""
+        policy_kwargs = self.policy_kwargs
+        self.policy_kwargs = {**policy_kwargs, CHECKPOINT_KEY: type(self).__name__}
+        try:
+            super().save(path, exclude, include)  # type: ignore[misc]
+        finally:
+            self.policy_kwargs = policy_kwargs
+
+    @classmethod
+    def load(cls, path: Any, env: Any = None, device: th.device | str = "auto", *args: Any, **kwargs: Any):  # type: ignore[no-untyped-def]
+        """SB3's ``load``, refusing with a clear message a damaged file, a checkpoint of another class and an env
+        whose spaces differ from the training env's."""
+        data = read_checkpoint_data(path, cls.__name__)
+        check_loadable(data, cls, path)
+        if env is not None:
+            check_spaces(data, env, cls, path)
+        if "policy_kwargs" in kwargs:
+            kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], CHECKPOINT_KEY: data["policy_kwargs"][CHECKPOINT_KEY]}
+        try:
+            return super().load(path, env, device, *args, **kwargs)  # type: ignore[misc]
+        except (KeyError, RuntimeError, EOFError, zipfile.BadZipFile) as error:
+            raise ValueError(
+                f"Could not load {cls.__name__} from {path!s}: a part of the file is damaged or from another version "
+                f"({type(error).__name__}: {error}). Pick another checkpoint."
+            ) from error
+
+    def load_replay_buffer(self, path: Any, truncate_last_traj: bool = True) -> None:
+        """SB3's ``load_replay_buffer``; the buffer must hold costs (one saved by a safe algorithm)."""
+        super().load_replay_buffer(path, truncate_last_traj)  # type: ignore[misc]
+        if not isinstance(self.replay_buffer, CostReplayBufferMixin):
+            raise TypeError(
+                f"{type(self).__name__}.load_replay_buffer: {path!s} holds a {type(self.replay_buffer).__name__} "
+                "without costs (saved by SB3's SAC/TD3?); a safe algorithm needs the per-step costs. Load a buffer "
+                "saved by a safe off-policy algorithm's save_replay_buffer, or start with an empty one."
+            )
+
+    # ------------------------------------------------------------------------------------------
+    # Costs of the collected steps
+    # ------------------------------------------------------------------------------------------
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: Any = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, BaseCallback]:
+        env_will_reset = reset_num_timesteps or self._last_obs is None  # type: ignore[attr-defined]
+        result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)  # type: ignore[misc]
+        if self.ep_cost_buffer is None or reset_num_timesteps:
+            self.ep_cost_buffer = deque(maxlen=self._stats_window_size)  # type: ignore[attr-defined]
+        if env_will_reset or self._ep_cost_running is None or self._ep_cost_running.shape != (self.n_envs,):  # type: ignore[attr-defined]
+            self._ep_cost_running = np.zeros(self.n_envs, dtype=np.float64)  # type: ignore[attr-defined]
+        return result
+
+    def _store_transition(
+        self,
+        replay_buffer: Any,
+        buffer_action: np.ndarray,
+        new_obs: Any,
+        reward: np.ndarray,
+        dones: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        """SB3's (the cost buffer reads the cost from ``infos``), then the episode costs."""
+        try:
+            super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)  # type: ignore[misc]
+        except (MissingCostError, NonFiniteCostError) as error:
+            where = SafeOnPolicyAlgorithm._describe_env(self.env)  # type: ignore[attr-defined]
+            raise type(error)(f"{where}, at env step {self.num_timesteps} (num_timesteps): {error}") from None  # type: ignore[attr-defined]
+        assert self._ep_cost_running is not None and self.ep_cost_buffer is not None
+        self._ep_cost_running += replay_buffer.last_costs
+        for index in np.flatnonzero(dones):
+            cost = float(self._ep_cost_running[index])
+            self.ep_cost_buffer.append(cost)
+            self._recent_ep_costs.append(cost)
+            self._ep_cost_running[index] = 0.0
+
+    def dump_logs(self) -> None:
+        """SB3's logs plus ``rollout/ep_cost_mean`` (the last ``stats_window_size`` episodes)."""
+        if self.ep_cost_buffer:
+            self.logger.record("rollout/ep_cost_mean", safe_mean(list(self.ep_cost_buffer)))  # type: ignore[attr-defined]
+        super().dump_logs()  # type: ignore[misc]
+
+    def learn(self, total_timesteps: int, callback: Any = None, log_interval: int = 4, tb_log_name: str | None = None,
+              reset_num_timesteps: bool = True, progress_bar: bool = False) -> Any:  # fmt: skip
+        """SB3's ``learn``; the tensorboard run is named after the class."""
+        return super().learn(  # type: ignore[misc]
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name or type(self).__name__,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
+    # ------------------------------------------------------------------------------------------
+    # The update's pieces (each algorithm's train() calls them)
+    # ------------------------------------------------------------------------------------------
+    def _update_multiplier(self) -> float:
+        """One multiplier step on ``J_c``, the mean cost of the episodes that finished since the last step (none
+        finished: no step); logs the multiplier and returns λ for this ``train()``."""
+        if self._recent_ep_costs:
+            jc = float(np.mean(self._recent_ep_costs))
+            self._recent_ep_costs = []
+            self.penalty_state.record_jc(jc)
+            for key, value in self.penalty_state.update(jc, self.cost_limit).items():
+                self.logger.record(f"train/{key}", value)  # type: ignore[attr-defined]
+        lam = self.penalty_state.value
+        self.logger.record("train/cost_weight", lam)  # type: ignore[attr-defined]
+        self.logger.record("train/lagrange_multiplier", lam)  # type: ignore[attr-defined]
+        if bool(self.penalty_state.has_jc):
+            self.logger.record("train/episode_cost_estimate", float(self.penalty_state.last_jc))  # type: ignore[attr-defined]
+        return lam
+
+    def _train_cost_critic(self, replay_data: Any, next_actions: th.Tensor, loss_scale: float) -> float:
+        """One step of the cost critics on ``c + γ_c·(1 − done)·min_j Q_c,targ_j(s', a')`` with the next actions
+        the reward target uses (min over the twin heads, as FSRL's SACL); SB3's critic loss, times ``loss_scale``."""
+        with th.no_grad():
+            next_q = th.cat(self.cost_critic_target(replay_data.next_observations, next_actions), dim=1)
+            next_q, _ = th.min(next_q, dim=1, keepdim=True)
+            target = replay_data.costs + (1 - replay_data.dones) * self.cost_discount * next_q
+        current = self.cost_critic(replay_data.observations, replay_data.actions)
+        loss = loss_scale * sum(F.mse_loss(q, target) for q in current)
+        self.cost_critic.optimizer.zero_grad()
+        loss.backward()  # type: ignore[union-attr]
+        self.cost_critic.optimizer.step()
+        return float(loss.item())  # type: ignore[union-attr]
+
+    @staticmethod
+    def _penalised(reward_loss: th.Tensor, cost_q: th.Tensor, lam: float) -> th.Tensor:
+        """The actor loss ``(reward_loss + λ·mean Q_c)/(1 + λ)`` (OmniSafe's and FSRL's scaling: the gradient's size
+        stays that of the unconstrained loss whatever λ, so the actor's learning rate keeps its meaning)."""
+        return (reward_loss + lam * cost_q.mean()) / (1.0 + lam)
+
+    def _polyak_cost_critic(self) -> None:
+        """Polyak-average the cost critic's target with the reward critics' ``tau``."""
+        polyak_update(self.cost_critic.parameters(), self.cost_critic_target.parameters(), self.tau)  # type: ignore[attr-defined]
+        polyak_update(self.cost_critic_batch_norm_stats, self.cost_critic_batch_norm_stats_target, 1.0)
+
+    def _record_cost_logs(self, cost_critic_losses: list[float]) -> None:
+        if cost_critic_losses:
+            self.logger.record("train/cost_critic_loss", float(np.mean(cost_critic_losses)))  # type: ignore[attr-defined]

@@ -1,0 +1,67 @@
+"""SB3's SAC and TD3 policies with a cost critic: ``Q_c`` (``n_critics`` heads, twin by default) and its target,
+built as the reward critic is (``docs/algorithms/off_policy.rst``, "The cost critic").
+
+The cost critic has its own optimizer (same class, keyword arguments and initial learning rate as the reward
+critic's), shares the actor's features extractor exactly when the reward critic does, and its target is
+Polyak-averaged with the reward critics' ``tau``.
+"""
+
+from __future__ import annotations
+
+from stable_baselines3.common.policies import ContinuousCritic
+from stable_baselines3.common.type_aliases import Schedule
+from stable_baselines3.sac.policies import CnnPolicy as SACCnnPolicy
+from stable_baselines3.sac.policies import MultiInputPolicy as SACMultiInputPolicy
+from stable_baselines3.sac.policies import SACPolicy
+from stable_baselines3.td3.policies import CnnPolicy as TD3CnnPolicy
+from stable_baselines3.td3.policies import MultiInputPolicy as TD3MultiInputPolicy
+from stable_baselines3.td3.policies import TD3Policy
+
+
+class CostCriticMixin:
+    """Adds ``cost_critic`` and ``cost_critic_target`` to an SB3 actor-critic policy that has ``make_critic``."""
+
+    cost_critic: ContinuousCritic
+    cost_critic_target: ContinuousCritic
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        super()._build(lr_schedule)  # type: ignore[misc]
+        if self.share_features_extractor:  # type: ignore[attr-defined]
+            self.cost_critic = self.make_critic(features_extractor=self.actor.features_extractor)  # type: ignore[attr-defined]
+            parameters = [p for name, p in self.cost_critic.named_parameters() if "features_extractor" not in name]
+        else:
+            self.cost_critic = self.make_critic(features_extractor=None)  # type: ignore[attr-defined]
+            parameters = list(self.cost_critic.parameters())
+        self.cost_critic_target = self.make_critic(features_extractor=None)  # type: ignore[attr-defined]
+        self.cost_critic_target.load_state_dict(self.cost_critic.state_dict())
+        self.cost_critic.optimizer = self.optimizer_class(parameters, lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[attr-defined]
+        self.cost_critic_target.set_training_mode(False)
+
+    def set_training_mode(self, mode: bool) -> None:
+        """SB3's, and the cost critic too (its target stays in eval mode, as the reward critic's)."""
+        super().set_training_mode(mode)  # type: ignore[misc]
+        self.cost_critic.set_training_mode(mode)
+
+
+class CostSACPolicy(CostCriticMixin, SACPolicy):
+    """SB3's ``SACPolicy`` (MlpPolicy) with a cost critic."""
+
+
+class CostSACCnnPolicy(CostCriticMixin, SACCnnPolicy):
+    """SB3's SAC ``CnnPolicy`` with a cost critic."""
+
+
+class CostSACMultiInputPolicy(CostCriticMixin, SACMultiInputPolicy):
+    """SB3's SAC ``MultiInputPolicy`` (Dict observations, HER) with a cost critic."""
+
+
+class CostTD3Policy(CostCriticMixin, TD3Policy):
+    """SB3's ``TD3Policy`` (MlpPolicy, also DDPG's) with a cost critic."""
+
+
+class CostTD3CnnPolicy(CostCriticMixin, TD3CnnPolicy):
+    """SB3's TD3 ``CnnPolicy`` with a cost critic."""
+
+
+class CostTD3MultiInputPolicy(CostCriticMixin, TD3MultiInputPolicy):
+    """SB3's TD3 ``MultiInputPolicy`` (Dict observations, HER) with a cost critic."""

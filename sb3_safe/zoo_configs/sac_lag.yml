@@ -1,0 +1,58 @@
+# rl-zoo3 hyperparameters of SAC-Lagrangian (sb3_safe.SACLag, docs/algorithms/sac_lag.rst).
+# Used by `sb3-safe train --algo sac_lag --env <id>` (no -conf needed). Keys: the zoo's own and the constructor
+# arguments of the algorithm (validated: a typo fails naming the key). Other cost ids have no entry yet: pass -conf.
+# Sources:
+#  - toy ids: set here to meet the limit in a few thousand steps (tests, docs);
+#  - Circle v1 (FSRL's protocol, cost limit 10): FSRL's SACL settings for SafetyBallCircle-v0 (liuzuxin/FSRL,
+#    fsrl/config/sacl_cfg.py): [128, 128], learning rate 5e-4 (FSRL's actor rate; its critics use 1e-3, SB3's SAC has
+#    one rate), tau 0.05, gamma 0.97, automatic entropy coefficient, buffer 100 000, batch 256, 2 episodes per collect
+#    (2 envs x 200 steps) and 0.2 gradient steps per env step (80 per collect), its PID Lagrangian (kp 0.05,
+#    ki 0.0005, kd 0.1, no EMA, derivative over one update: FSRL's LagrangianOptimizer); FSRL's 2-step returns are
+#    not available (n_steps 1).
+
+# --- toy tasks (sb3_safe/tasks/toy.py): 100-step episodes, cost 1 per step above speed 0.5
+SafeToySpeed-v0: &toy
+  n_timesteps: 5000
+  policy: 'MlpPolicy'
+  n_envs: 1
+  learning_starts: 100
+  batch_size: 64
+  learning_rate: 0.001
+  gamma: 0.9
+  cost_limit: 25.0
+  multiplier_lr: 0.1
+  policy_kwargs: "dict(net_arch=[32, 32])"
+
+SafeToySpeedDict-v0:
+  <<: *toy
+  policy: 'MultiInputPolicy'
+
+# --- Circle v1 (PyBullet: the extra bullet): FSRL's SACL settings
+SafeBallCircle-v1: &circle
+  n_timesteps: 300000
+  policy: 'MlpPolicy'
+  n_envs: 2
+  train_freq: 200  # per env: 2 x 200 = 400 steps = 2 episodes per collect (FSRL's episode_per_collect)
+  gradient_steps: 80  # FSRL's update_per_step 0.2
+  learning_starts: 400
+  buffer_size: 100000
+  batch_size: 256
+  learning_rate: 0.0005
+  tau: 0.05
+  gamma: 0.97
+  ent_coef: 'auto'
+  cost_limit: 10.0
+  multiplier_init: 0.0
+  multiplier_pid:
+    kp: 0.05
+    ki: 0.0005
+    kd: 0.1
+    d_delay: 1
+    delta_p_ema_alpha: 0.0
+    delta_d_ema_alpha: 0.0
+    sum_norm: false
+    diff_norm: false
+  policy_kwargs: "dict(net_arch=[128, 128])"
+
+SafeCarCircle-v1:
+  <<: *circle
