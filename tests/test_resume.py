@@ -265,17 +265,23 @@ def test_curriculum_run_resumes_bit_for_bit(tmp_path, monkeypatch):
     assert all(th.equal(pa[k], pb[k]) for k in pa)
 
 
-def test_off_policy_replay_buffer_resumes_bit_for_bit(tmp_path):
-    """The machinery on its own, with an off-policy algorithm (SB3's SAC): the replay buffer is in the checkpoint,
-    and ``ResumePoint.load_model`` + ``ResumeCallback`` + ``learn(reset_num_timesteps=False)`` continue exactly."""
+@pytest.mark.parametrize("algo", ["sac", "sac_lag"])
+def test_off_policy_replay_buffer_resumes_bit_for_bit(tmp_path, algo):
+    """The machinery on its own, with an off-policy algorithm (SB3's SAC, SACLag): the replay buffer (with its costs)
+    is in the checkpoint, and ``ResumePoint.load_model`` + ``ResumeCallback`` + ``learn(reset_num_timesteps=False)``
+    continue exactly (SACLag: its multiplier and episode costs too)."""
     from stable_baselines3 import SAC
     from stable_baselines3.common.env_util import make_vec_env
 
+    from sb3_safe import SACLag
     from sb3_safe.callbacks.resume import ResumeCallback
 
-    settings = {"algo": "sac", "env": "SafeToySpeed-v0"}
+    SAC = SACLag if algo == "sac_lag" else SAC  # noqa: N806
+    settings = {"algo": algo, "env": "SafeToySpeed-v0"}
     kwargs = dict(learning_starts=100, buffer_size=2000, batch_size=32, train_freq=50, gradient_steps=5, seed=0)
     kwargs.update(policy_kwargs=dict(net_arch=[16]), device="cpu")
+    if algo == "sac_lag":
+        kwargs.update(cost_limit=5.0, multiplier_lr=0.1)
 
     def train(run_dir, point=None, stop_at=None):
         if point is not None:
@@ -305,6 +311,10 @@ def test_off_policy_replay_buffer_resumes_bit_for_bit(tmp_path):
     assert resumed.num_timesteps == reference.num_timesteps == 1500
     sa, sb = reference.policy.state_dict(), resumed.policy.state_dict()
     assert all(th.equal(sa[k], sb[k]) for k in sa)
+    if algo == "sac_lag":
+        assert np.array_equal(reference.replay_buffer.costs, resumed.replay_buffer.costs)
+        assert list(reference.ep_cost_buffer) == list(resumed.ep_cost_buffer) and len(reference.ep_cost_buffer) == 15
+        assert reference.lagrange_multiplier == resumed.lagrange_multiplier > 0.001
     rows = [(d / "monitor" / "0.monitor.csv").read_text().splitlines()[1:] for d in (tmp_path / "reference", tmp_path / "run")]
     assert [r.rsplit(",", 1)[0] for r in rows[0]] == [r.rsplit(",", 1)[0] for r in rows[1]]
 
