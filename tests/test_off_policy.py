@@ -23,7 +23,6 @@ from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 from sb3_safe import DDPGLag, SACLag, TD3Lag
 from sb3_safe.common.costs import MissingCostError, NonFiniteCostError
 from sb3_safe.common.replay_buffers import CostDictReplayBuffer, CostHerReplayBuffer, CostReplayBuffer
-from sb3_safe.wrappers import CostWrapper
 
 ALGOS = [SACLag, TD3Lag, DDPGLag]
 #: one gradient step per 8 env steps: the tests check the plumbing, not the learning
@@ -229,8 +228,8 @@ def test_save_load_is_exact(algo, tmp_path):
     assert np.array_equal(loaded.replay_buffer.costs, model.replay_buffer.costs) and model.replay_buffer.costs.sum() > 0
     assert loaded.penalty_state.optimizer.state_dict()["state"]  # the multiplier's Adam moments
     # and it trains on, from the loaded buffer
-    loaded.learn(100, reset_num_timesteps=False)
-    assert loaded.num_timesteps == 500
+    loaded.learn(96, reset_num_timesteps=False)
+    assert loaded.num_timesteps == 496
 
 
 def test_loading_the_wrong_class_or_an_sb3_buffer_is_refused(tmp_path):

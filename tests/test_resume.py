@@ -276,7 +276,7 @@ def test_off_policy_replay_buffer_resumes_bit_for_bit(tmp_path, algo):
     from sb3_safe import SACLag
     from sb3_safe.callbacks.resume import ResumeCallback
 
-    SAC = SACLag if algo == "sac_lag" else SAC  # noqa: N806
+    SAC = SACLag if algo == "sac_lag" else SAC
     settings = {"algo": algo, "env": "SafeToySpeed-v0"}
     kwargs = dict(learning_starts=100, buffer_size=2000, batch_size=32, train_freq=50, gradient_steps=5, seed=0)
     kwargs.update(policy_kwargs=dict(net_arch=[16]), device="cpu")
