@@ -18,7 +18,7 @@ if importlib.util.find_spec("rl_zoo3") is None:
     pytest.skip("rl-zoo3 is not installed (pip install -e '.[zoo]')", allow_module_level=True)
 
 from sb3_safe.wrappers.step_limit import MARATHON_ENTRY_POINT
-from sb3_safe.zoo import ALGOS, safe_algos
+from sb3_safe.zoo import ALGOS, OFF_POLICY_ALGO_CLASS_NAMES, safe_algos
 from tests.zoo.helpers import cli
 
 ENV = "SafeToySpeed-v0"
@@ -80,7 +80,9 @@ def _run_zoo_commands(folder):
     (folder / "bad.yml").write_text(f"{ENV}:\n  n_timesteps: 1000\n  policy: MlpPolicy\n  cost_limt: 10.0\n")
     commands = {}
     for algo in ALGOS:
-        commands[f"train {algo}"] = ["train", "--algo", algo, "--env", ENV, *TRAIN]
+        # the off-policy algorithms: one gradient step per 8 env steps (the test checks the commands, not learning)
+        small = ["-params", "train_freq:8", "gradient_steps:1"] if algo in OFF_POLICY_ALGO_CLASS_NAMES else []
+        commands[f"train {algo}"] = ["train", "--algo", algo, "--env", ENV, *TRAIN, *small]
         commands[f"enjoy {algo}"] = ["enjoy", "--algo", algo, "--env", ENV, "--no-render", "-n", "250", "--seed", "1"]
     commands["keys"] = [
         "train",
