@@ -14,6 +14,13 @@ sides (n_steps 2048, critics 10 passes of minibatches of 128 at 1e-3, 15 conjuga
 target KL 0.01, 10 line-search steps shrunk by 0.8; CPO and PCPO with no critic L2 and no gradient clip, as TRPO):
 
     taskset -c 0 python benchmarks/overhead.py --timesteps 10240 --repeats 5 --workers 1 --algos CPO PCPO
+
+The off-policy Lagrangians (SACLag, TD3Lag, DDPGLag) are paired with SB3's SAC, TD3 and DDPG, with SB3's defaults on
+both sides (batch 256, one gradient step per env step, [256, 256]) but a 100 000-transition buffer; TD3 and DDPG
+explore with Gaussian action noise 0.1:
+
+    python benchmarks/overhead.py --timesteps 3000 --repeats 3 --workers 1 --algos SACLag TD3Lag DDPGLag \
+        --out benchmarks/results/overhead_off_policy.json
 """
 
 from __future__ import annotations
@@ -35,11 +42,32 @@ TRPO_SHARED = dict(n_steps=2048, batch_size=128, learning_rate=1e-3, gamma=0.99,
                    cg_damping=0.1, line_search_shrinking_factor=0.8, line_search_max_iter=10, n_critic_updates=10,
                    target_kl=0.01)  # fmt: skip
 TRUST_REGION_ONLY = dict(critic_l2_coef=0.0, max_grad_norm=None)
+#: compared with SB3's SAC, TD3 and DDPG on their defaults (a smaller buffer: its allocation is not the point)
+OFF_POLICY_ALGOS = {"SACLag": "SAC", "TD3Lag": "TD3", "DDPGLag": "DDPG"}
+OFF_POLICY_SHARED = dict(buffer_size=100_000, learning_starts=100, batch_size=256)
 
 
 def reference_of(algo: str) -> str:
-    """The unconstrained algorithm a safe one is timed against: sb3-contrib's TRPO or SB3's PPO."""
+    """The unconstrained algorithm a safe one is timed against: sb3-contrib's TRPO, SB3's SAC/TD3/DDPG or PPO."""
+    if algo in OFF_POLICY_ALGOS:
+        return OFF_POLICY_ALGOS[algo]
     return "TRPO" if algo in TRUST_REGION_ALGOS else "PPO"
+
+
+def _off_policy(algo: str, env, seed: int):
+    """An off-policy run: SB3's class or ours, with the shared settings (and the same action noise for TD3/DDPG)."""
+    import numpy as np
+    import stable_baselines3
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    import sb3_safe
+
+    kwargs = dict(OFF_POLICY_SHARED, seed=seed)
+    if algo not in ("SAC", "SACLag"):
+        n_actions = env.action_space.shape[0]
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(n_actions), 0.1 * np.ones(n_actions))
+    cls = getattr(sb3_safe, algo) if algo in OFF_POLICY_ALGOS else getattr(stable_baselines3, algo)
+    return cls("MlpPolicy", env, **kwargs)
 
 
 def _make_env():
@@ -60,7 +88,9 @@ def run_one(algo: str, timesteps: int, seed: int) -> tuple[float, float]:
 
     th.set_num_threads(1)
     env = make_vec_env(_make_env, n_envs=1, seed=seed)
-    if algo == "PPO":
+    if algo in OFF_POLICY_ALGOS or algo in OFF_POLICY_ALGOS.values():
+        model = _off_policy(algo, env, seed)
+    elif algo == "PPO":
         model = PPO("MlpPolicy", env, seed=seed, **SHARED)
     elif algo == "TRPO":
         from sb3_contrib import TRPO
