@@ -17,6 +17,7 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env import VecNormalize
 from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 
@@ -272,3 +273,27 @@ def test_vecnormalize_two_envs_and_gradient_settings():
     speeds = model.replay_buffer.next_observations[: model.replay_buffer.pos, :, 0]
     assert np.array_equal(model.replay_buffer.costs[: model.replay_buffer.pos], (speeds > 0.5).astype(np.float32))
     assert len(model.ep_cost_buffer) == 2  # 160 steps per env: one 100-step episode each
+
+
+class LinearExtractor(BaseFeaturesExtractor):
+    """A features extractor with weights (SB3's FlattenExtractor has none)."""
+
+    def __init__(self, observation_space: spaces.Box):
+        super().__init__(observation_space, features_dim=4)
+        self.linear = th.nn.Linear(int(np.prod(observation_space.shape)), 4)
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        return self.linear(observations)
+
+
+@pytest.mark.parametrize("algo", [SACLag, TD3Lag])
+def test_a_shared_features_extractor_still_trains_with_the_actor(algo):
+    """The critics' weights are frozen during the actor's step (a speed-up); an extractor they share with the actor,
+    which only the actor's optimizer trains, is not."""
+    kwargs = dict(net_arch=[8], share_features_extractor=True, features_extractor_class=LinearExtractor)
+    model = algo("MlpPolicy", toy(), **tiny(policy_kwargs=kwargs))
+    before = model.actor.features_extractor.linear.weight.detach().clone()
+    model.learn(120)
+    assert model.critic.features_extractor is model.actor.features_extractor
+    assert not th.equal(before, model.actor.features_extractor.linear.weight)
+    assert all(p.requires_grad for p in model.policy.parameters())

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import zipfile
 from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any, Literal
 
 import numpy as np
@@ -277,6 +279,25 @@ class SafeOffPolicyMixin:
         """The actor loss ``(reward_loss + λ·mean Q_c)/(1 + λ)`` (OmniSafe's and FSRL's scaling: the gradient's size
         stays that of the unconstrained loss whatever λ, so the actor's learning rate keeps its meaning)."""
         return (reward_loss + lam * cost_q.mean()) / (1.0 + lam)
+
+    @contextmanager
+    def _critics_frozen(self) -> Iterator[None]:
+        """The actor's step: the reward and cost critics' weights need no gradient (their next step zeroes it), so
+        the backward pass through them computes only what the actor needs; the results are SB3's exactly."""
+        shared = self.policy.share_features_extractor  # then the critics' extractor is the actor's: it trains here
+        parameters = [
+            p
+            for critic in (self.critic, self.cost_critic)  # type: ignore[attr-defined]
+            for name, p in critic.named_parameters()
+            if p.requires_grad and not (shared and name.startswith("features_extractor"))
+        ]
+        for parameter in parameters:
+            parameter.requires_grad_(False)
+        try:
+            yield
+        finally:
+            for parameter in parameters:
+                parameter.requires_grad_(True)
 
     def _polyak_cost_critic(self) -> None:
         """Polyak-average the cost critic's target with the reward critics' ``tau``."""

@@ -3,11 +3,17 @@ built as the reward critic is (``docs/algorithms/off_policy.rst``, "The cost cri
 
 The cost critic has its own optimizer (same class, keyword arguments and initial learning rate as the reward
 critic's), shares the actor's features extractor exactly when the reward critic does, and its target is
-Polyak-averaged with the reward critics' ``tau``.
+Polyak-averaged with the reward critics' ``tau``. Adam's fused kernels are used for the three optimizers (actor,
+reward critic, cost critic) unless ``optimizer_kwargs`` chooses ``fused`` or ``foreach``, as the on-policy cost
+policies do: the same update, faster on the CPU for these small networks, which pays for much of the cost critic's
+share of a gradient step (``docs/algorithms/off_policy.rst``, "Speed").
 """
 
 from __future__ import annotations
 
+from typing import Any
+
+import torch as th
 from stable_baselines3.common.policies import ContinuousCritic
 from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.sac.policies import CnnPolicy as SACCnnPolicy
@@ -18,6 +24,14 @@ from stable_baselines3.td3.policies import MultiInputPolicy as TD3MultiInputPoli
 from stable_baselines3.td3.policies import TD3Policy
 
 
+def fused_adam_kwargs(optimizer_class: type[th.optim.Optimizer], optimizer_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``optimizer_kwargs`` plus ``fused=True`` for Adam/AdamW unless the user chose ``fused`` or ``foreach``."""
+    kwargs = dict(optimizer_kwargs)
+    if optimizer_class in (th.optim.Adam, th.optim.AdamW) and not {"fused", "foreach"} & kwargs.keys():
+        kwargs["fused"] = True
+    return kwargs
+
+
 class CostCriticMixin:
     """Adds ``cost_critic`` and ``cost_critic_target`` to an SB3 actor-critic policy that has ``make_critic``."""
 
@@ -25,6 +39,15 @@ class CostCriticMixin:
     cost_critic_target: ContinuousCritic
 
     def _build(self, lr_schedule: Schedule) -> None:
+        # fused Adam for the optimizers built here; optimizer_kwargs keeps what the user asked for (saved with the model)
+        requested = self.optimizer_kwargs  # type: ignore[has-type]
+        self.optimizer_kwargs = fused_adam_kwargs(self.optimizer_class, requested)  # type: ignore[attr-defined]
+        try:
+            self._build_with_cost_critic(lr_schedule)
+        finally:
+            self.optimizer_kwargs = requested
+
+    def _build_with_cost_critic(self, lr_schedule: Schedule) -> None:
         super()._build(lr_schedule)  # type: ignore[misc]
         if self.share_features_extractor:  # type: ignore[attr-defined]
             self.cost_critic = self.make_critic(features_extractor=self.actor.features_extractor)  # type: ignore[attr-defined]

@@ -204,17 +204,18 @@ class SACLag(SafeOffPolicyMixin, SAC):
             self.critic.optimizer.step()
             cost_critic_losses.append(self._train_cost_critic(replay_data, next_actions, loss_scale=0.5))
 
-            q_values_pi = th.cat(self.critic(replay_data.observations, actions_pi), dim=1)
-            min_qf_pi, _ = th.min(q_values_pi, dim=1, keepdim=True)
-            reward_loss = (ent_coef * log_prob - min_qf_pi).mean()
-            if lam > 0.0:
-                cost_q_pi, _ = th.min(th.cat(self.cost_critic(replay_data.observations, actions_pi), dim=1), dim=1)
-                actor_loss = self._penalised(reward_loss, cost_q_pi, lam)
-            else:  # λ = 0: SAC's loss (and no cost-critic forward pass)
-                actor_loss = reward_loss
-            actor_losses.append(actor_loss.item())
-            self.actor.optimizer.zero_grad()
-            actor_loss.backward()
+            with self._critics_frozen():
+                q_values_pi = th.cat(self.critic(replay_data.observations, actions_pi), dim=1)
+                min_qf_pi, _ = th.min(q_values_pi, dim=1, keepdim=True)
+                reward_loss = (ent_coef * log_prob - min_qf_pi).mean()
+                if lam > 0.0:
+                    cost_q_pi, _ = th.min(th.cat(self.cost_critic(replay_data.observations, actions_pi), dim=1), dim=1)
+                    actor_loss = self._penalised(reward_loss, cost_q_pi, lam)
+                else:  # λ = 0: SAC's loss (and no cost-critic forward pass)
+                    actor_loss = reward_loss
+                actor_losses.append(actor_loss.item())
+                self.actor.optimizer.zero_grad()
+                actor_loss.backward()
             self.actor.optimizer.step()
 
             if gradient_step % self.target_update_interval == 0:

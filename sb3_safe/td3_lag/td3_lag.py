@@ -171,16 +171,17 @@ class TD3Lag(SafeOffPolicyMixin, TD3):
             cost_critic_losses.append(self._train_cost_critic(replay_data, next_actions, loss_scale=1.0))
 
             if self._n_updates % self.policy_delay == 0:
-                actions_pi = self.actor(replay_data.observations)
-                reward_loss = -self.critic.q1_forward(replay_data.observations, actions_pi).mean()
-                if lam > 0.0:
-                    cost_q_pi = self.cost_critic.q1_forward(replay_data.observations, actions_pi)
-                    actor_loss = self._penalised(reward_loss, cost_q_pi, lam)
-                else:  # λ = 0: TD3's loss (and no cost-critic forward pass)
-                    actor_loss = reward_loss
-                actor_losses.append(actor_loss.item())
-                self.actor.optimizer.zero_grad()
-                actor_loss.backward()
+                with self._critics_frozen():
+                    actions_pi = self.actor(replay_data.observations)
+                    reward_loss = -self.critic.q1_forward(replay_data.observations, actions_pi).mean()
+                    if lam > 0.0:
+                        cost_q_pi = self.cost_critic.q1_forward(replay_data.observations, actions_pi)
+                        actor_loss = self._penalised(reward_loss, cost_q_pi, lam)
+                    else:  # λ = 0: TD3's loss (and no cost-critic forward pass)
+                        actor_loss = reward_loss
+                    actor_losses.append(actor_loss.item())
+                    self.actor.optimizer.zero_grad()
+                    actor_loss.backward()
                 self.actor.optimizer.step()
 
                 polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
