@@ -295,3 +295,19 @@ def test_speed_readings_are_their_json():
             np.median([(r["after"]["steps"] / r["after"]["cpu"]) / (r["before"]["steps"] / r["before"]["cpu"]) for r in runs])
         )
     assert f"gains {100 * (gains[0] - 1):.0f} %" in profile and f"gains {100 * (gains[1] - 1):.0f} %" in profile
+
+
+def test_off_policy_speed_figures_are_their_json():
+    """benchmarks/README.md's off-policy overhead table is overhead.py's committed output, cell by cell, and the
+    SACLag steps/s on SafeBallCircle-v1 is the committed run's."""
+    data = _json("overhead_off_policy.json")
+    section = _section("## SACLag, TD3Lag and DDPGLag against SB3's SAC, TD3 and DDPG")
+    rows = markdown_tables(section)[0][1:]
+    assert [r[0] for r in rows] == list(data["runs"])
+    for algo, reference, cpu, wall, paired in rows:
+        ratios = [run["cpu"] / run["ppo_cpu"] for run in data["runs"][algo]]
+        assert reference == data["ratios"][algo]["reference"]
+        assert (cpu, wall) == (f"{data['ratios'][algo]['cpu_ratio']:.3f}", f"{data['ratios'][algo]['wall_ratio']:.3f}")
+        assert paired == ", ".join(f"{r:.3f}" for r in ratios)
+    speed = _json("sac_lag_speed.json")
+    assert f"{speed['steady_steps_per_second']:.1f} env steps/s" in section
