@@ -8,6 +8,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 import sb3_safe
 from sb3_safe import UnconstrainedPPO
+from sb3_safe.common.off_policy_algorithm import SafeOffPolicyMixin
 from sb3_safe.common.ppo_base import SafePPOBase
 from sb3_safe.common.trust_region_algorithm import SafeTrustRegionBase
 
@@ -18,8 +19,13 @@ def exported_algorithms() -> list[type[BaseAlgorithm]]:
     return [obj for obj in exported if isinstance(obj, type) and issubclass(obj, BaseAlgorithm)]
 
 
-#: every algorithm, UnconstrainedPPO included
-ALGOS = exported_algorithms()
+#: every exported algorithm class, on- and off-policy (the names the docs index and the package description give)
+EXPORTED = exported_algorithms()
+EXPORTED_IDS = [cls.__name__ for cls in EXPORTED]
+#: the off-policy ones (SACLag, TD3Lag, DDPGLag on SB3's SAC/TD3/DDPG): tests/test_off_policy.py checks them
+OFF_POLICY_ALGOS = [cls for cls in EXPORTED if issubclass(cls, SafeOffPolicyMixin)]
+#: every on-policy algorithm, UnconstrainedPPO included: the list the generic pipeline tests run on
+ALGOS = [cls for cls in EXPORTED if cls not in OFF_POLICY_ALGOS]
 ALGO_IDS = [cls.__name__ for cls in ALGOS]
 #: views of ALGOS by family (not second lists): the PPO-style loop, its safe members, the trust-region methods
 PPO_ALGOS = [cls for cls in ALGOS if issubclass(cls, SafePPOBase)]

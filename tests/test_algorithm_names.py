@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.algos import ALGO_IDS, ALGOS
+from tests.algos import ALGOS, EXPORTED_IDS, OFF_POLICY_ALGOS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -28,12 +28,13 @@ def _description() -> str:
 
 
 def test_the_list_is_every_exported_algorithm():
-    assert len(ALGOS) >= 10 and {"UnconstrainedPPO", "CPO", "FOCOPS"} <= set(ALGO_IDS)
+    assert len(ALGOS) >= 10 and {"UnconstrainedPPO", "CPO", "FOCOPS", "SACLag"} <= set(EXPORTED_IDS)
+    assert len(OFF_POLICY_ALGOS) == 3
 
 
 @pytest.mark.parametrize("source", [_index_intro, _description], ids=["docs/index.rst", "pyproject description"])
 def test_every_algorithm_is_named(source):
-    missing = sorted(set(ALGO_IDS) - _names_in(source()))
+    missing = sorted(set(EXPORTED_IDS) - _names_in(source()))
     assert not missing, f"{source.__doc__ or source.__name__} does not name {missing}"
 
 

@@ -17,12 +17,15 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 from sb3_safe.cpo import CPO
 from sb3_safe.cppo_pid import CPPOPID
+from sb3_safe.ddpg_lag import DDPGLag
 from sb3_safe.focops import FOCOPS
 from sb3_safe.ipo import IPO
 from sb3_safe.p2bpo import P2BPO
 from sb3_safe.p3o import P3O
 from sb3_safe.pcpo import PCPO
 from sb3_safe.ppo_lag import PPOLag
+from sb3_safe.sac_lag import SACLag
+from sb3_safe.td3_lag import TD3Lag
 from sb3_safe.trpo_lag import TRPOLag
 from sb3_safe.unconstrained_ppo import UnconstrainedPPO
 
@@ -39,8 +42,13 @@ SAFE_ALGOS: dict[str, type[BaseAlgorithm]] = {
     "focops": FOCOPS,
     "trpo_lag": TRPOLag,
 }
-#: zoo name -> class name exported by ``sb3_safe``
+#: zoo name -> class name exported by ``sb3_safe`` (the on-policy safe algorithms)
 SAFE_ALGO_CLASS_NAMES: dict[str, str] = {name: algo.__name__ for name, algo in SAFE_ALGOS.items()}
+#: zoo name -> off-policy safe algorithm class; their configs cover the toy and Circle v1 ids only, and they have
+#: no optuna search space yet
+OFF_POLICY_SAFE_ALGOS: dict[str, type[BaseAlgorithm]] = {"sac_lag": SACLag, "td3_lag": TD3Lag, "ddpg_lag": DDPGLag}
+#: zoo name -> class name of the off-policy safe algorithms
+OFF_POLICY_ALGO_CLASS_NAMES: dict[str, str] = {name: algo.__name__ for name, algo in OFF_POLICY_SAFE_ALGOS.items()}
 #: the unconstrained baselines that rl-zoo3 already knows (their configs ship with sb3-safe too)
 BASELINE_ALGOS: tuple[str, ...] = ("ppo", "trpo")
 #: SB3's off-policy baselines, for the goal tasks (with a HerReplayBuffer): configs for those ids only
@@ -55,8 +63,9 @@ SB3_CLASS_PATHS: dict[str, str] = {
 
 
 def safe_algos() -> dict[str, type[BaseAlgorithm]]:
-    """The safe algorithms, keyed by their zoo name (a copy of :data:`SAFE_ALGOS`)."""
-    return dict(SAFE_ALGOS)
+    """The safe algorithms, on- and off-policy, keyed by their zoo name (:data:`SAFE_ALGOS` and
+    :data:`OFF_POLICY_SAFE_ALGOS`)."""
+    return {**SAFE_ALGOS, **OFF_POLICY_SAFE_ALGOS}
 
 
 def baseline_algos() -> dict[str, type[BaseAlgorithm]]:
@@ -86,7 +95,7 @@ def load_algorithm_class(path: str) -> type[Any]:
     """
     path = SB3_CLASS_PATHS.get(path, path)
     if ":" not in path:
-        by_class_name = {algo.__name__: algo for algo in SAFE_ALGOS.values()}
+        by_class_name = {algo.__name__: algo for algo in safe_algos().values()}
         if path not in by_class_name:
             raise ValueError(f"unknown algorithm {path!r}; use 'module:ClassName', e.g. 'stable_baselines3:PPO'")
         return by_class_name[path]
