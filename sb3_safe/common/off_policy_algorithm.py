@@ -25,8 +25,7 @@ from stable_baselines3.common.utils import get_parameters_by_name, polyak_update
 from torch.nn import functional as F
 
 from sb3_safe.common.checkpoint import CHECKPOINT_KEY, check_loadable, check_spaces, read_checkpoint_data
-from sb3_safe.common.costs import MissingCostError, NonFiniteCostError, check_cost_limit
-from sb3_safe.common.on_policy_algorithm import SafeOnPolicyAlgorithm
+from sb3_safe.common.costs import MissingCostError, NonFiniteCostError, check_cost_limit, describe_env
 from sb3_safe.common.penalty_state import LagrangeMultiplier, PenaltyState, PIDLagrangeMultiplier
 from sb3_safe.common.replay_buffers import CostReplayBufferMixin, cost_replay_buffer_class
 
@@ -56,6 +55,12 @@ class SafeOffPolicyMixin:
     penalty_state: PenaltyState
     replay_buffer: Any
     policy: Any
+    # set by SB3's OffPolicyAlgorithm (the class this mix-in goes before)
+    policy_kwargs: dict[str, Any]
+    replay_buffer_class: Any
+    replay_buffer_kwargs: dict[str, Any]
+    observation_space: Any
+    device: th.device
     cost_critic: Any
     cost_critic_target: Any
 
@@ -91,9 +96,10 @@ class SafeOffPolicyMixin:
     # ------------------------------------------------------------------------------------------
     def _setup_model(self) -> None:
         self.policy_kwargs = {k: v for k, v in self.policy_kwargs.items() if k != CHECKPOINT_KEY}
-        if getattr(self, "n_steps", 1) > 1:
+        n_steps = getattr(self, "n_steps", 1)
+        if n_steps > 1:
             raise ValueError(
-                f"{type(self).__name__} does not support n-step returns (n_steps={self.n_steps}): the cost critic "
+                f"{type(self).__name__} does not support n-step returns (n_steps={n_steps}): the cost critic "
                 "learns from one-step targets. Use n_steps=1."
             )
         self.replay_buffer_class = cost_replay_buffer_class(self.replay_buffer_class, self.observation_space)
@@ -213,7 +219,7 @@ class SafeOffPolicyMixin:
         try:
             super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)  # type: ignore[misc]
         except (MissingCostError, NonFiniteCostError) as error:
-            where = SafeOnPolicyAlgorithm._describe_env(self.env)  # type: ignore[attr-defined]
+            where = describe_env(self.env)  # type: ignore[attr-defined]
             raise type(error)(f"{where}, at env step {self.num_timesteps} (num_timesteps): {error}") from None  # type: ignore[attr-defined]
         assert self._ep_cost_running is not None and self.ep_cost_buffer is not None
         self._ep_cost_running += replay_buffer.last_costs

@@ -37,11 +37,13 @@ class CostCriticMixin:
 
     cost_critic: ContinuousCritic
     cost_critic_target: ContinuousCritic
+    optimizer_class: type[th.optim.Optimizer]
+    optimizer_kwargs: dict[str, Any]
 
     def _build(self, lr_schedule: Schedule) -> None:
         # fused Adam for the optimizers built here; optimizer_kwargs keeps what the user asked for (saved with the model)
-        requested = self.optimizer_kwargs  # type: ignore[has-type]
-        self.optimizer_kwargs = fused_adam_kwargs(self.optimizer_class, requested)  # type: ignore[attr-defined]
+        requested = self.optimizer_kwargs
+        self.optimizer_kwargs = fused_adam_kwargs(self.optimizer_class, requested)
         try:
             self._build_with_cost_critic(lr_schedule)
         finally:
@@ -57,7 +59,7 @@ class CostCriticMixin:
             parameters = list(self.cost_critic.parameters())
         self.cost_critic_target = self.make_critic(features_extractor=None)  # type: ignore[attr-defined]
         self.cost_critic_target.load_state_dict(self.cost_critic.state_dict())
-        self.cost_critic.optimizer = self.optimizer_class(parameters, lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[attr-defined]
+        self.cost_critic.optimizer = self.optimizer_class(parameters, lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
         self.cost_critic_target.set_training_mode(False)
 
     def set_training_mode(self, mode: bool) -> None:
