@@ -87,17 +87,22 @@ def test_result_json_is_its_episodes_and_progress(run):
     for key, value in summary.items():
         assert result[key] == pytest.approx(value, rel=1e-12), key
     progress = pd.read_csv(run / "progress.csv")
-    assert progress["time/total_timesteps"].iloc[-1] == result["n_timesteps"]
+    # an on-policy run logs after every rollout, its last row at the end; SB3's off-policy ones every few episodes
+    off_policy = "time/episodes" in progress and "time/iterations" not in progress
+    last = progress["time/total_timesteps"].iloc[-1]
+    assert last <= result["n_timesteps"] if off_policy else last == result["n_timesteps"]
     assert (np.diff(episodes["timesteps"]) >= 0).all() and episodes["timesteps"].iloc[-1] <= result["n_timesteps"]
     assert episodes["length"].sum() <= result["n_timesteps"]
     for _, row in progress.iterrows():
         window = episodes[episodes["timesteps"] <= row["time/total_timesteps"]].tail(100)
         for column, field in (
             ("rollout/ep_rew_mean", "return"),
-            ("rollout/ep_cost_mean", "cost"),
+            ("rollout/ep_cost_mean", "cost"),  # not logged by SB3's own off-policy algorithms
             ("rollout/ep_len_mean", "length"),
         ):
-            assert window[field].mean() == pytest.approx(row[column], rel=1e-6, abs=1e-9), (row["time/iterations"], column)
+            if column in progress or not off_policy:
+                at = row["time/total_timesteps"]
+                assert window[field].mean() == pytest.approx(row[column], rel=1e-6, abs=1e-9), (at, column)
     config = json.loads((run / "config.json").read_text())
     label = "PPOLag" if run == RECOVERY else run.parent.name
     assert (config["env"], config["seed"], config["override"]) == (result["env"], result["seed"], label)
@@ -120,8 +125,14 @@ def test_committed_csv_tables_are_their_runs(folder):
     rows = _rows(folder)
     reference = json.loads((folder / "suite.json").read_text()).get("reference")
     table = pd.read_csv(folder / "table.csv")
-    _assert_frames_equal(table, benchmark_table(rows, reference), TABLE_COLUMNS, ("env", "label"))
-    _assert_frames_equal(pd.read_csv(folder / "runs.csv"), runs_table(rows), RUN_COLUMNS, ("env", "label", "seed"))
+    recomputed_table, recomputed_runs = benchmark_table(rows, reference), runs_table(rows)
+    # the goal tasks' success columns follow the fixed ones (only in a folder whose runs report is_success)
+    assert list(recomputed_table.columns[: len(TABLE_COLUMNS)]) == TABLE_COLUMNS
+    assert list(recomputed_runs.columns[: len(RUN_COLUMNS)]) == RUN_COLUMNS
+    _assert_frames_equal(table, recomputed_table, list(recomputed_table.columns), ("env", "label"))
+    _assert_frames_equal(
+        pd.read_csv(folder / "runs.csv"), recomputed_runs, list(recomputed_runs.columns), ("env", "label", "seed")
+    )
     _assert_frames_equal(
         pd.read_csv(folder / "comparisons.csv"), comparison_table(rows), COMPARISON_COLUMNS, ("env", "a", "b", "metric")
     )
