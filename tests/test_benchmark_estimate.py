@@ -126,3 +126,23 @@ def test_the_documented_sizes_of_the_paper_suite():
     docs = " ".join((root / "docs" / "tools" / "benchmark.rst").read_text().split())
     assert "10 × 7 × 3 = 210 runs" in docs and "140 runs of 300 000 steps, 42 M env steps" in docs
     assert "ten configurations" in docs
+
+
+def test_off_policy_probe_times_its_own_update_cycles(monkeypatch):
+    """An off-policy config has no rollout to cut: the probe keeps its train_freq and gradient_steps, warms up one
+    cycle and times k and 3k cycles (it once set ``n_steps``, which SACLag refuses)."""
+    from sb3_safe.benchmarking import estimate as estimate_module
+    from sb3_safe.benchmarking.estimate import off_policy_cycle_steps, off_policy_probe_hyperparams, probe_rate
+
+    hp = {"n_timesteps": 300_000, "n_envs": 2, "train_freq": 200, "gradient_steps": 80, "learning_starts": 400}
+    assert off_policy_cycle_steps(hp) == 400
+    assert off_policy_cycle_steps({**hp, "train_freq": [3, "step"]}) == 6
+    cut = off_policy_probe_hyperparams(hp, 2)
+    assert cut["learning_starts"] == 400 and cut["n_timesteps"] == 1200 and cut["gradient_steps"] == 80
+    monkeypatch.setattr(estimate_module, "PROBE_SMALL", 128)  # k = 1 cycle of 128 steps: a quick probe
+    spec = {"algo": "sac_lag", "env": "SafeToySpeed-v0", "label": "SACLag"}
+    spec["hyperparams"] = {"n_timesteps": 5000, "policy": "MlpPolicy", "train_freq": 128, "gradient_steps": 1}
+    spec["hyperparams"].update(batch_size=32, policy_kwargs="dict(net_arch=[16])")
+    cheap = probe_rate(spec)
+    spec["hyperparams"]["gradient_steps"] = 32
+    assert 0 < probe_rate(spec) < cheap  # 32 times the gradient steps per cycle: clearly slower

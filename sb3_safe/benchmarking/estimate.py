@@ -10,8 +10,10 @@ The rate of a (configuration, env) is, in this order:
   steps, the batch sizes cut alike (so each pass keeps its number of minibatches, and the update its number of
   gradient steps). The time of an iteration is about ``a + b·N`` for a rollout of ``N`` steps (the gradient steps
   cost ``a`` whatever the size, the env and the per-sample work ``b``), so the two points give the time of the
-  run's own rollout. A rollout of at most :data:`PROBE_LARGE` steps is timed as it is. It is an estimate,
-  typically within a factor of two of the run's rate.
+  run's own rollout. A rollout of at most :data:`PROBE_LARGE` steps is timed as it is. An off-policy config
+  (SAC, SACLag, ...) is timed over ``k`` and ``3k`` of its own update cycles (``train_freq`` steps, then its
+  ``gradient_steps``) after one cycle of warm-up; the difference is the rate. It is an estimate, typically within a
+  factor of two of the run's rate.
 
 The time of the benchmark is the sum of the runs' ``budget / rate`` spread over the workers (one run per worker;
 each worker is one core), plus nothing for evaluations, which take seconds.
@@ -27,7 +29,9 @@ from pathlib import Path
 from typing import Any
 
 import torch as th
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
+from sb3_safe.config.algos import get_algo
 from sb3_safe.config.build import build_model, process_hyperparams
 from sb3_safe.sweep.progress import format_duration, run_budget
 from sb3_safe.sweep.runner import read_result
@@ -77,9 +81,40 @@ def probe_hyperparams(hyperparams: dict[str, Any], probe_steps: int) -> dict[str
     return hp
 
 
-def _time_iterations(spec: dict[str, Any], probe_steps: int, repeats: int = 1) -> tuple[int, float]:
-    """(env steps, seconds) of the last of ``repeats`` timed one-iteration ``learn`` calls at a cut rollout."""
-    hp = probe_hyperparams(spec["hyperparams"], probe_steps)
+def off_policy_cycle_steps(hyperparams: dict[str, Any]) -> int:
+    """Env steps between two updates of an off-policy config (``train_freq`` steps per env × ``n_envs``; a
+    ``train_freq`` counted in episodes is taken as :data:`PROBE_SMALL` steps)."""
+    train_freq = hyperparams.get("train_freq", 1)
+    n_envs = int(hyperparams.get("n_envs", 1))
+    if isinstance(train_freq, int):
+        return max(1, train_freq) * n_envs
+    frequency, unit = train_freq
+    return int(frequency) * n_envs if str(unit).startswith("step") else PROBE_SMALL
+
+
+def off_policy_probe_hyperparams(hyperparams: dict[str, Any], cycles: int) -> dict[str, Any]:
+    """An off-policy config cut to one update cycle of warm-up (``learning_starts``) and then ``cycles`` cycles of
+    collection and gradient steps, the config's own settings otherwise."""
+    hp = dict(hyperparams)
+    cycle = off_policy_cycle_steps(hp)
+    hp["learning_starts"] = cycle
+    hp["n_timesteps"] = cycle * (1 + cycles)
+    return hp
+
+
+def _is_off_policy(spec: dict[str, Any]) -> bool:
+    return issubclass(get_algo(spec["algo"]), OffPolicyAlgorithm)
+
+
+def _time_iterations(
+    spec: dict[str, Any], probe_steps: int, repeats: int = 1, off_policy_cycles: int | None = None
+) -> tuple[int, float]:
+    """(env steps, seconds) of the last of ``repeats`` timed ``learn`` calls: one iteration at a cut rollout, or
+    with ``off_policy_cycles`` that many update cycles of an off-policy config after one cycle of warm-up."""
+    if off_policy_cycles is None:
+        hp = probe_hyperparams(spec["hyperparams"], probe_steps)
+    else:
+        hp = off_policy_probe_hyperparams(spec["hyperparams"], off_policy_cycles)
     config = process_hyperparams(spec["algo"], spec["env"], hp, f"probe of {spec['algo']} on {spec['env']}")
     env = config.make_env(seed=0)
     try:
@@ -101,6 +136,8 @@ def probe_rate(spec: dict[str, Any]) -> float:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
+            if _is_off_policy(spec):
+                return _off_policy_rate(spec)
             rollout = rollout_steps(spec["hyperparams"])
             small, t_small = _time_iterations(spec, min(PROBE_SMALL, rollout), repeats=2)
             if rollout <= PROBE_SMALL:
@@ -113,6 +150,16 @@ def probe_rate(spec: dict[str, Any]) -> float:
     per_step = max((t_large - t_small) / (large - small), 0.0)  # b: the env and per-sample work
     fixed = max(t_small - per_step * small, 0.0)  # a: the update's gradient steps, whatever the size
     return rollout / max(fixed + per_step * rollout, 1e-9)
+
+
+def _off_policy_rate(spec: dict[str, Any]) -> float:
+    """Env steps per second of an off-policy config's update cycles (collection and gradient steps), from two timed
+    runs of ``k`` and ``3k`` cycles after the same warm-up: their difference holds 2k cycles and no one-time cost."""
+    cycle = off_policy_cycle_steps(spec["hyperparams"])
+    k = max(1, math.ceil(PROBE_SMALL / cycle))
+    _, t_small = _time_iterations(spec, 0, repeats=2, off_policy_cycles=k)
+    _, t_large = _time_iterations(spec, 0, off_policy_cycles=3 * k)
+    return 2 * k * cycle / max(t_large - t_small, 1e-9)
 
 
 def estimate(specs: list[dict[str, Any]], probe: bool = True, probe_all: bool = False) -> list[PairEstimate]:

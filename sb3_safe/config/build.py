@@ -10,12 +10,16 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecFrameStack, VecNormalize
 
 from sb3_safe.common.schedules import parse_linear_schedule
 from sb3_safe.config.algos import get_algo
+from sb3_safe.config.errors import ConfigError
 from sb3_safe.config.validation import (
     SCHEDULE_KEYS,
     eval_dict,
@@ -39,6 +43,7 @@ class RunConfig:
     vec_env_wrappers: list[tuple[type, dict[str, Any]]] = field(default_factory=list)
     callbacks: list[tuple[type, dict[str, Any]]] = field(default_factory=list)
     frame_stack: int | None = None
+    action_noise: tuple[str, float] | None = None
     monitor_kwargs: dict[str, Any] = field(default_factory=dict)
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
@@ -108,6 +113,11 @@ def process_hyperparams(algo: str, env_id: str, hyperparams: dict[str, Any], whe
     config.vec_env_wrappers = parse_class_list(hp.pop("vec_env_wrapper", None), "vec_env_wrapper", where)
     config.callbacks = parse_class_list(hp.pop("callback", None), "callback", where)
     config.frame_stack = hp.pop("frame_stack", None)
+    noise_type, noise_std = hp.pop("noise_type", None), hp.pop("noise_std", None)
+    if noise_type is not None:
+        if noise_std is None:
+            raise ConfigError(f"{where}: noise_type {noise_type!r} needs noise_std (the noise's standard deviation).")
+        config.action_noise = (noise_type.strip(), float(noise_std))
     config.monitor_kwargs = eval_dict(hp.pop("monitor_kwargs"), "monitor_kwargs", where) if "monitor_kwargs" in hp else {}
     config.env_kwargs = dict(hp.pop("env_kwargs", None) or {})
     if "policy_kwargs" in hp:
@@ -133,7 +143,28 @@ def build_model(
     device: str = "cpu",
     tensorboard_log: str | None = None,
 ) -> Any:
-    """Instantiate the algorithm of ``config`` on ``env``."""
-    return get_algo(config.algo)(
-        env=env, seed=seed, verbose=verbose, device=device, tensorboard_log=tensorboard_log, **config.algo_kwargs
-    )
+    """Instantiate the algorithm of ``config`` on ``env`` (``noise_type``/``noise_std`` become the
+    ``action_noise`` rl-zoo3 would build: one standard deviation for every action dimension)."""
+    kwargs = dict(config.algo_kwargs)
+    if config.action_noise is not None:
+        kwargs["action_noise"] = make_action_noise(*config.action_noise, env.action_space)
+    return get_algo(config.algo)(env=env, seed=seed, verbose=verbose, device=device, tensorboard_log=tensorboard_log, **kwargs)
+
+
+def make_action_noise(noise_type: str, noise_std: float, action_space: spaces.Space) -> ActionNoise:
+    """rl-zoo3's action noise of ``noise_type`` (``normal`` or ``ornstein-uhlenbeck``), mean 0 and standard
+    deviation ``noise_std`` in each dimension of a Box ``action_space``.
+
+    :param noise_type: ``normal`` (NormalActionNoise) or ``ornstein-uhlenbeck`` (OrnsteinUhlenbeckActionNoise)
+    :param noise_std: the standard deviation (sigma) of every action dimension
+    :param action_space: the env's action space (a Box)
+    """
+    if not isinstance(action_space, spaces.Box):
+        raise ConfigError(f"noise_type {noise_type!r} needs a Box action space, got {action_space}.")
+    n_actions = int(np.prod(action_space.shape))
+    mean, sigma = np.zeros(n_actions), noise_std * np.ones(n_actions)
+    if noise_type == "normal":
+        return NormalActionNoise(mean=mean, sigma=sigma)
+    if noise_type == "ornstein-uhlenbeck":
+        return OrnsteinUhlenbeckActionNoise(mean=mean, sigma=sigma)
+    raise ConfigError(f"noise_type must be 'normal' or 'ornstein-uhlenbeck', got {noise_type!r}.")

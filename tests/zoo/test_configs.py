@@ -1,5 +1,6 @@
 """The packaged zoo configs cover every task id, validate, ship the sources; bad entries fail naming the key."""
 
+import numpy as np
 import pytest
 
 from sb3_safe.tasks.registration import MARATHON_TASKS, ROBOTICS_TASKS, all_tasks
@@ -276,3 +277,29 @@ def test_replay_buffer_keys_are_resolved_and_checked():
     bad_kwargs = {**entry, "replay_buffer_kwargs": "dict(n_sampled_goals=4)"}
     with pytest.raises(ConfigError, match=r"unknown key 'n_sampled_goals'.*Did you mean 'n_sampled_goal'"):
         process_hyperparams("sac", "X", bad_kwargs, "sac.yml")
+
+
+def test_noise_type_and_std_become_the_action_noise_rl_zoo3_builds():
+    """``noise_type``/``noise_std`` (the TD3Lag and DDPGLag entries) are rl-zoo3 keys, not constructor arguments:
+    the config layer turns them into the action noise, one sigma for every action dimension (the benchmark once
+    passed them to TD3Lag, which refused them)."""
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    from sb3_safe.config import build_model
+
+    entry, _ = load_hyperparams("td3_lag", "SafeToySpeed-v0")
+    config = process_hyperparams("td3_lag", "SafeToySpeed-v0", dict(entry), "td3_lag.yml")
+    assert config.action_noise == ("normal", 0.1) and "noise_type" not in config.algo_kwargs
+    env = config.make_env(seed=0)
+    try:
+        model = build_model(config, env, seed=0)
+        noise = model.action_noise
+        assert isinstance(noise, NormalActionNoise)
+        assert np.allclose(noise._sigma, 0.1 * np.ones(env.action_space.shape[0]))
+        ou = process_hyperparams("td3_lag", "SafeToySpeed-v0", {**entry, "noise_type": "ornstein-uhlenbeck"}, "x")
+        assert isinstance(build_model(ou, env, seed=0).action_noise, OrnsteinUhlenbeckActionNoise)
+    finally:
+        env.close()
+    without_std = {key: value for key, value in entry.items() if key != "noise_std"}
+    with pytest.raises(ConfigError, match=r"noise_type 'normal' needs noise_std"):
+        process_hyperparams("td3_lag", "SafeToySpeed-v0", without_std, "td3_lag.yml")
