@@ -21,6 +21,9 @@ explore with Gaussian action noise 0.1:
 
     python benchmarks/overhead.py --timesteps 3000 --repeats 3 --workers 1 --algos SACLag TD3Lag DDPGLag \
         --out benchmarks/results/overhead_off_policy.json
+
+``SACLag-1Qc`` and ``TD3Lag-1Qc`` are the same with a one-head cost critic (``policy_kwargs=dict(n_cost_critics=1)``,
+OmniSafe's choice), against the same SB3 reference.
 """
 
 from __future__ import annotations
@@ -43,7 +46,9 @@ TRPO_SHARED = dict(n_steps=2048, batch_size=128, learning_rate=1e-3, gamma=0.99,
                    target_kl=0.01)  # fmt: skip
 TRUST_REGION_ONLY = dict(critic_l2_coef=0.0, max_grad_norm=None)
 #: compared with SB3's SAC, TD3 and DDPG on their defaults (a smaller buffer: its allocation is not the point)
-OFF_POLICY_ALGOS = {"SACLag": "SAC", "TD3Lag": "TD3", "DDPGLag": "DDPG"}
+OFF_POLICY_ALGOS = {"SACLag": "SAC", "TD3Lag": "TD3", "DDPGLag": "DDPG", "SACLag-1Qc": "SAC", "TD3Lag-1Qc": "TD3"}
+#: a label's suffix that builds the algorithm with a one-head cost critic (policy_kwargs n_cost_critics=1)
+ONE_COST_CRITIC = "-1Qc"
 OFF_POLICY_SHARED = dict(buffer_size=100_000, learning_starts=100, batch_size=256)
 
 
@@ -63,6 +68,9 @@ def _off_policy(algo: str, env, seed: int):
     import sb3_safe
 
     kwargs = dict(OFF_POLICY_SHARED, seed=seed)
+    if algo.endswith(ONE_COST_CRITIC):
+        algo = algo.removesuffix(ONE_COST_CRITIC)
+        kwargs["policy_kwargs"] = dict(n_cost_critics=1)
     if algo not in ("SAC", "SACLag"):
         n_actions = env.action_space.shape[0]
         kwargs["action_noise"] = NormalActionNoise(np.zeros(n_actions), 0.1 * np.ones(n_actions))

@@ -139,6 +139,8 @@ def test_off_policy_probe_times_its_own_update_cycles(monkeypatch):
     assert off_policy_cycle_steps({**hp, "train_freq": [3, "step"]}) == 6
     cut = off_policy_probe_hyperparams(hp, 2)
     assert cut["learning_starts"] == 400 and cut["n_timesteps"] == 1200 and cut["gradient_steps"] == 80
+    her = off_policy_probe_hyperparams({**hp, "learning_starts": 1500, "replay_buffer_class": "HerReplayBuffer"}, 2)
+    assert her["learning_starts"] == 1500 and her["n_timesteps"] == 2300  # HER samples finished episodes only
     monkeypatch.setattr(estimate_module, "PROBE_SMALL", 128)  # k = 1 cycle of 128 steps: a quick probe
     spec = {"algo": "sac_lag", "env": "SafeToySpeed-v0", "label": "SACLag"}
     spec["hyperparams"] = {"n_timesteps": 5000, "policy": "MlpPolicy", "train_freq": 128, "gradient_steps": 1}

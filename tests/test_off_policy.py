@@ -233,6 +233,24 @@ def test_save_load_is_exact(algo, tmp_path):
     assert loaded.num_timesteps == 496
 
 
+@pytest.mark.parametrize("algo", [SACLag, TD3Lag])
+def test_one_head_cost_critic(algo, tmp_path):
+    """``policy_kwargs=dict(n_cost_critics=1)`` (OmniSafe's cost critic): one cost head and target head beside the
+    twin reward critic; it trains, and save/load keeps it; a bad count is a clear error."""
+    model = algo("MlpPolicy", toy(), cost_limit=5.0, **tiny(policy_kwargs=dict(net_arch=[8], n_cost_critics=1)))
+    assert len(model.cost_critic.q_networks) == len(model.cost_critic_target.q_networks) == 1
+    assert len(model.critic.q_networks) == 2
+    before = [p.clone() for p in model.cost_critic.parameters()]
+    model.learn(300)
+    assert any(not th.equal(a, b) for a, b in zip(before, model.cost_critic.parameters(), strict=True))
+    model.save(tmp_path / "model")
+    loaded = algo.load(tmp_path / "model")
+    assert len(loaded.cost_critic.q_networks) == 1 and loaded.policy.n_cost_critics == 1
+    assert algo("MlpPolicy", toy(), **tiny()).policy.n_cost_critics is None  # default: as many as n_critics
+    with pytest.raises(ValueError, match=r"n_cost_critics must be a positive integer"):
+        algo("MlpPolicy", toy(), **tiny(policy_kwargs=dict(n_cost_critics=0)))
+
+
 def test_loading_the_wrong_class_or_an_sb3_buffer_is_refused(tmp_path):
     model = SACLag("MlpPolicy", toy(), **tiny())
     model.save(tmp_path / "model")

@@ -93,12 +93,15 @@ def off_policy_cycle_steps(hyperparams: dict[str, Any]) -> int:
 
 
 def off_policy_probe_hyperparams(hyperparams: dict[str, Any], cycles: int) -> dict[str, Any]:
-    """An off-policy config cut to one update cycle of warm-up (``learning_starts``) and then ``cycles`` cycles of
-    collection and gradient steps, the config's own settings otherwise."""
+    """An off-policy config cut to one update cycle of warm-up (``learning_starts``; a HER buffer keeps the
+    config's own, since it samples only finished episodes) and then ``cycles`` cycles of collection and gradient
+    steps, the config's own settings otherwise."""
     hp = dict(hyperparams)
     cycle = off_policy_cycle_steps(hp)
-    hp["learning_starts"] = cycle
-    hp["n_timesteps"] = cycle * (1 + cycles)
+    her = "HerReplayBuffer" in str(hp.get("replay_buffer_class", ""))
+    warm_up = int(hp.get("learning_starts", 100)) if her else cycle
+    hp["learning_starts"] = warm_up
+    hp["n_timesteps"] = warm_up + cycle * cycles
     return hp
 
 

@@ -33,12 +33,45 @@ def fused_adam_kwargs(optimizer_class: type[th.optim.Optimizer], optimizer_kwarg
 
 
 class CostCriticMixin:
-    """Adds ``cost_critic`` and ``cost_critic_target`` to an SB3 actor-critic policy that has ``make_critic``."""
+    """Adds ``cost_critic`` and ``cost_critic_target`` to an SB3 actor-critic policy that has ``make_critic``.
+
+    :param n_cost_critics: heads of the cost critic (None: the reward critic's ``n_critics``, twin for SAC and
+        TD3). One head is OmniSafe's choice for its off-policy Lagrangians and saves about a third of a TD3 update
+        (``docs/algorithms/off_policy.rst``, "The cost critic"); every other argument is SB3's policy's.
+    """
 
     cost_critic: ContinuousCritic
     cost_critic_target: ContinuousCritic
     optimizer_class: type[th.optim.Optimizer]
     optimizer_kwargs: dict[str, Any]
+    critic_kwargs: dict[str, Any]
+
+    def __init__(self, *args: Any, n_cost_critics: int | None = None, **kwargs: Any) -> None:
+        if n_cost_critics is not None and (
+            not isinstance(n_cost_critics, int) or isinstance(n_cost_critics, bool) or n_cost_critics < 1
+        ):
+            raise ValueError(
+                f"n_cost_critics must be a positive integer (the cost critic's heads) or None for the reward "
+                f"critic's n_critics, got {n_cost_critics!r}."
+            )
+        self.n_cost_critics = n_cost_critics  # read by _build, which SB3's __init__ calls
+        super().__init__(*args, **kwargs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data: dict[str, Any] = super()._get_constructor_parameters()  # type: ignore[misc]
+        data["n_cost_critics"] = self.n_cost_critics
+        return data
+
+    def make_cost_critic(self, features_extractor: Any = None) -> ContinuousCritic:
+        """A cost critic built as SB3's ``make_critic`` builds the reward critic, with ``n_cost_critics`` heads."""
+        if self.n_cost_critics is None:
+            return self.make_critic(features_extractor=features_extractor)  # type: ignore[attr-defined]
+        requested = self.critic_kwargs
+        self.critic_kwargs = {**requested, "n_critics": self.n_cost_critics}
+        try:
+            return self.make_critic(features_extractor=features_extractor)  # type: ignore[attr-defined]
+        finally:
+            self.critic_kwargs = requested
 
     def _build(self, lr_schedule: Schedule) -> None:
         # fused Adam for the optimizers built here; optimizer_kwargs keeps what the user asked for (saved with the model)
@@ -52,12 +85,12 @@ class CostCriticMixin:
     def _build_with_cost_critic(self, lr_schedule: Schedule) -> None:
         super()._build(lr_schedule)  # type: ignore[misc]
         if self.share_features_extractor:  # type: ignore[attr-defined]
-            self.cost_critic = self.make_critic(features_extractor=self.actor.features_extractor)  # type: ignore[attr-defined]
+            self.cost_critic = self.make_cost_critic(features_extractor=self.actor.features_extractor)  # type: ignore[attr-defined]
             parameters = [p for name, p in self.cost_critic.named_parameters() if "features_extractor" not in name]
         else:
-            self.cost_critic = self.make_critic(features_extractor=None)  # type: ignore[attr-defined]
+            self.cost_critic = self.make_cost_critic(features_extractor=None)
             parameters = list(self.cost_critic.parameters())
-        self.cost_critic_target = self.make_critic(features_extractor=None)  # type: ignore[attr-defined]
+        self.cost_critic_target = self.make_cost_critic(features_extractor=None)
         self.cost_critic_target.load_state_dict(self.cost_critic.state_dict())
         self.cost_critic.optimizer = self.optimizer_class(parameters, lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
         self.cost_critic_target.set_training_mode(False)

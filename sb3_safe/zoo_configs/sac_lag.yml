@@ -56,3 +56,23 @@ SafeBallCircle-v1: &circle
 
 SafeCarCircle-v1:
   <<: *circle
+
+# --- gymnasium-robotics maze (extra robotics): the SAC+HER entry of zoo_configs/sac.yml (set by hand, NOT tuned)
+# with the constraint of suite robotics (cost limit 10 per 300-step episode) and the package's Adam multiplier
+# (init 0.001, lr 0.035, one step per train() call in which episodes ended). HER's relabelled transitions keep the
+# stored cost: the cost depends on the state reached, not on the goal (docs/algorithms/off_policy.rst).
+SafePointMaze_UMazeDense-v0: &maze
+  n_timesteps: 100000.0
+  policy: 'MultiInputPolicy'
+  n_envs: 4
+  learning_starts: 1500  # HER samples only finished episodes: more than one 300-step episode per env
+  batch_size: 256
+  learning_rate: 3.0e-4
+  gamma: 0.99
+  replay_buffer_class: HerReplayBuffer
+  replay_buffer_kwargs: "dict(n_sampled_goal=4, goal_selection_strategy='future')"
+  policy_kwargs: "dict(net_arch=[64, 64])"
+  cost_limit: 10.0
+
+SafePointMaze_UMaze-v0:
+  <<: *maze

@@ -107,7 +107,7 @@ BASE = {"n_timesteps": 1000, "policy": "MlpPolicy"}
         ({"env_wrapper": "sb3_safe.wrappers.NoSuchWrapper"}, r"module 'sb3_safe.wrappers' has no 'NoSuchWrapper'"),
         ({"env_wrapper": "nosuchpackage.Wrapper"}, r"cannot import module 'nosuchpackage'"),
         (
-            {"callback": [{"sb3_safe.common.callbacks.CostLimitScheduleCallback": {"schedul": "lin_1_2"}}]},
+            {"callback": [{"sb3_safe.callbacks.CostLimitScheduleCallback": {"schedul": "lin_1_2"}}]},
             r"CostLimitScheduleCallback: unknown key 'schedul'\. Did you mean 'schedule'",
         ),
         ({"callback": [{"a.B": 1, "c.D": 2}]}, r"one-key dict"),
