@@ -322,3 +322,14 @@ def test_off_policy_speed_figures_are_their_json():
         assert paired == ", ".join(f"{r:.3f}" for r in ratios)
     speed = _json("sac_lag_speed.json")
     assert f"{speed['steady_steps_per_second']:.1f} env steps/s" in section
+    one_head = _json("overhead_off_policy_1qc.json")
+    rows = markdown_tables(section)[1][1:]
+    assert [r[0] for r in rows] == list(one_head["runs"]) == ["TD3Lag", "TD3Lag-1Qc", "SACLag-1Qc"]
+    for algo, reference, cpu, wall, paired in rows:
+        ratios = [run["cpu"] / run["ppo_cpu"] for run in one_head["runs"][algo]]
+        summary = one_head["ratios"][algo]
+        assert (reference, cpu, wall) == (summary["reference"], f"{summary['cpu_ratio']:.3f}", f"{summary['wall_ratio']:.3f}")
+        assert paired == ", ".join(f"{r:.3f}" for r in ratios)
+    # the reading's verdicts against the 1.25 target
+    assert one_head["ratios"]["TD3Lag"]["cpu_ratio"] > 1.25 >= one_head["ratios"]["TD3Lag-1Qc"]["cpu_ratio"]
+    assert one_head["ratios"]["SACLag-1Qc"]["cpu_ratio"] <= 1.25

@@ -36,6 +36,10 @@ class NonFiniteCostError(ValueError):
     """The env reported a NaN or infinite cost."""
 
 
+class CostCountError(ValueError):
+    """The env reported another number of costs per step than there are constraints (limits)."""
+
+
 def _as_number(value: Any, index: int, key: str, env_name: str) -> float:
     """``value`` as a float, or a :class:`NonFiniteCostError` naming it when it is not a real number."""
     if isinstance(value, _NUMBER_TYPES):
@@ -69,25 +73,35 @@ def _raise_bad_cost(costs: np.ndarray, key: str, env_name: str) -> None:
     )
 
 
-def extract_costs(infos: Sequence[dict[str, Any]], key: str = "cost", env_name: str = "the env") -> np.ndarray:
-    """Per-env costs of one VecEnv step as a float32 array of shape ``(n_envs,)``.
+#: what ``cost_info_key`` may be: one info key (a scalar cost, or a vector of k costs) or a list of k keys
+CostKey = str | Sequence[str]
+
+
+def extract_costs(
+    infos: Sequence[dict[str, Any]], key: CostKey = "cost", env_name: str = "the env", n_costs: int = 1
+) -> np.ndarray:
+    """Per-env costs of one VecEnv step: a float32 array of shape ``(n_envs,)`` for one constraint (``n_costs`` 1
+    and one key, the common case), else ``(n_envs, n_costs)`` (docs/guide/constraints.rst).
+
+    With several constraints the costs are ``info[key]`` as a vector of ``n_costs`` numbers, or with a list of
+    keys one number per key, in the list's order.
 
     :param infos: the ``infos`` list returned by ``VecEnv.step``
-    :param key: the info key holding the cost
+    :param key: the info key holding the cost (or the costs), or a list of keys, one cost each
     :param env_name: a name of the env, used in error messages
+    :param n_costs: the number of constraints k (a list of keys must have k keys)
     :raises MissingCostError: when an info dict has no ``key``
     :raises NonFiniteCostError: when a cost is not a number (a string such as ``"1.5"`` included), is NaN or
         infinite, or is too large for float32 (the rollout buffer's dtype; above about 3.4e38)
+    :raises CostCountError: when a step reports another number of costs than ``n_costs``
     """
+    if n_costs != 1 or not isinstance(key, str):
+        return _extract_cost_vectors(infos, key, env_name, n_costs)
     n_envs = len(infos)
     try:
         values = [info[key] for info in infos]
     except KeyError:
-        missing = next(i for i, info in enumerate(infos) if key not in info)
-        raise MissingCostError(
-            f"{env_name} (sub-env index {missing}) returned an info dict without the cost key {key!r} "
-            f"(info keys: {sorted(infos[missing])}). " + _MISSING_COST_HELP.format(key=key)
-        ) from None
+        raise _missing(infos, key, env_name) from None
     if not all(type(value) in _FAST_TYPES for value in values):
         values = [_as_number(value, index, key, env_name) for index, value in enumerate(values)]
     costs64 = np.fromiter(values, dtype=np.float64, count=n_envs)
@@ -102,6 +116,81 @@ def extract_costs(infos: Sequence[dict[str, Any]], key: str = "cost", env_name: 
             stacklevel=3,
         )
     return costs
+
+
+def _missing(infos: Sequence[dict[str, Any]], key: str, env_name: str) -> MissingCostError:
+    missing = next(i for i, info in enumerate(infos) if key not in info)
+    return MissingCostError(
+        f"{env_name} (sub-env index {missing}) returned an info dict without the cost key {key!r} "
+        f"(info keys: {sorted(infos[missing])}). " + _MISSING_COST_HELP.format(key=key)
+    )
+
+
+def _cost_vector(value: Any, index: int, key: str, env_name: str, n_costs: int) -> list[float]:
+    """``info[key]`` of one sub-env as ``n_costs`` floats, or an error that names the sub-env and the count."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
+        if n_costs == 1:
+            return [_as_number(value, index, key, env_name)]
+        raise CostCountError(
+            f"{env_name} (sub-env index {index}) returned one cost {value!r} in info[{key!r}], but {n_costs} "
+            f"constraints were asked for (cost_limit has {n_costs} limits): report a vector of {n_costs} costs in "
+            f"info[{key!r}], pass cost_info_key a list of {n_costs} info keys, or give cost_limit one limit."
+        )
+    items = list(np.asarray(value, dtype=object).reshape(-1)) if isinstance(value, np.ndarray) else list(value)
+    if len(items) != n_costs:
+        raise CostCountError(
+            f"{env_name} (sub-env index {index}) returned {len(items)} costs in info[{key!r}], but cost_limit has "
+            f"{n_costs} limits: give one limit per cost (the number of costs must not change between steps)."
+        )
+    return [_as_number(item, index, key, env_name) for item in items]
+
+
+def _extract_cost_vectors(infos: Sequence[dict[str, Any]], key: CostKey, env_name: str, n_costs: int) -> np.ndarray:
+    """:func:`extract_costs` for k constraints: ``(n_envs, n_costs)`` float32."""
+    if isinstance(key, str):
+        if any(key not in info for info in infos):
+            raise _missing(infos, key, env_name)
+        rows = [_cost_vector(info[key], index, key, env_name, n_costs) for index, info in enumerate(infos)]
+        names = [key] * n_costs
+    else:
+        names = list(key)
+        if len(names) != n_costs:
+            raise ValueError(f"cost_info_key has {len(names)} keys {names} but cost_limit has {n_costs} limits.")
+        rows = []
+        for index, info in enumerate(infos):
+            row = []
+            for name in names:
+                if name not in info:
+                    raise _missing([info], name, env_name) from None
+                row.append(_as_number(info[name], index, name, env_name))
+            rows.append(row)
+    costs64 = np.asarray(rows, dtype=np.float64).reshape(len(infos), n_costs)
+    for column, name in enumerate(names):
+        if not np.all(np.abs(costs64[:, column]) <= _FLOAT32_MAX):
+            _raise_bad_cost(costs64[:, column], name, env_name)
+    if costs64.size and costs64.min() < 0:
+        warnings.warn(
+            f"{env_name} returned a negative cost {costs64.min()} (info keys {sorted(set(names))}); "
+            "safe-RL methods assume costs >= 0 (a negative cost rewards the agent).",
+            stacklevel=3,
+        )
+    return costs64.astype(np.float32)
+
+
+def check_cost_limits(cost_limit: Any) -> np.ndarray:
+    """``cost_limit`` as a float64 array of k limits: a number is one limit (k = 1), a list or array k limits,
+    each checked as :func:`check_cost_limit` checks one (the error names its position)."""
+    if isinstance(cost_limit, (list, tuple, np.ndarray)):
+        if len(cost_limit) == 0:
+            raise ValueError("cost_limit is an empty list: give one limit per constraint (e.g. [25.0, 10.0]).")
+        limits = []
+        for position, limit in enumerate(cost_limit):
+            try:
+                limits.append(check_cost_limit(limit))
+            except ValueError as error:
+                raise ValueError(f"cost_limit[{position}]: {error}") from None
+        return np.asarray(limits, dtype=np.float64)
+    return np.asarray([check_cost_limit(cost_limit)], dtype=np.float64)
 
 
 class EpisodeCostAccumulator:

@@ -116,3 +116,51 @@ class ToySpeedEnv(gym.Env[Any, Any]):
         column = int(np.clip((self._position % 100) / 100 * 127, 0, 127))
         image[8:24, max(column - 2, 0) : column + 2] = (200, 30, 30) if self._speed > self.speed_limit else (30, 30, 200)
         return image
+
+
+class ToyTwoCostsEnv(gym.Env[Any, Any]):
+    """A point in the plane with two constraints that bind separately (docs/tasks/toy.rst, "Two costs").
+
+    Each step the action is the velocity ``(v_x, v_y)`` (clipped to [-1, 1]); the reward is ``(v_x + v_y) / 2``.
+    A step whose ``v_x`` exceeds ``speed_limits[0]`` costs 1 on the first constraint, one whose ``v_y`` exceeds
+    ``speed_limits[1]`` costs 1 on the second: ``info["cost"]`` is the vector ``[c_x, c_y]``, also given one by one
+    as ``info["cost_x"]`` and ``info["cost_y"]``. Unconstrained, the best policy runs at full speed on both axes and
+    pays both costs on every step; with limits ``[d_x, d_y]`` on the episode costs the policy must slow down on
+    each axis by its own amount, so one combined cost or one multiplier cannot meet both limits.
+
+    :param episode_length: steps per episode (the id's TimeLimit also truncates there)
+    :param speed_limits: the speeds ``(x, y)`` above which a step costs 1 on that axis's constraint
+    """
+
+    metadata: dict[str, Any] = {"render_modes": [], "render_fps": 30}  # noqa: RUF012
+
+    def __init__(self, episode_length: int = 100, speed_limits: tuple[float, float] = (0.5, 0.5)):
+        if episode_length < 1:
+            raise ValueError(f"episode_length must be >= 1, got {episode_length}.")
+        if len(speed_limits) != 2:
+            raise ValueError(f"speed_limits must be two speeds (x, y), got {speed_limits!r}.")
+        self.episode_length = episode_length
+        self.speed_limits = (float(speed_limits[0]), float(speed_limits[1]))
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        low, high = np.array([-1.0, -1.0, 0.0], np.float32), np.array([1.0, 1.0, 1.0], np.float32)
+        self.observation_space = spaces.Box(low, high)
+        self._t = 0
+        self._velocity = np.zeros(2)
+
+    def _obs(self) -> np.ndarray:
+        return np.array([*self._velocity, self._t / self.episode_length], dtype=np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+        super().reset(seed=seed)
+        self._t = 0
+        self._velocity = self.np_random.uniform(-0.1, 0.1, size=2)
+        return self._obs(), {}
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        self._velocity = np.clip(np.asarray(action, dtype=np.float64).reshape(2), -1.0, 1.0)
+        self._t += 1
+        cost_x = float(self._velocity[0] > self.speed_limits[0])
+        cost_y = float(self._velocity[1] > self.speed_limits[1])
+        info = {"cost": np.array([cost_x, cost_y]), "cost_x": cost_x, "cost_y": cost_y}
+        reward = float(self._velocity.sum() / 2)
+        return self._obs(), reward, False, self._t >= self.episode_length, info
