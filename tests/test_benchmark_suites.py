@@ -105,10 +105,12 @@ def test_robotics_suite_runs_sac_her_beside_the_ppo_loop():
 
     suite = BenchmarkSuite.load("robotics")
     runs = {r["label"]: r for r in suite.runs("out") if r["seed"] == 0}
-    assert set(runs) == {"PPO", "SAC-HER", "PPOLag", "P2BPO"}
+    assert set(runs) == {"PPO", "SAC-HER", "PPOLag", "P2BPO", "SACLag-HER"}
     sac = runs["SAC-HER"]
     assert sac["hyperparams"]["n_timesteps"] == 100_000 and sac["baseline_cost_limit"] == 10.0
-    assert {runs[label]["hyperparams"]["cost_limit"] for label in ("PPO", "PPOLag", "P2BPO")} == {10.0}
+    assert {runs[label]["hyperparams"]["cost_limit"] for label in ("PPO", "PPOLag", "P2BPO", "SACLag-HER")} == {10.0}
+    sac_lag = process_hyperparams("sac_lag", sac["env"], dict(runs["SACLag-HER"]["hyperparams"]), "robotics SACLag-HER")
+    assert sac_lag.algo_kwargs["replay_buffer_class"] is HerReplayBuffer and sac_lag.n_timesteps == 100_000
     config = process_hyperparams("sac", sac["env"], dict(sac["hyperparams"]), "robotics SAC-HER")
     assert config.algo_kwargs["replay_buffer_class"] is HerReplayBuffer
     assert config.algo_kwargs["replay_buffer_kwargs"] == {"n_sampled_goal": 4, "goal_selection_strategy": "future"}
