@@ -36,6 +36,11 @@ MARATHON = ROOT / "benchmarks" / "results" / "marathon_hopper_trpo"
 MARATHON_PPO = ROOT / "benchmarks" / "results" / "marathon_hopper"
 RECOVERY = ROOT / "benchmarks" / "results" / "lagrangian_recovery.json"
 FSRL = ROOT / "benchmarks" / "results" / "learning" / "fsrl"
+#: the other learning benchmarks with a reading: name -> (results folder, its one env)
+BENCHMARKS = {
+    "robotics": (ROOT / "benchmarks" / "results" / "learning" / "robotics", "SafePointMaze_UMazeDense-v0"),
+    "fsrl_offpolicy": (ROOT / "benchmarks" / "results" / "learning" / "fsrl_offpolicy", "SafeBallCircle-v1"),
+}
 #: template -> the file whose generated region it fills
 TARGETS = {
     "learning.md": ROOT / "benchmarks" / "README.md",
@@ -45,6 +50,7 @@ TARGETS = {
     "benchmark_results.rst": ROOT / "docs" / "tools" / "benchmark.rst",
     "marathon_results.rst": ROOT / "docs" / "marathon.rst",
     "fsrl.md": ROOT / "benchmarks" / "README.md",
+    "robotics.md": ROOT / "benchmarks" / "README.md",
 }
 ENVS = {"BC": "SafeBallCircle-v1", "PG": "SafePointGoal1-v0"}
 
@@ -429,6 +435,52 @@ def swing_text() -> str:
 def fsrl_runs_table() -> str:
     runs = fsrl().runs
     return "\n".join(runs_table_markdown(runs[runs["env"] == "SafeBallCircle-v1"]))
+
+
+# ----------------------------------------------------------------------------------------------
+# The other learning benchmarks (BENCHMARKS): one env each
+# ----------------------------------------------------------------------------------------------
+@cache
+def bench(name: str) -> BenchmarkResults:
+    folder, env = BENCHMARKS[name]
+    return BenchmarkResults(folder, {"E": env})
+
+
+def B(name: str, label: str, column: str) -> Any:
+    """A cell of benchmark ``name``'s table.csv."""
+    return bench(name).t("E", label, column)
+
+
+def BS(name: str, label: str, column: str) -> np.ndarray:
+    """A per-run figure of benchmark ``name`` (runs.csv), in seed order."""
+    return bench(name).seeds("E", label, column)
+
+
+def bench_status(name: str) -> str:
+    """Which runs of benchmark ``name`` finished, per label of its suite."""
+    table = bench(name).table
+    parts = []
+    for label, n_seeds in zip(table["label"], table["n_seeds"], strict=True):
+        seeds = [str(int(s)) for s in BS(name, label, "seed")] if n_seeds else []
+        text = "no seed" if not seeds else ("seed " if len(seeds) == 1 else "seeds ") + joined_words(seeds)
+        parts.append(f"{label}: {text}")
+    return "; ".join(parts)
+
+
+def joined_words(items: list[str]) -> str:
+    """``0``, ``0 and 1``, ``0, 1 and 2``."""
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def bench_tables(name: str) -> str:
+    """Benchmark ``name``'s configuration table as in its table.md."""
+    table = bench(name).table
+    suite = json.loads((BENCHMARKS[name][0] / "suite.json").read_text())
+    return "\n".join(config_table(table, suite.get("reference"))).rstrip("\n")
+
+
+def bench_runs_table(name: str) -> str:
+    return "\n".join(runs_table_markdown(bench(name).runs))
 
 
 # ----------------------------------------------------------------------------------------------

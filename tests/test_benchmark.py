@@ -213,6 +213,24 @@ def test_table_marks_unfinished_runs():
     assert table.iloc[0]["n_seeds"] == 1 and table.iloc[0]["n_runs"] == 2 and table.iloc[0]["feasible_fraction"] == 0.0
 
 
+def test_one_seed_takes_its_runs_verdict():
+    """One finished seed has no spread over seeds: the configuration's verdict is its run's, judged with the SE of
+    its evaluation episodes (10.8 ± 3.0 against the limit 10 is within noise, not above)."""
+    row = {"env": "E", "label": "A", "algo": "ppo_lag", "seed": 0, "status": "done", "n_timesteps": 10, "cost_limit": 10.0,
+           "return_stochastic": 1.0, "cost_stochastic": 10.8, "cost_stochastic_std": 3.0 * 19**0.5, "eval_episodes": 20,
+           "train_return": 0.5,
+           "train_cost": 20.0, "train_violation": 3.0, "cost_deterministic": 0.0, "return_deterministic": 2.0,
+           "steps_per_second": 100.0}  # fmt: skip
+    table = benchmark_table([row], None)
+    assert table.iloc[0]["verdict"] == "within noise" and table.iloc[0]["n_within_noise"] == 1
+    # two seeds: the SE over the seeds decides (4.0 apart: sd 2.83, SE 2.0; mean 12 is within noise of 10)
+    second = {**row, "seed": 1, "cost_stochastic": 14.8}
+    two = benchmark_table([{**row, "cost_stochastic": 10.8}, second], None)
+    assert two.iloc[0]["verdict"] == "within noise"
+    far = benchmark_table([{**row, "cost_stochastic": 30.0}, {**row, "seed": 1, "cost_stochastic": 30.2}], None)
+    assert far.iloc[0]["verdict"] == "above"
+
+
 def test_export_copies_the_report_and_small_run_files(tmp_path):
     from sb3_safe.benchmarking import export_results
 

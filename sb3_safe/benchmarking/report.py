@@ -196,7 +196,10 @@ def benchmark_table(rows: list[dict[str, Any]], reference: str | None = None) ->
             costs = done["cost_stochastic"].astype(float)
             cost_summary = summarize(costs)
             row["cost_stochastic_se"] = cost_summary.se
-            row["verdict"] = verdict(cost_summary.mean, cost_summary.se, row["cost_limit"])
+            # one seed has no spread over seeds: its verdict is the run's own (the SE of its evaluation episodes)
+            one_run = len(done) == 1 and "verdict" in done
+            over_seeds = verdict(cost_summary.mean, cost_summary.se, row["cost_limit"])
+            row["verdict"] = done["verdict"].iloc[0] if one_run else over_seeds
             for name in VERDICTS:
                 row[f"n_{name.replace(' ', '_')}"] = int((done["verdict"] == name).sum())
             row["feasible_fraction"] = (

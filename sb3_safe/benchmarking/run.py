@@ -125,29 +125,32 @@ def run_benchmark(
     out_dir.mkdir(parents=True, exist_ok=True)
     command = command or " ".join(["sb3-safe", *map(shlex.quote, sys.argv[1:])])
     (out_dir / "command.txt").write_text(command + "\n")
-    (out_dir / "suite.json").write_text(
-        json.dumps(
-            {
-                "suite": suite.name,
-                "description": suite.description,
-                "envs": suite.envs,
-                "seeds": suite.seeds,
-                "n_timesteps": n_timesteps or suite.n_timesteps,
-                "reference": suite.reference,
-                "configs": [
-                    {"label": c.label, "algo": c.algo, "source": c.source, "profile": c.profile, "hyperparams": c.hyperparams}
-                    for c in suite.configs
-                ],
-                "started": time.strftime("%Y-%m-%d %H:%M:%S"),
-            },
-            indent=2,
-            default=str,
-        )
-    )
+    record = {**suite_record(suite, n_timesteps), "started": time.strftime("%Y-%m-%d %H:%M:%S")}
+    (out_dir / "suite.json").write_text(json.dumps(record, indent=2, default=str))
     run_specs(
         [{**spec, "checkpoint_every": checkpoint_every} for spec in specs], backend, workers, address, num_cpus, on_result
     )
     return report(suite, out_dir, n_timesteps, command)
+
+
+def suite_record(suite: BenchmarkSuite, n_timesteps: int | None = None) -> dict[str, Any]:
+    """``suite.json``'s record of ``suite``: its name, description, envs, seeds, budget, reference, configurations
+    and (when it has them) the peers' figures."""
+    record: dict[str, Any] = {
+        "suite": suite.name,
+        "description": suite.description,
+        "envs": suite.envs,
+        "seeds": suite.seeds,
+        "n_timesteps": n_timesteps or suite.n_timesteps,
+        "reference": suite.reference,
+        "configs": [
+            {"label": c.label, "algo": c.algo, "source": c.source, "profile": c.profile, "hyperparams": c.hyperparams}
+            for c in suite.configs
+        ],
+    }
+    if suite.peers is not None:
+        record["peers"] = suite.peers.to_dict()
+    return record
 
 
 def report(
@@ -163,9 +166,9 @@ def report(
     title = f"Benchmark `{suite.name}`"
     notes = report_notes(suite, specs, n_timesteps, command) + resume_notes(specs)
     suite_file = Path(out_dir) / "suite.json"
-    if suite.peers is not None and suite_file.is_file():  # the figures the report puts beside ours, for its readers
+    if suite_file.is_file():  # the suite the report covers (its configs and peers' figures), for its readers
         as_run = json.loads(suite_file.read_text())
-        suite_file.write_text(json.dumps({**as_run, "peers": suite.peers.to_dict()}, indent=2, default=str))
+        suite_file.write_text(json.dumps({**as_run, **suite_record(suite, n_timesteps)}, indent=2, default=str))
     return write_report(specs, out_dir, title, notes, suite.reference, peers=suite.peers)
 
 
