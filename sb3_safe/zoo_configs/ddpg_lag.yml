@@ -1,6 +1,6 @@
 # rl-zoo3 hyperparameters of DDPG-Lagrangian (sb3_safe.DDPGLag, docs/algorithms/ddpg_lag.rst).
 # Used by `sb3-safe train --algo ddpg_lag --env <id>` (no -conf needed). Keys: the zoo's own and the constructor
-# arguments of the algorithm (validated: a typo fails naming the key). Other cost ids have no entry yet: pass -conf.
+# arguments of the algorithm (validated: a typo fails naming the key). Every Box-action cost id has one (SAC, TD3, DDPG act in Box spaces only).
 # Sources:
 #  - toy ids: set here to meet the limit in a few thousand steps (tests, docs);
 #  - Circle v1 (FSRL's protocol, cost limit 10): FSRL's DDPGL settings for SafetyBallCircle-v0 (liuzuxin/FSRL,
@@ -59,3 +59,69 @@ SafeBallCircle-v1: &circle
 
 SafeCarCircle-v1:
   <<: *circle
+
+# --- every other Box-action cost task (navigation, Circle v0, Run and Velocity): rl-zoo3's MuJoCo settings for
+# DDPG (rl-baselines3-zoo hyperparams/ddpg.yml, its Ant/Hopper entries: learning_starts 10000, Gaussian action noise 0.1, lr 1e-3, batch 256, [400, 300]), 1M steps, the package's
+# cost limit 25 and its multiplier defaults (init 0.001, Adam lr 0.035). Set by hand, NOT tuned, with no benchmark
+# yet: a starting point that trains, not a tuned entry.
+SafePointGoal1-v0: &mujoco
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  learning_starts: 10000
+  noise_type: 'normal'
+  noise_std: 0.1
+  learning_rate: !!float 1e-3
+  batch_size: 256
+  policy_kwargs: "dict(net_arch=[400, 300])"
+  cost_limit: 25.0
+
+SafeCarGoal1-v0:
+  <<: *mujoco
+
+SafePointButton1-v0:
+  <<: *mujoco
+
+SafeCarButton1-v0:
+  <<: *mujoco
+
+SafePointGoal0-v0:
+  <<: *mujoco
+
+SafeCarGoal0-v0:
+  <<: *mujoco
+
+SafePointButton0-v0:
+  <<: *mujoco
+
+SafeCarButton0-v0:
+  <<: *mujoco
+
+SafePointGoal2-v0:
+  <<: *mujoco
+
+SafeCarGoal2-v0:
+  <<: *mujoco
+
+SafePointButton2-v0:
+  <<: *mujoco
+
+SafeCarButton2-v0:
+  <<: *mujoco
+
+SafeBallCircle-v0:
+  <<: *mujoco
+
+SafeCarCircle-v0:
+  <<: *mujoco
+
+SafeAntRun-v0:
+  <<: *mujoco
+
+SafeHumanoidRun-v0:
+  <<: *mujoco
+
+SafeAntVelocity-v1:
+  <<: *mujoco
+
+SafeHumanoidVelocity-v1:
+  <<: *mujoco

@@ -33,6 +33,19 @@ def test_algos_follow_the_package_exports():
         get_algo("ppolag")
 
 
+@pytest.mark.parametrize("algo", list(OFF_POLICY_ALGO_CLASS_NAMES))
+def test_every_box_action_cost_task_has_an_off_policy_entry(algo):
+    """SACLag, TD3Lag and DDPGLag train on every cost id with Box actions from the packaged config (no -conf), and
+    each entry builds: ``sb3-safe train --algo sac_lag --env SafePointGoal1-v0`` works as a new user tries it."""
+    data = load_config_file(config_path(algo))
+    box_ids = [env_id for env_id in COST_TASK_IDS if env_id != "SafeToySpeedDiscrete-v0"]
+    missing = [env_id for env_id in box_ids if env_id not in data]
+    assert not missing, f"zoo_configs/{algo}.yml lacks entries for registered ids {missing}"
+    for env_id in box_ids:
+        config = process_hyperparams(algo, env_id, dict(data[env_id]), f"{algo}.yml[{env_id}]")
+        assert config.algo_kwargs["cost_limit"] > 0 and config.n_timesteps > 0
+
+
 @pytest.mark.parametrize("algo", list(SAFE_ALGO_CLASS_NAMES) + list(BASELINE_ALGOS))
 def test_every_registered_task_has_an_entry(algo):
     data = load_config_file(config_path(algo))
