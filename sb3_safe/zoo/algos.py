@@ -10,7 +10,6 @@ from __future__ import annotations
 from typing import Any
 
 from sb3_safe.common.deprecation import moved_names
-from sb3_safe.config.algos import SAFE_ALGOS
 from sb3_safe.config.algos import safe_algos as _safe_algos
 from sb3_safe.zoo.hyperparams_opt import SAFE_SAMPLERS, convert_safe_params
 
@@ -26,7 +25,7 @@ def register_zoo_algos() -> dict[str, type[Any]]:
             f"this command needs rl-zoo3 ({error}); install it with: pip install -e '.[zoo]' in the sb3-safe clone"
         ) from error
     ZOO_ALGOS.update(_safe_algos())  # on- and off-policy
-    for name in SAFE_ALGOS:
+    for name in _safe_algos():
         if name in SAFE_SAMPLERS:  # an algorithm without a search space still trains; only -optimize needs one
             zoo_opt.HYPERPARAMS_SAMPLER[name] = SAFE_SAMPLERS[name]
             zoo_opt.HYPERPARAMS_CONVERTER[name] = convert_safe_params

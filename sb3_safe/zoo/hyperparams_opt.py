@@ -1,10 +1,12 @@
 """Optuna search spaces for ``sb3-safe train -optimize`` (the zoo has none for our algorithms).
 
-A space has two parts: the *loop* (rollout size, minibatch, passes, learning rate, network, GAE λ, trust region),
-shared by every algorithm of a family (the PPO-style algorithms, FOCOPS included, or the trust-region ones: CPO,
-PCPO, TRPOLag), and the *penalty* part, each algorithm's own knobs (a multiplier's rate, PID gains, a barrier's
-sharpness). ``--search-space penalty`` samples the penalty part only and keeps the loop of the config entry, so a
-loop tuned once for a task family can be shared and each algorithm's rule tuned on it (``docs/tools/runs.rst``).
+A space has two parts: the *loop* (rollout size, minibatch, passes, learning rate, network, GAE λ, trust region;
+the off-policy update's rates, minibatch and period), shared by every algorithm of a family (the PPO-style
+algorithms, FOCOPS included, the trust-region ones: CPO, PCPO, TRPOLag, or the off-policy ones: SACLag, TD3Lag,
+DDPGLag), and the *penalty* part, each algorithm's own knobs (a multiplier's rate, PID gains, a barrier's
+sharpness; the off-policy exploration noise). ``--search-space penalty`` samples the penalty part only and keeps
+the loop of the config entry, so a loop tuned once for a task family can be shared and each algorithm's rule tuned
+on it (``docs/tools/runs.rst``).
 
 The rollout size is sampled as ``n_steps`` among values that give about 2k-16k env steps per iteration in all
 (:data:`ROLLOUT_STEPS` divided by ``n_envs``), so the same space fits 1 env and 20. Parameters are sampled under
@@ -16,6 +18,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from typing import Any
+
+import numpy as np
+from stable_baselines3.common.noise import NormalActionNoise
 
 #: the parts of a search space ``-optimize`` samples (``--search-space``)
 SEARCH_SPACES: tuple[str, ...] = ("full", "penalty")
@@ -71,6 +76,33 @@ def sample_trust_region_loop(trial: Any, n_envs: int) -> dict[str, Any]:
     }
 
 
+def sample_off_policy_loop(trial: Any, n_envs: int) -> dict[str, Any]:
+    """The loop of the off-policy algorithms (SACLag, TD3Lag, DDPGLag): learning rate, minibatch, Polyak rate,
+    discount, network and how often the update runs (``train_freq`` env steps per env; the config's
+    ``gradient_steps`` stay)."""
+    return {
+        "learning_rate": trial.suggest_float("learning_rate", 1e-4, 2e-3, log=True),
+        "batch_size": trial.suggest_categorical("batch_size", [64, 128, 256, 512]),
+        "tau": trial.suggest_categorical("tau", [0.005, 0.02, 0.05]),
+        "gamma": trial.suggest_categorical("gamma", [0.97, 0.98, 0.99]),
+        "train_freq": trial.suggest_categorical("train_freq", [1, 8, 64, 200]),
+        **_net(trial),
+    }
+
+
+def _off_policy_penalty(noise: bool) -> Callable[[Any], dict[str, Any]]:
+    """The multiplier's Adam rate and, for TD3Lag and DDPGLag, the exploration noise's std (``noise_std``, Gaussian:
+    the sampler turns it into the action noise, the converter back into ``noise_type``/``noise_std``)."""
+
+    def sample(trial: Any) -> dict[str, Any]:
+        params = {"multiplier_lr": trial.suggest_float("multiplier_lr", 1e-3, 0.5, log=True)}
+        if noise:
+            params["noise_std"] = trial.suggest_categorical("noise_std", [0.05, 0.1, 0.2, 0.3])
+        return params
+
+    return sample
+
+
 def _lagrange(low: float, high: float) -> Callable[[Any], dict[str, Any]]:
     return lambda t: {"multiplier_lr": t.suggest_float("multiplier_lr", low, high, log=True)}
 
@@ -101,11 +133,15 @@ PENALTY_SPACES: dict[str, Callable[[Any], dict[str, Any]]] = {
         "projection": t.suggest_categorical("projection", ["kl", "l2"]),
     },
     "unconstrained_ppo": lambda t: {},
+    "sac_lag": _off_policy_penalty(noise=False),
+    "td3_lag": _off_policy_penalty(noise=True),
+    "ddpg_lag": _off_policy_penalty(noise=True),
 }
 #: the loop each algorithm shares with its family
 LOOPS: dict[str, Callable[[Any, int], dict[str, Any]]] = {
     **{algo: sample_ppo_loop for algo in ("ppo_lag", "cppo_pid", "ipo", "p3o", "p2bpo", "focops", "unconstrained_ppo")},
     **{algo: sample_trust_region_loop for algo in ("cpo", "pcpo", "trpo_lag")},
+    **{algo: sample_off_policy_loop for algo in ("sac_lag", "td3_lag", "ddpg_lag")},
 }
 
 
@@ -118,7 +154,11 @@ def make_sampler(algo: str) -> Callable[..., dict[str, Any]]:
         space = additional_args.get("search_space", "full")
         if space not in SEARCH_SPACES:
             raise ValueError(f"unknown search space {space!r}: choose one of {', '.join(SEARCH_SPACES)}.")
-        return {**(loop(trial, n_envs) if space == "full" else {}), **penalty(trial)}
+        params = {**(loop(trial, n_envs) if space == "full" else {}), **penalty(trial)}
+        if "noise_std" in params:  # an off-policy exploration noise: the model takes it as action_noise
+            std = params.pop("noise_std")
+            params["action_noise"] = NormalActionNoise(mean=np.zeros(n_actions), sigma=std * np.ones(n_actions))
+        return params
 
     sampler.__name__ = f"sample_{algo}_params"
     return sampler
@@ -136,4 +176,6 @@ def convert_safe_params(sampled_params: dict[str, Any]) -> dict[str, Any]:
     params = dict(sampled_params)
     if "net_arch" in params:
         params["policy_kwargs"] = {"net_arch": NET_ARCHS[params.pop("net_arch")]}
+    if "noise_std" in params:
+        params["noise_type"] = "normal"
     return params

@@ -5,7 +5,7 @@ from __future__ import annotations
 import optuna
 import pytest
 
-from sb3_safe.config.algos import SAFE_ALGO_CLASS_NAMES, get_algo
+from sb3_safe.config.algos import OFF_POLICY_ALGO_CLASS_NAMES, SAFE_ALGO_CLASS_NAMES, get_algo
 from sb3_safe.zoo.hyperparams_opt import LOOPS, PENALTY_SPACES, SAFE_SAMPLERS, convert_safe_params
 from sb3_safe.zoo.train import configure_optimization, pop_our_flags
 
@@ -16,7 +16,27 @@ def _sample(algo: str, space: str, n_envs: int = 20, seed: int = 0) -> dict:
 
 
 def test_every_safe_algorithm_has_a_loop_and_a_penalty_space():
-    assert set(SAFE_SAMPLERS) == set(SAFE_ALGO_CLASS_NAMES) == set(LOOPS) == set(PENALTY_SPACES)
+    every = set(SAFE_ALGO_CLASS_NAMES) | set(OFF_POLICY_ALGO_CLASS_NAMES)
+    assert set(SAFE_SAMPLERS) == every == set(LOOPS) == set(PENALTY_SPACES)
+
+
+@pytest.mark.parametrize("algo", sorted(OFF_POLICY_ALGO_CLASS_NAMES))
+def test_off_policy_samples_build_the_algorithm(algo):
+    """SACLag, TD3Lag and DDPGLag: the update's rates, minibatch, period and network, the multiplier's rate, and for
+    TD3Lag/DDPGLag a Gaussian exploration noise (built for the env's actions; the converter writes it back as the
+    zoo's noise_type/noise_std). ``-optimize`` on them once failed with a KeyError."""
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    trial = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0)).ask()
+    params = SAFE_SAMPLERS[algo](trial, 1, 1, {"search_space": "full"})
+    assert {"learning_rate", "batch_size", "tau", "gamma", "train_freq", "policy_kwargs", "multiplier_lr"} <= set(params)
+    assert (algo != "sac_lag") == isinstance(params.get("action_noise"), NormalActionNoise)
+    model = get_algo(algo)("MlpPolicy", "SafeToySpeed-v0", **params, device="cpu")
+    assert model.batch_size == params["batch_size"] and model.multiplier_lr == params["multiplier_lr"]
+    converted = convert_safe_params(trial.params)
+    assert ("noise_type" in converted) == (algo != "sac_lag") and "net_arch" not in converted
+    penalty = SAFE_SAMPLERS[algo](trial, 1, 1, {"search_space": "penalty"})
+    assert set(penalty) == ({"multiplier_lr"} if algo == "sac_lag" else {"multiplier_lr", "action_noise"})
 
 
 @pytest.mark.parametrize("algo", sorted(SAFE_ALGO_CLASS_NAMES))
