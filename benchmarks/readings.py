@@ -51,6 +51,7 @@ TARGETS = {
     "marathon_results.rst": ROOT / "docs" / "marathon.rst",
     "fsrl.md": ROOT / "benchmarks" / "README.md",
     "robotics.md": ROOT / "benchmarks" / "README.md",
+    "fsrl_offpolicy.md": ROOT / "benchmarks" / "README.md",
 }
 ENVS = {"BC": "SafeBallCircle-v1", "PG": "SafePointGoal1-v0"}
 
@@ -477,6 +478,19 @@ def bench_tables(name: str) -> str:
     table = bench(name).table
     suite = json.loads((BENCHMARKS[name][0] / "suite.json").read_text())
     return "\n".join(config_table(table, suite.get("reference"))).rstrip("\n")
+
+
+def offpolicy_tables() -> str:
+    """The fsrl_offpolicy benchmark's configuration table and its section beside FSRL, as in its table.md."""
+    from sb3_safe.benchmarking.markdown import peer_section
+    from sb3_safe.benchmarking.suite import PeerFigures
+
+    folder, env = BENCHMARKS["fsrl_offpolicy"]
+    suite = json.loads((folder / "suite.json").read_text())
+    peers = PeerFigures.from_dict(suite["peers"], "fsrl_offpolicy suite.json")
+    lines = config_table(bench("fsrl_offpolicy").table, suite.get("reference"))
+    lines += ["", *peer_section(env, pd.read_csv(folder / "peers.csv"), peers)]
+    return "\n".join(lines).rstrip("\n")
 
 
 def bench_runs_table(name: str) -> str:
