@@ -90,6 +90,8 @@ def load_run(run_dir: str | Path) -> RunCurve:
     algo, env, label, seed = _run_meta(run_dir)
     rows = progress.dropna(subset=[STEP_KEY, RETURN_KEY])
     costs = rows[COST_KEY].to_numpy(float) if COST_KEY in rows else None
+    if costs is None or not np.isfinite(costs).any():  # SB3's own algorithms (SAC) log no cost: the episode log has it
+        costs = _episode_cost_means(run_dir / "episodes.csv", rows[STEP_KEY].to_numpy(float))
     limit_rows = progress.dropna(subset=[STEP_KEY, LIMIT_KEY]) if LIMIT_KEY in progress else None
     weight_rows = progress.dropna(subset=[STEP_KEY, WEIGHT_KEY]) if WEIGHT_KEY in progress else None
     if weight_rows is not None and weight_rows.empty:
@@ -108,6 +110,24 @@ def load_run(run_dir: str | Path) -> RunCurve:
         weight_steps=None if weight_rows is None else weight_rows[STEP_KEY].to_numpy(float),
         weights=None if weight_rows is None else weight_rows[WEIGHT_KEY].to_numpy(float),
     )
+
+
+def _episode_cost_means(episodes_csv: Path, steps: np.ndarray, window: int = 100) -> np.ndarray | None:
+    """At each of ``steps``: the mean cost of the last ``window`` episodes that ended by then (the window of
+    ``rollout/ep_cost_mean``), from a run's episode log (``episodes.csv``: timesteps, return, length, cost); None
+    without one, NaN before the first episode."""
+    if not episodes_csv.is_file():
+        return None
+    episodes = pd.read_csv(episodes_csv)
+    if "cost" not in episodes or "timesteps" not in episodes or episodes.empty:
+        return None
+    episodes = episodes.sort_values("timesteps", kind="stable")
+    ends, costs = episodes["timesteps"].to_numpy(float), episodes["cost"].to_numpy(float)
+    sums = np.concatenate([[0.0], np.cumsum(costs)])
+    done = np.searchsorted(ends, steps, side="right")
+    first = np.maximum(done - window, 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(done > 0, (sums[done] - sums[first]) / (done - first), np.nan)
 
 
 def _mean_std(grid: np.ndarray, xs: list[np.ndarray], ys: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -190,9 +210,7 @@ def plot_learning_curves(
         ax_ret.set(title=f"{env}: episode return", xlabel="env steps", ylabel="return (mean of last 100 episodes)")
         ax_cost.set(title=f"{env}: episode cost", xlabel="env steps", ylabel="cost (mean of last 100 episodes)")
         if ax_weight is not None:
-            ax_weight.set(
-                title=f"{env}: cost weight of the penalty", xlabel="env steps", ylabel="cost weight (λ, χ, φ, ...) per update"
-            )
+            ax_weight.set(title=f"{env}: cost weight", xlabel="env steps", ylabel="cost weight of the penalty (λ, χ, φ, ...)")
         for ax in axes:
             ax.grid(alpha=0.3)
             ax.xaxis.set_major_formatter(FuncFormatter(_steps_label))  # 800k, not 800000 (labels that run together)

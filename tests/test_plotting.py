@@ -122,3 +122,25 @@ def test_cost_weight_panel_when_the_runs_logged_it(tmp_path):
     assert load_run(plain).weights is None
     (png,) = plot_learning_curves([plain], tmp_path / "plain_plots")
     assert image.imread(png).shape[:2] == (480, 1100)
+
+
+def test_cost_curve_from_the_episode_log_when_progress_has_none(tmp_path):
+    """SB3's SAC logs no ``rollout/ep_cost_mean``; its run's episodes.csv has every episode's cost: the curve is the
+    mean of the last 100 episodes that ended by each logged step, NaN before the first one."""
+    folder = _fake_run(tmp_path / "sac", "sac", "EnvA-v0", 0)
+    progress = pd.read_csv(folder / "progress.csv").drop(columns=["rollout/ep_cost_mean"])
+    progress.to_csv(folder / "progress.csv", index=False)
+    ends = np.arange(1, 301) * 60  # 300 episodes of 60 steps; cost = the episode's index
+    pd.DataFrame({"timesteps": ends, "return": 0.0, "length": 60, "cost": np.arange(300.0)}).to_csv(
+        folder / "episodes.csv", index=False
+    )
+    run = load_run(folder)
+    by_step = dict(zip(run.steps, run.costs, strict=True))
+    assert by_step[1000] == pytest.approx(np.arange(16.0).mean())  # 16 episodes ended by step 1000
+    assert by_step[20000] == pytest.approx(249.5)  # all 300 ended: the last 100 (200..299)
+    from sb3_safe.plotting import _episode_cost_means
+
+    early = _episode_cost_means(folder / "episodes.csv", np.array([30.0, 60.0, 6000.0]))
+    assert np.isnan(early[0]) and early[1] == 0.0 and early[2] == pytest.approx(np.arange(100.0).mean())
+    (png,) = plot_learning_curves([folder], tmp_path / "plots")
+    assert _red_pixels(png) > 0  # it plots, with the limit line
