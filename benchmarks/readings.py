@@ -493,6 +493,37 @@ def offpolicy_tables() -> str:
     return "\n".join(lines).rstrip("\n")
 
 
+def run_summary(name: str, label: str) -> str:
+    """One label's finished runs in words: seeds, evaluated return and cost per seed, the verdicts."""
+    seeds = [str(int(s)) for s in BS(name, label, "seed")]
+    if not seeds:
+        return f"{label}: no finished seed yet"
+    returns = joined(BS(name, label, "return_stochastic"), ".1f")
+    costs = joined(BS(name, label, "cost_stochastic"), ".1f")
+    verdict_list = ", ".join(BS(name, label, "verdict"))
+    return (
+        f"{label}, {'seed' if len(seeds) == 1 else 'seeds'} {joined_words(seeds)}: evaluated return {returns} at "
+        f"cost {costs} (verdicts: {verdict_list}); training return {joined(BS(name, label, 'train_return'), '.1f')} "
+        f"at training cost {joined(BS(name, label, 'train_cost'), '.1f')}"
+    )
+
+
+def target_verdict(name: str, label: str, figure: float, seeds: int = 3) -> str:
+    """Whether ``label`` meets an issue's target (a mean evaluated return of at least ``figure`` over ``seeds``
+    seeds with every seed's evaluated cost within the limit), or how many seeds are missing."""
+    done = len(BS(name, label, "seed"))
+    if done < seeds:
+        return f"not measured yet ({done} of {seeds} seeds)"
+    mean = float(B(name, label, "return_stochastic_mean"))
+    limit = float(bench(name).table["cost_limit"].iloc[0])
+    within = int((BS(name, label, "cost_stochastic") <= limit).sum())
+    met = mean >= figure and within == done
+    return (
+        f"{'met' if met else 'NOT met'}: mean evaluated return {mean:.1f} against {figure:g}, {within} of {done} "
+        f"seeds' evaluated cost within the limit"
+    )
+
+
 def bench_runs_table(name: str) -> str:
     return "\n".join(runs_table_markdown(bench(name).runs))
 
