@@ -81,7 +81,7 @@ def extract_costs(
     infos: Sequence[dict[str, Any]], key: CostKey = "cost", env_name: str = "the env", n_costs: int = 1
 ) -> np.ndarray:
     """Per-env costs of one VecEnv step: a float32 array of shape ``(n_envs,)`` for one constraint (``n_costs`` 1
-    and one key, the common case), else ``(n_envs, n_costs)`` (docs/guide/constraints.rst).
+    and one key, the common case), else ``(n_envs, n_costs)``.
 
     With several constraints the costs are ``info[key]`` as a vector of ``n_costs`` numbers, or with a list of
     keys one number per key, in the list's order.
