@@ -23,10 +23,10 @@ class LagrangianMixin:
     (``class PPOLag(LagrangianMixin, SafePPOBase)``), so that :meth:`_setup_penalty_state` builds the multiplier.
 
     It assumes nothing of the base: no rollout buffer, no on-policy ``train()``, only the four attributes it
-    sets. An on-policy base (:class:`~sb3_safe.common.on_policy_algorithm.SafeOnPolicyAlgorithm`) calls
-    ``_setup_penalty_state()`` in its ``_setup_model()``; an off-policy Lagrangian (SACLag on SB3's ``SAC``) calls
-    it in its own ``_setup_model()``, stores the result (e.g. as ``penalty_state``, so that it is saved with the
-    model) and steps it with ``update(J_c, cost_limit)`` as often as its rule says.
+    sets. An on-policy base (:class:`~sb3_safe.common.on_policy_algorithm.SafeOnPolicyAlgorithm`) and the off-policy mix-in
+    (:class:`~sb3_safe.common.off_policy_algorithm.SafeOffPolicyMixin`, for SACLag, TD3Lag and DDPGLag) call
+    ``_setup_penalty_state()`` in their ``_setup_model()``, store the result as ``penalty_state`` (saved with the
+    model) and step it with ``update(J_c, cost_limit)`` as often as their rule says.
     """
 
     multiplier_init: float

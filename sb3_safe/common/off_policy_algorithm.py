@@ -6,34 +6,35 @@ episode costs (``rollout/ep_cost_mean``), the twin cost critic's update and Poly
 (``self.penalty_state``, saved with the model) updated from the episodes that finished since its last update, and
 the actor loss's cost term scaled by ``1/(1 + λ)``. Each algorithm's ``train()`` is SB3's with these calls added.
 
-The ``multiplier_*`` parameters are PPOLag's (same names, defaults and meaning), so one Lagrangian mix-in can
-own them for on- and off-policy algorithms alike.
+The ``multiplier_*`` parameters are PPOLag's (same names, defaults and meaning): the Lagrangian mix-in
+(:class:`~sb3_safe.common.lagrangian.LagrangianMixin`) owns them for on- and off-policy algorithms alike. The cost
+settings, the episode-cost window and the class-checked ``save``/``load`` are every safe algorithm's
+(:class:`~sb3_safe.common.base_class.SafeAlgorithmMixin`).
 """
 
 from __future__ import annotations
 
-import zipfile
-from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.utils import get_parameters_by_name, polyak_update, safe_mean
+from stable_baselines3.common.utils import get_parameters_by_name, polyak_update
 from torch.nn import functional as F
 
-from sb3_safe.common.checkpoint import CHECKPOINT_KEY, check_loadable, check_spaces, read_checkpoint_data
-from sb3_safe.common.costs import MissingCostError, NonFiniteCostError, check_cost_limit, describe_env
-from sb3_safe.common.penalty_state import LagrangeMultiplier, PenaltyState, PIDLagrangeMultiplier
+from sb3_safe.common.base_class import SafeAlgorithmMixin
+from sb3_safe.common.costs import MissingCostError, NonFiniteCostError, describe_env
+from sb3_safe.common.lagrangian import LagrangianMixin, MultiplierOptimizer
+from sb3_safe.common.penalty_state import PenaltyState, PIDLagrangeMultiplier
 from sb3_safe.common.replay_buffers import CostReplayBufferMixin, cost_replay_buffer_class
 
 #: keys of ``multiplier_pid``: the arguments of :class:`~sb3_safe.common.penalty_state.PIDLagrangeMultiplier`
 PID_KEYS = ("kp", "ki", "kd", "d_delay", "delta_p_ema_alpha", "delta_d_ema_alpha", "sum_norm", "diff_norm")
 
 
-class SafeOffPolicyMixin:
+class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
     """Costs, cost critic and Lagrange multiplier for an SB3 off-policy algorithm (SAC, TD3, DDPG).
 
     The parameters are set by :meth:`_init_safe`, called by the algorithm's ``__init__`` after SB3's and before
@@ -71,31 +72,24 @@ class SafeOffPolicyMixin:
         cost_info_key: str,
         multiplier_init: float,
         multiplier_lr: float,
-        multiplier_optimizer: Literal["Adam", "SGD"],
+        multiplier_optimizer: MultiplierOptimizer,
         multiplier_max: float | None,
         multiplier_pid: dict[str, Any] | None,
     ) -> None:
-        self.cost_limit = check_cost_limit(cost_limit)
-        self.cost_gamma = cost_gamma
-        self.cost_info_key = cost_info_key
-        self.multiplier_init = multiplier_init
-        self.multiplier_lr = multiplier_lr
-        self.multiplier_optimizer = multiplier_optimizer
-        self.multiplier_max = multiplier_max
+        self._set_cost_parameters(cost_limit, cost_gamma, cost_info_key)
+        self._set_multiplier_parameters(multiplier_init, multiplier_lr, multiplier_optimizer, multiplier_max)
         if multiplier_pid is not None:
             unknown = sorted(set(multiplier_pid) - set(PID_KEYS))
             if unknown:
                 raise ValueError(f"multiplier_pid has unknown keys {unknown}: use keys among {', '.join(PID_KEYS)}.")
         self.multiplier_pid = multiplier_pid
-        self.ep_cost_buffer: deque[float] | None = None
-        self._ep_cost_running: np.ndarray | None = None
         self._recent_ep_costs: list[float] = []
 
     # ------------------------------------------------------------------------------------------
     # Model set-up
     # ------------------------------------------------------------------------------------------
     def _setup_model(self) -> None:
-        self.policy_kwargs = {k: v for k, v in self.policy_kwargs.items() if k != CHECKPOINT_KEY}
+        self._drop_checkpoint_key()
         n_steps = getattr(self, "n_steps", 1)
         if n_steps > 1:
             raise ValueError(
@@ -119,9 +113,10 @@ class SafeOffPolicyMixin:
         self.cost_critic = self.policy.cost_critic
         self.cost_critic_target = self.policy.cost_critic_target
 
-    def _setup_penalty_state(self) -> PenaltyState:
+    def _setup_penalty_state(self) -> PenaltyState:  # type: ignore[override]
+        """The Lagrangian mix-in's multiplier, or with ``multiplier_pid`` a PID Lagrangian."""
         if self.multiplier_pid is None:
-            return LagrangeMultiplier(self.multiplier_init, self.multiplier_lr, self.multiplier_optimizer, self.multiplier_max)
+            return super()._setup_penalty_state()
         cap = float("inf") if self.multiplier_max is None else self.multiplier_max
         return PIDLagrangeMultiplier(**self.multiplier_pid, init=self.multiplier_init, multiplier_max=cap)
 
@@ -140,42 +135,11 @@ class SafeOffPolicyMixin:
     # ------------------------------------------------------------------------------------------
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         state_dicts, variables = super()._get_torch_save_params()  # type: ignore[misc]
-        state_dicts = [*state_dicts, "cost_critic.optimizer", "penalty_state"]
-        if self.penalty_state.optimizer is not None:
-            state_dicts.append("penalty_state.optimizer")
-        return state_dicts, variables
+        return [*state_dicts, "cost_critic.optimizer", *self._penalty_state_save_params()], variables
 
     def _excluded_save_params(self) -> list[str]:
         excluded = super()._excluded_save_params()  # type: ignore[misc]
         return [*excluded, "cost_critic", "cost_critic_target", "penalty_state", "_ep_cost_running"]
-
-    def save(self, path: Any, exclude: Any = None, include: Any = None) -> None:
-        """SB3's ``save``; the zip also records this class's name, so that ``load`` with another class fails with a
-        clear message (``sb3_safe.common.checkpoint``). The replay buffer is saved by ``save_replay_buffer``."""
-        policy_kwargs = self.policy_kwargs
-        self.policy_kwargs = {**policy_kwargs, CHECKPOINT_KEY: type(self).__name__}
-        try:
-            super().save(path, exclude, include)  # type: ignore[misc]
-        finally:
-            self.policy_kwargs = policy_kwargs
-
-    @classmethod
-    def load(cls, path: Any, env: Any = None, device: th.device | str = "auto", *args: Any, **kwargs: Any):  # type: ignore[no-untyped-def]
-        """SB3's ``load``, refusing with a clear message a damaged file, a checkpoint of another class and an env
-        whose spaces differ from the training env's."""
-        data = read_checkpoint_data(path, cls.__name__)
-        check_loadable(data, cls, path)
-        if env is not None:
-            check_spaces(data, env, cls, path)
-        if "policy_kwargs" in kwargs:
-            kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], CHECKPOINT_KEY: data["policy_kwargs"][CHECKPOINT_KEY]}
-        try:
-            return super().load(path, env, device, *args, **kwargs)  # type: ignore[misc]
-        except (KeyError, RuntimeError, EOFError, zipfile.BadZipFile) as error:
-            raise ValueError(
-                f"Could not load {cls.__name__} from {path!s}: a part of the file is damaged or from another version "
-                f"({type(error).__name__}: {error}). Pick another checkpoint."
-            ) from error
 
     def load_replay_buffer(self, path: Any, truncate_last_traj: bool = True) -> None:
         """SB3's ``load_replay_buffer``; the buffer must hold costs (one saved by a safe algorithm)."""
@@ -200,10 +164,7 @@ class SafeOffPolicyMixin:
     ) -> tuple[int, BaseCallback]:
         env_will_reset = reset_num_timesteps or self._last_obs is None  # type: ignore[attr-defined]
         result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)  # type: ignore[misc]
-        if self.ep_cost_buffer is None or reset_num_timesteps:
-            self.ep_cost_buffer = deque(maxlen=self._stats_window_size)  # type: ignore[attr-defined]
-        if env_will_reset or self._ep_cost_running is None or self._ep_cost_running.shape != (self.n_envs,):  # type: ignore[attr-defined]
-            self._ep_cost_running = np.zeros(self.n_envs, dtype=np.float64)  # type: ignore[attr-defined]
+        self._start_episode_costs(reset_num_timesteps, env_will_reset)
         return result
 
     def _store_transition(
@@ -231,8 +192,7 @@ class SafeOffPolicyMixin:
 
     def dump_logs(self) -> None:
         """SB3's logs plus ``rollout/ep_cost_mean`` (the last ``stats_window_size`` episodes)."""
-        if self.ep_cost_buffer:
-            self.logger.record("rollout/ep_cost_mean", safe_mean(list(self.ep_cost_buffer)))  # type: ignore[attr-defined]
+        self._record_ep_cost_mean()
         super().dump_logs()  # type: ignore[misc]
 
     def learn(self, total_timesteps: int, callback: Any = None, log_interval: int = 4, tb_log_name: str | None = None,

@@ -4,7 +4,9 @@ It adds to ``OnPolicyAlgorithm``: the cost read from ``info[cost_info_key]`` at 
 critic's values and timeout bootstrap, cost GAE, episode-cost tracking (``rollout/ep_cost_mean``), the
 episode-cost estimate ``J_c`` used by multipliers and penalties, the penalty state module
 ``self.penalty_state`` (saved with the model), per-group learning rates (actor vs critics) and the optional
-fixed std schedule, and the update's shared frame (:class:`~sb3_safe.common.update.SafeUpdateMixin`).
+fixed std schedule, and the update's shared frame (:class:`~sb3_safe.common.update.SafeUpdateMixin`); the cost
+settings, the episode-cost window and the class-checked checkpoints are every safe algorithm's
+(:class:`~sb3_safe.common.base_class.SafeAlgorithmMixin`).
 ``docs/algorithms/common.rst`` describes the pipeline; the update rules are in ``sb3_safe.common.ppo_base``
 (PPO-style) and ``sb3_safe.common.trust_region_algorithm`` (trust-region).
 """
@@ -12,7 +14,6 @@ fixed std schedule, and the update's shared frame (:class:`~sb3_safe.common.upda
 from __future__ import annotations
 
 import warnings
-import zipfile
 from collections import deque
 from typing import Any, ClassVar, Literal, TypeVar
 
@@ -23,17 +24,16 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
-from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor, safe_mean
+from stable_baselines3.common.utils import FloatSchedule, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
 
+from sb3_safe.common.base_class import SafeAlgorithmMixin
 from sb3_safe.common.buffers import CostBufferClass, CostDictRolloutBuffer, CostRolloutBuffer
-from sb3_safe.common.checkpoint import CHECKPOINT_KEY, check_loadable, check_spaces, read_checkpoint_data
 from sb3_safe.common.penalty_state import PenaltyState
 from sb3_safe.common.costs import (
     EpisodeCostAccumulator,
     MissingCostError,
     NonFiniteCostError,
-    check_cost_limit,
     describe_env,
     extract_costs,
 )
@@ -50,7 +50,7 @@ SelfSafeOnPolicyAlgorithm = TypeVar("SelfSafeOnPolicyAlgorithm", bound="SafeOnPo
 EpCostSource = Literal["window", "last_rollout"]
 
 
-class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
+class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorithm):
     """On-policy algorithm for a constrained MDP: maximise return subject to ``J_c <= cost_limit``.
 
     Subclasses provide ``_setup_penalty_state()`` and ``train()`` (which starts with ``_start_update()`` and ends
@@ -141,15 +141,11 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
         )
         if ep_cost_source not in ("window", "last_rollout"):
             raise ValueError(f"ep_cost_source must be 'window' or 'last_rollout', got {ep_cost_source!r}.")
-        self.cost_limit = check_cost_limit(cost_limit)
-        self.cost_gamma = cost_gamma
+        self._set_cost_parameters(cost_limit, cost_gamma, cost_info_key)
         self.cost_gae_lambda = cost_gae_lambda
-        self.cost_info_key = cost_info_key
         self.ep_cost_source: EpCostSource = ep_cost_source
         self.critic_learning_rate = critic_learning_rate
         self.std_schedule = std_schedule
-        self.ep_cost_buffer: deque[float] | None = None
-        self._ep_cost_running: np.ndarray | None = None
         self._rollout_ep_costs: list[float] = []
         self._warned_no_jc = False
         self.ep_cost_discounted = False  # J_c from the discounted episode costs (FOCOPS exposes it)
@@ -160,8 +156,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
     # Model set-up, save and load
     # ------------------------------------------------------------------------------------------
     def _setup_model(self) -> None:
-        # the class name a saved zip records; this class checked it in ``load`` (the policy must not see it)
-        self.policy_kwargs = {k: v for k, v in self.policy_kwargs.items() if k != CHECKPOINT_KEY}
+        self._drop_checkpoint_key()
         if self.rollout_buffer_class is None:
             self.rollout_buffer_class = (
                 CostDictRolloutBuffer if isinstance(self.observation_space, spaces.Dict) else CostRolloutBuffer
@@ -199,42 +194,10 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
         super()._maybe_recommend_cpu(mlp_class_name)
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        names = ["policy", "policy.optimizer", "penalty_state"]
-        if self.penalty_state.optimizer is not None:
-            names.append("penalty_state.optimizer")
-        return names, []
+        return ["policy", "policy.optimizer", *self._penalty_state_save_params()], []
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "penalty_state", "_ep_cost_running", "_rollout_ep_costs", "_jc_costs"]
-
-    def save(self, path: Any, exclude: Any = None, include: Any = None) -> None:
-        """SB3's ``save``; the zip also records this class's name (``policy_kwargs[CHECKPOINT_KEY]``), so that
-        ``load`` with another class fails with a clear message (``sb3_safe.common.checkpoint``)."""
-        policy_kwargs = self.policy_kwargs
-        self.policy_kwargs = {**policy_kwargs, CHECKPOINT_KEY: type(self).__name__}
-        try:
-            super().save(path, exclude, include)
-        finally:
-            self.policy_kwargs = policy_kwargs
-
-    @classmethod
-    def load(cls, path: Any, env: Any = None, device: th.device | str = "auto", *args: Any, **kwargs: Any):
-        """SB3's ``load``, refusing with a clear message a file that is truncated or not a saved model, a
-        checkpoint of another class (PPOLag's loaded as P2BPO, SB3 PPO's loaded as PPOLag), and an env whose
-        spaces differ from the training env's."""
-        data = read_checkpoint_data(path, cls.__name__)
-        check_loadable(data, cls, path)
-        if env is not None:
-            check_spaces(data, env, cls, path)
-        if "policy_kwargs" in kwargs:  # SB3 compares them with the stored ones, which carry the class name
-            kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], CHECKPOINT_KEY: data["policy_kwargs"][CHECKPOINT_KEY]}
-        try:
-            return super().load(path, env, device, *args, **kwargs)
-        except (KeyError, RuntimeError, EOFError, zipfile.BadZipFile) as error:
-            raise ValueError(
-                f"Could not load {cls.__name__} from {path!s}: a part of the file is damaged or from another version "
-                f"({type(error).__name__}: {error}). Pick another checkpoint."
-            ) from error
 
     def _setup_learn(
         self,
@@ -257,15 +220,15 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
         # SB3 leaves the progress of the previous learn() until the first rollout ends; the first rollout of a
         # continued run must see this run's progress (the fixed std is set from it at the rollout's start).
         self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)
-        if self.ep_cost_buffer is None or reset_num_timesteps:
-            self.ep_cost_buffer = deque(maxlen=self._stats_window_size)
-        if env_will_reset or self._ep_cost_running is None or self._ep_cost_running.shape != (self.n_envs,):
-            self._ep_cost_running = np.zeros(self.n_envs, dtype=np.float64)
-            self._jc_costs = EpisodeCostAccumulator(self.n_envs, self.rollout_buffer.cost_gamma)
+        self._start_episode_costs(reset_num_timesteps, env_will_reset)
         if self._jc_window is None or reset_num_timesteps:
             self._jc_window = deque(maxlen=self._stats_window_size)
         self._rollout_ep_costs = []
         return result
+
+    def _reset_running_costs(self) -> None:
+        super()._reset_running_costs()
+        self._jc_costs = EpisodeCostAccumulator(self.n_envs, self.rollout_buffer.cost_gamma)
 
     # ------------------------------------------------------------------------------------------
     # Learning rates: the schedule drives the actor group, the critics may have their own
@@ -471,8 +434,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, OnPolicyAlgorithm):
 
     def dump_logs(self, iteration: int = 0) -> None:
         """SB3's logs plus ``rollout/ep_cost_mean`` (recorded before SB3 dumps)."""
-        if self.ep_cost_buffer:
-            self.logger.record("rollout/ep_cost_mean", safe_mean(list(self.ep_cost_buffer)))
+        self._record_ep_cost_mean()
         super().dump_logs(iteration)
 
     def learn(
