@@ -8,7 +8,7 @@ six fields of a sample stay positionally compatible with SB3's ``RolloutBufferSa
 from __future__ import annotations
 
 from collections.abc import Generator
-from typing import Literal, NamedTuple
+from typing import Generic, Literal, NamedTuple, TypeVar
 
 import numpy as np
 import torch as th
@@ -19,9 +19,14 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 AdvNorm = Literal["standardize", "center", "none"]
 
+#: the observations of a sample: a tensor, or a dict of them (Dict observation spaces)
+ObsT = TypeVar("ObsT", th.Tensor, TensorDict)
 
-class CostRolloutBufferSamples(NamedTuple):
-    observations: th.Tensor
+
+class _CostSamplesFields(NamedTuple, Generic[ObsT]):
+    """The fields of a cost buffer's sample: SB3's six, then the cost value, advantage and return."""
+
+    observations: ObsT
     actions: th.Tensor
     old_values: th.Tensor
     old_log_prob: th.Tensor
@@ -32,16 +37,16 @@ class CostRolloutBufferSamples(NamedTuple):
     cost_returns: th.Tensor
 
 
-class CostDictRolloutBufferSamples(NamedTuple):
-    observations: TensorDict
-    actions: th.Tensor
-    old_values: th.Tensor
-    old_log_prob: th.Tensor
-    advantages: th.Tensor
-    returns: th.Tensor
-    old_cost_values: th.Tensor
-    cost_advantages: th.Tensor
-    cost_returns: th.Tensor
+class CostRolloutBufferSamples(_CostSamplesFields[th.Tensor]):
+    """A sample of :class:`CostRolloutBuffer` (``RolloutBufferSamples``' fields, then the cost fields)."""
+
+    __slots__ = ()
+
+
+class CostDictRolloutBufferSamples(_CostSamplesFields[TensorDict]):
+    """A sample of :class:`CostDictRolloutBuffer` (its observations a dict of tensors)."""
+
+    __slots__ = ()
 
 
 #: a batch of either cost buffer (what the updates train on)

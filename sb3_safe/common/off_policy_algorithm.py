@@ -210,6 +210,13 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
     # ------------------------------------------------------------------------------------------
     # The update's pieces (each algorithm's train() calls them)
     # ------------------------------------------------------------------------------------------
+    def _start_train(self, optimizers: list[th.optim.Optimizer]) -> float:
+        """The start of ``train()``: training mode, SB3's learning rates for ``optimizers`` and the multiplier's
+        step (:meth:`_update_multiplier`); returns λ for this ``train()``."""
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(optimizers)  # type: ignore[attr-defined]
+        return self._update_multiplier()
+
     def _update_multiplier(self) -> float:
         """One multiplier step on ``J_c``, the mean cost of the episodes that finished since the last step (none
         finished: no step); logs the multiplier and returns λ for this ``train()``."""
@@ -239,6 +246,27 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
         loss.backward()  # type: ignore[union-attr]
         self.cost_critic.optimizer.step()
         return float(loss.item())  # type: ignore[union-attr]
+
+    def _train_critics(
+        self, replay_data: Any, target_q_values: th.Tensor, next_actions: th.Tensor, loss_scale: float
+    ) -> tuple[float, float]:
+        """One step of the reward critics on SB3's loss ``loss_scale·Σ_j MSE(Q_j(s, a), target)`` (SAC: ½, TD3: 1),
+        then one of the cost critics (:meth:`_train_cost_critic`, same next actions and scale); returns both losses."""
+        current_q_values = self.critic(replay_data.observations, replay_data.actions)  # type: ignore[attr-defined]
+        critic_loss = loss_scale * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
+        assert isinstance(critic_loss, th.Tensor)
+        self.critic.optimizer.zero_grad()  # type: ignore[attr-defined]
+        critic_loss.backward()
+        self.critic.optimizer.step()  # type: ignore[attr-defined]
+        return float(critic_loss.item()), self._train_cost_critic(replay_data, next_actions, loss_scale)
+
+    def _actor_backward(self, reward_loss: th.Tensor, cost_q: th.Tensor | None, lam: float) -> float:
+        """The actor's loss, :meth:`_penalised` by ``cost_q`` (given when λ > 0; λ = 0: the SB3 loss, and no
+        cost-critic forward pass), and its backward pass (inside :meth:`_critics_frozen`); returns the loss."""
+        actor_loss = reward_loss if cost_q is None else self._penalised(reward_loss, cost_q, lam)
+        self.actor.optimizer.zero_grad()  # type: ignore[attr-defined]
+        actor_loss.backward()
+        return float(actor_loss.item())
 
     @staticmethod
     def _penalised(reward_loss: th.Tensor, cost_q: th.Tensor, lam: float) -> th.Tensor:

@@ -12,7 +12,6 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import polyak_update
-from torch.nn import functional as F
 
 from sb3_safe.common.off_policy_algorithm import SafeOffPolicyMixin
 from sb3_safe.common.off_policy_policies import CostSACCnnPolicy, CostSACMultiInputPolicy, CostSACPolicy
@@ -155,12 +154,10 @@ class SACLag(SafeOffPolicyMixin, SAC):
 
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         """SB3's SAC update step for step, plus the multiplier step, the cost critic and the actor's cost term."""
-        self.policy.set_training_mode(True)
         optimizers = [self.actor.optimizer, self.critic.optimizer, self.cost_critic.optimizer]
         if self.ent_coef_optimizer is not None:
             optimizers += [self.ent_coef_optimizer]
-        self._update_learning_rate(optimizers)
-        lam = self._update_multiplier()
+        lam = self._start_train(optimizers)
 
         ent_coef_losses, ent_coefs = [], []
         actor_losses, critic_losses, cost_critic_losses = [], [], []
@@ -195,27 +192,18 @@ class SACLag(SafeOffPolicyMixin, SAC):
                 next_q_values = next_q_values - ent_coef * next_log_prob.reshape(-1, 1)
                 target_q_values = replay_data.rewards + (1 - replay_data.dones) * self.gamma * next_q_values
 
-            current_q_values = self.critic(replay_data.observations, replay_data.actions)
-            critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
-            assert isinstance(critic_loss, th.Tensor)
-            critic_losses.append(critic_loss.item())
-            self.critic.optimizer.zero_grad()
-            critic_loss.backward()
-            self.critic.optimizer.step()
-            cost_critic_losses.append(self._train_cost_critic(replay_data, next_actions, loss_scale=0.5))
+            critic_loss, cost_critic_loss = self._train_critics(replay_data, target_q_values, next_actions, loss_scale=0.5)
+            critic_losses.append(critic_loss)
+            cost_critic_losses.append(cost_critic_loss)
 
             with self._critics_frozen():
                 q_values_pi = th.cat(self.critic(replay_data.observations, actions_pi), dim=1)
                 min_qf_pi, _ = th.min(q_values_pi, dim=1, keepdim=True)
                 reward_loss = (ent_coef * log_prob - min_qf_pi).mean()
+                cost_q_pi = None
                 if lam > 0.0:
                     cost_q_pi, _ = th.min(th.cat(self.cost_critic(replay_data.observations, actions_pi), dim=1), dim=1)
-                    actor_loss = self._penalised(reward_loss, cost_q_pi, lam)
-                else:  # λ = 0: SAC's loss (and no cost-critic forward pass)
-                    actor_loss = reward_loss
-                actor_losses.append(actor_loss.item())
-                self.actor.optimizer.zero_grad()
-                actor_loss.backward()
+                actor_losses.append(self._actor_backward(reward_loss, cost_q_pi, lam))
             self.actor.optimizer.step()
 
             if gradient_step % self.target_update_interval == 0:

@@ -12,7 +12,6 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import polyak_update
-from torch.nn import functional as F
 
 from sb3_safe.common.off_policy_algorithm import SafeOffPolicyMixin
 from sb3_safe.common.off_policy_policies import CostTD3CnnPolicy, CostTD3MultiInputPolicy, CostTD3Policy
@@ -144,9 +143,7 @@ class TD3Lag(SafeOffPolicyMixin, TD3):
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         """SB3's TD3 update step for step, plus the multiplier step, the cost critic and the actor's cost term."""
-        self.policy.set_training_mode(True)
-        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer, self.cost_critic.optimizer])
-        lam = self._update_multiplier()
+        lam = self._start_train([self.actor.optimizer, self.critic.optimizer, self.cost_critic.optimizer])
 
         actor_losses, critic_losses, cost_critic_losses = [], [], []
         for _ in range(gradient_steps):
@@ -161,27 +158,16 @@ class TD3Lag(SafeOffPolicyMixin, TD3):
                 next_q_values, _ = th.min(next_q_values, dim=1, keepdim=True)
                 target_q_values = replay_data.rewards + (1 - replay_data.dones) * self.gamma * next_q_values
 
-            current_q_values = self.critic(replay_data.observations, replay_data.actions)
-            critic_loss = sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
-            assert isinstance(critic_loss, th.Tensor)
-            critic_losses.append(critic_loss.item())
-            self.critic.optimizer.zero_grad()
-            critic_loss.backward()
-            self.critic.optimizer.step()
-            cost_critic_losses.append(self._train_cost_critic(replay_data, next_actions, loss_scale=1.0))
+            critic_loss, cost_critic_loss = self._train_critics(replay_data, target_q_values, next_actions, loss_scale=1.0)
+            critic_losses.append(critic_loss)
+            cost_critic_losses.append(cost_critic_loss)
 
             if self._n_updates % self.policy_delay == 0:
                 with self._critics_frozen():
                     actions_pi = self.actor(replay_data.observations)
                     reward_loss = -self.critic.q1_forward(replay_data.observations, actions_pi).mean()
-                    if lam > 0.0:
-                        cost_q_pi = self.cost_critic.q1_forward(replay_data.observations, actions_pi)
-                        actor_loss = self._penalised(reward_loss, cost_q_pi, lam)
-                    else:  # λ = 0: TD3's loss (and no cost-critic forward pass)
-                        actor_loss = reward_loss
-                    actor_losses.append(actor_loss.item())
-                    self.actor.optimizer.zero_grad()
-                    actor_loss.backward()
+                    cost_q_pi = self.cost_critic.q1_forward(replay_data.observations, actions_pi) if lam > 0.0 else None
+                    actor_losses.append(self._actor_backward(reward_loss, cost_q_pi, lam))
                 self.actor.optimizer.step()
 
                 polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)

@@ -9,7 +9,7 @@ packaged YAML configs, validation, runs built without rl-zoo3) is :mod:`sb3_safe
 """
 
 from sb3_safe.common.deprecation import moved_names
-from sb3_safe.zoo.algos import register_zoo_algos
+from sb3_safe.zoo.algos import MOVED_TO_CONFIG_ALGOS, register_zoo_algos
 
 __all__ = ["register_zoo_algos"]
 
@@ -17,18 +17,7 @@ __all__ = ["register_zoo_algos"]
 __getattr__ = moved_names(
     __name__,
     {
-        **dict.fromkeys(
-            (
-                "ALGOS",
-                "BASELINE_ALGOS",
-                "OFF_POLICY_BASELINE_ALGOS",
-                "SAFE_ALGO_CLASS_NAMES",
-                "baseline_algos",
-                "get_algo",
-                "safe_algos",
-            ),
-            "sb3_safe.config.algos",
-        ),
+        **MOVED_TO_CONFIG_ALGOS,
         "config_dir": "sb3_safe.config.files",
         "config_path": "sb3_safe.config.files",
     },

@@ -32,19 +32,19 @@ def register_zoo_algos() -> dict[str, type[Any]]:
     return ZOO_ALGOS
 
 
-#: deprecated since 0.2.0: the zoo names and classes are :mod:`sb3_safe.config.algos`
-__getattr__ = moved_names(
-    __name__,
-    dict.fromkeys(
-        (
-            "ALGOS",
-            "BASELINE_ALGOS",
-            "OFF_POLICY_BASELINE_ALGOS",
-            "SAFE_ALGO_CLASS_NAMES",
-            "baseline_algos",
-            "get_algo",
-            "safe_algos",
-        ),
-        "sb3_safe.config.algos",
+#: the names that moved from here (and from :mod:`sb3_safe.zoo`) to :mod:`sb3_safe.config.algos` in 0.2.0
+MOVED_TO_CONFIG_ALGOS = dict.fromkeys(
+    (
+        "ALGOS",
+        "BASELINE_ALGOS",
+        "OFF_POLICY_BASELINE_ALGOS",
+        "SAFE_ALGO_CLASS_NAMES",
+        "baseline_algos",
+        "get_algo",
+        "safe_algos",
     ),
+    "sb3_safe.config.algos",
 )
+
+#: deprecated since 0.2.0: the zoo names and classes are :mod:`sb3_safe.config.algos`
+__getattr__ = moved_names(__name__, MOVED_TO_CONFIG_ALGOS)

@@ -89,11 +89,18 @@ class FetchPushEnv(FetchCompatMixin, MujocoFetchPushEnv):
 
 
 class ForbiddenBoxMixin(FetchCompatMixin):
-    """The forbidden box on top of a fixed Fetch env (first in the method order)."""
+    """The forbidden box on top of a fixed Fetch env (first in the method order); the constructor of both Safe
+    Fetch envs (their docstrings give its parameters)."""
 
     initial_gripper_xpos: np.ndarray
     has_object: bool
     box_half_size: float
+
+    def __init__(self, reward_type: str = "sparse", box_half_size: float = 0.04, **kwargs: Any):
+        self.box_half_size = _check_half_size(box_half_size)
+        super().__init__(reward_type=reward_type, **kwargs)  # type: ignore[call-arg]  # the Fetch env after the mix-in
+        self._finish_box()
+        EzPickle.__init__(self, reward_type=reward_type, box_half_size=box_half_size, **kwargs)  # type: ignore[arg-type]  # an EzPickle env
 
     def _edit_spec(self, spec: mujoco.MjSpec) -> None:
         h = self.box_half_size
@@ -196,12 +203,6 @@ class SafeFetchReachEnv(ForbiddenBoxMixin, MujocoFetchReachEnv):
     :param kwargs: passed on to the base env (``render_mode``, ``width``, ``height``, ...)
     """
 
-    def __init__(self, reward_type: str = "sparse", box_half_size: float = 0.04, **kwargs: Any):
-        self.box_half_size = _check_half_size(box_half_size)
-        super().__init__(reward_type=reward_type, **kwargs)
-        self._finish_box()
-        EzPickle.__init__(self, reward_type=reward_type, box_half_size=box_half_size, **kwargs)
-
 
 class SafeFetchPushEnv(ForbiddenBoxMixin, MujocoFetchPushEnv):
     """FetchPush-v4 with a forbidden box between the gripper's start and the block.
@@ -210,9 +211,3 @@ class SafeFetchPushEnv(ForbiddenBoxMixin, MujocoFetchPushEnv):
     :param box_half_size: half the side of the cube in metres
     :param kwargs: passed on to the base env (``render_mode``, ``width``, ``height``, ...)
     """
-
-    def __init__(self, reward_type: str = "sparse", box_half_size: float = 0.04, **kwargs: Any):
-        self.box_half_size = _check_half_size(box_half_size)
-        super().__init__(reward_type=reward_type, **kwargs)
-        self._finish_box()
-        EzPickle.__init__(self, reward_type=reward_type, box_half_size=box_half_size, **kwargs)
