@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 import torch as th
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.utils import safe_mean
 
 from sb3_safe.common.checkpoint import CHECKPOINT_KEY, check_loadable, check_spaces, read_checkpoint_data
@@ -28,7 +30,7 @@ class SafeAlgorithmMixin:
 
     The algorithm's ``__init__`` calls :meth:`_set_cost_parameters` after SB3's; its ``_setup_model`` calls
     :meth:`_drop_checkpoint_key` before SB3's and stores :meth:`_setup_penalty_state`'s module as
-    ``penalty_state``; its ``_setup_learn`` calls :meth:`_start_episode_costs` after SB3's.
+    ``penalty_state``.
     """
 
     penalty_state: PenaltyState
@@ -51,13 +53,23 @@ class SafeAlgorithmMixin:
     # ------------------------------------------------------------------------------------------
     # Episode costs
     # ------------------------------------------------------------------------------------------
-    def _start_episode_costs(self, reset_num_timesteps: bool, env_will_reset: bool) -> None:
-        """At the start of ``learn``: a new window of episode costs when the step count restarts, and new running
-        sums (:meth:`_reset_running_costs`) when the env restarts its episodes or the number of envs changed."""
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, BaseCallback]:
+        """SB3's, then a new window of episode costs when the step count restarts, and new running sums
+        (:meth:`_reset_running_costs`) when the env restarts its episodes or the number of envs changed."""
+        env_will_reset = reset_num_timesteps or self._last_obs is None  # type: ignore[attr-defined]
+        result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)  # type: ignore[misc]
         if self.ep_cost_buffer is None or reset_num_timesteps:
             self.ep_cost_buffer = deque(maxlen=self._stats_window_size)  # type: ignore[attr-defined]
         if env_will_reset or self._ep_cost_running is None or self._ep_cost_running.shape != (self.n_envs,):  # type: ignore[attr-defined]
             self._reset_running_costs()
+        return result
 
     def _reset_running_costs(self) -> None:
         """The running cost sums of the episodes under way, one per env, at 0."""

@@ -20,7 +20,6 @@ from typing import Any
 
 import numpy as np
 import torch as th
-from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.utils import get_parameters_by_name, polyak_update
 from torch.nn import functional as F
 
@@ -154,19 +153,6 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
     # ------------------------------------------------------------------------------------------
     # Costs of the collected steps
     # ------------------------------------------------------------------------------------------
-    def _setup_learn(
-        self,
-        total_timesteps: int,
-        callback: Any = None,
-        reset_num_timesteps: bool = True,
-        tb_log_name: str = "run",
-        progress_bar: bool = False,
-    ) -> tuple[int, BaseCallback]:
-        env_will_reset = reset_num_timesteps or self._last_obs is None  # type: ignore[attr-defined]
-        result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)  # type: ignore[misc]
-        self._start_episode_costs(reset_num_timesteps, env_will_reset)
-        return result
-
     def _store_transition(
         self,
         replay_buffer: Any,

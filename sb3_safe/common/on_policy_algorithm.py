@@ -207,7 +207,6 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
         tb_log_name: str = "run",
         progress_bar: bool = False,
     ) -> tuple[int, BaseCallback]:
-        env_will_reset = reset_num_timesteps or self._last_obs is None
         rollout = self.n_steps * self.n_envs
         if 0 < total_timesteps < rollout:
             warnings.warn(
@@ -220,7 +219,6 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
         # SB3 leaves the progress of the previous learn() until the first rollout ends; the first rollout of a
         # continued run must see this run's progress (the fixed std is set from it at the rollout's start).
         self._update_current_progress_remaining(self.num_timesteps, self._total_timesteps)
-        self._start_episode_costs(reset_num_timesteps, env_will_reset)
         if self._jc_window is None or reset_num_timesteps:
             self._jc_window = deque(maxlen=self._stats_window_size)
         self._rollout_ep_costs = []

@@ -39,6 +39,14 @@ def _two_digits(value: float) -> int:
     return max(1, int(float(f"{value:.2g}")))
 
 
+def _sample_rollout(trial: Any, n_envs: int) -> dict[str, int]:
+    """``n_steps`` (:func:`_sample_n_steps`) and the minibatch ``batch_size``, at most the rollout (a larger one
+    would be truncated by the buffer anyway)."""
+    n_steps = _sample_n_steps(trial, n_envs)
+    batch_size = trial.suggest_categorical("batch_size", [64, 128, 256, 512])
+    return {"n_steps": n_steps, "batch_size": min(batch_size, n_steps * n_envs)}
+
+
 def _net(trial: Any) -> dict[str, Any]:
     return {"policy_kwargs": {"net_arch": NET_ARCHS[trial.suggest_categorical("net_arch", list(NET_ARCHS))]}}
 
@@ -46,12 +54,8 @@ def _net(trial: Any) -> dict[str, Any]:
 def sample_ppo_loop(trial: Any, n_envs: int) -> dict[str, Any]:
     """The loop of the PPO-style algorithms: rollout size, minibatch, passes, learning rate, network, GAE λ and the
     KL early stop."""
-    n_steps = _sample_n_steps(trial, n_envs)
-    batch_size = trial.suggest_categorical("batch_size", [64, 128, 256, 512])
     return {
-        "n_steps": n_steps,
-        # a minibatch larger than the rollout would be truncated by the buffer anyway
-        "batch_size": min(batch_size, n_steps * n_envs),
+        **_sample_rollout(trial, n_envs),
         "n_epochs": trial.suggest_categorical("n_epochs", [4, 8, 16]),
         "learning_rate": trial.suggest_float("learning_rate", 1e-4, 2e-3, log=True),
         "gae_lambda": trial.suggest_categorical("gae_lambda", [0.9, 0.95, 0.98]),
@@ -63,11 +67,8 @@ def sample_ppo_loop(trial: Any, n_envs: int) -> dict[str, Any]:
 def sample_trust_region_loop(trial: Any, n_envs: int) -> dict[str, Any]:
     """The loop of the trust-region algorithms (CPO, PCPO, TRPOLag): rollout size, the critics' minibatch, passes and
     rate, network, GAE λ and the trust region's size."""
-    n_steps = _sample_n_steps(trial, n_envs)
-    batch_size = trial.suggest_categorical("batch_size", [64, 128, 256, 512])
     return {
-        "n_steps": n_steps,
-        "batch_size": min(batch_size, n_steps * n_envs),
+        **_sample_rollout(trial, n_envs),
         "n_critic_updates": trial.suggest_categorical("n_critic_updates", [5, 10, 20]),
         "learning_rate": trial.suggest_float("learning_rate", 1e-4, 3e-3, log=True),
         "gae_lambda": trial.suggest_categorical("gae_lambda", [0.9, 0.95, 0.98]),
