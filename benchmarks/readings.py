@@ -524,6 +524,30 @@ def target_verdict(name: str, label: str, figure: float, seeds: int = 3) -> str:
     )
 
 
+@cache
+def noise_eval() -> dict[str, Any]:
+    """benchmarks/exploration_noise_eval.py's output for TD3Lag's fsrl_offpolicy runs."""
+    return json.loads((ROOT / "benchmarks" / "results" / "td3lag_exploration_noise.json").read_text())
+
+
+def NE(mode: str, quantity: str, field: str = "mean") -> np.ndarray:
+    """Per seed (in seed order) a figure of the exploration-noise evaluation: ``mode`` ``with_noise`` or
+    ``without_noise``, ``quantity`` ``return`` or ``cost``."""
+    runs = noise_eval()["runs"]
+    return np.array([runs[seed][mode][quantity][field] for seed in sorted(runs, key=int)])
+
+
+def weight_at(name: str, label: str, step: float | None = None) -> np.ndarray:
+    """Per seed: ``train/cost_weight`` at the last update at or before ``step`` (None: the last update)."""
+    values = []
+    for seed in BS(name, label, "seed"):
+        rows = bench(name).progress("E", label, int(seed))[["time/total_timesteps", "train/cost_weight"]].dropna()
+        if step is not None:
+            rows = rows[rows["time/total_timesteps"] <= step]
+        values.append(float(rows["train/cost_weight"].iloc[-1]))
+    return np.array(values)
+
+
 def bench_runs_table(name: str) -> str:
     return "\n".join(runs_table_markdown(bench(name).runs))
 
