@@ -508,6 +508,13 @@ def run_summary(name: str, label: str) -> str:
     )
 
 
+def within_count(name: str, label: str) -> str:
+    """``k of n seeds`` whose evaluated cost is within the limit."""
+    costs = BS(name, label, "cost_stochastic")
+    limit = float(bench(name).table["cost_limit"].iloc[0])
+    return f"{int((costs <= limit).sum())} of {len(costs)} seeds"
+
+
 def target_verdict(name: str, label: str, figure: float, seeds: int = 3) -> str:
     """Whether ``label`` meets an issue's target (a mean evaluated return of at least ``figure`` over ``seeds``
     seeds with every seed's evaluated cost within the limit), or how many seeds are missing."""
