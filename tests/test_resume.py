@@ -265,6 +265,44 @@ def test_curriculum_run_resumes_bit_for_bit(tmp_path, monkeypatch):
     assert all(th.equal(pa[k], pb[k]) for k in pa)
 
 
+def test_her_run_resumes(tmp_path):
+    """SAC with a HerReplayBuffer on a Safe Maze id resumes from its checkpoint and trains on: the restored buffer gets
+    its env back (a pickled HerReplayBuffer has none, and sampling virtual goals needs it; the robotics benchmark's
+    resumed SAC-HER run once crashed there)."""
+    from stable_baselines3 import SAC, HerReplayBuffer
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from sb3_safe.callbacks.resume import ResumeCallback
+
+    settings = {"algo": "sac", "env": "SafePointMaze_UMaze-v0"}
+    kwargs = dict(learning_starts=350, buffer_size=2000, batch_size=32, train_freq=50, gradient_steps=2, seed=0)
+    kwargs.update(policy_kwargs=dict(net_arch=[16]), device="cpu", replay_buffer_class=HerReplayBuffer)
+
+    def train(run_dir, point=None, stop_at=None):
+        env = make_vec_env("SafePointMaze_UMaze-v0", n_envs=1, seed=0)
+        model = SAC("MultiInputPolicy", env, **kwargs) if point is None else point.load_model(SAC, env)
+        callback = ResumeCallback(run_dir / RESUME_DIR, settings, parse_period("400steps"), point)
+        save = callback.save
+
+        def save_then_stop():
+            path = save()
+            if stop_at is not None and model.num_timesteps >= stop_at:
+                raise KeyboardInterrupt
+            return path
+
+        callback.save = save_then_stop
+        model.learn(1200 - model.num_timesteps, callback=[callback], reset_num_timesteps=point is None)
+        return model
+
+    with pytest.raises(KeyboardInterrupt):
+        train(tmp_path / "run", stop_at=800)
+    point, _ = find_resume_point(tmp_path / "run" / RESUME_DIR, settings)
+    assert point.num_timesteps == 800 and point.state["replay_buffer"].env is None  # as pickled
+    resumed = train(tmp_path / "run", point)
+    assert resumed.num_timesteps == 1200 and resumed.replay_buffer.env is resumed.get_env()
+    assert resumed.replay_buffer.size() > 800  # it went on sampling HER's virtual goals and adding steps
+
+
 @pytest.mark.parametrize("algo", ["sac", "sac_lag"])
 def test_off_policy_replay_buffer_resumes_bit_for_bit(tmp_path, algo):
     """The machinery on its own, with an off-policy algorithm (SB3's SAC, SACLag): the replay buffer (with its costs)

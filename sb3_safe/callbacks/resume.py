@@ -20,6 +20,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import CSVOutputFormat
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 
 from sb3_safe.callbacks.episode_log import EpisodeLogCallback
 from sb3_safe.common.env_state import EnvStateError, capture_env_state, restore_env_state
@@ -130,6 +131,8 @@ class ResumeCallback(BaseCallback):
                 setattr(self.model, name, value)
         if state.get("replay_buffer") is not None and isinstance(self.model, OffPolicyAlgorithm):
             self.model.replay_buffer = state["replay_buffer"]
+            if isinstance(self.model.replay_buffer, HerReplayBuffer):  # its env is not pickled: SB3's load does this
+                self.model.replay_buffer.set_env(self.model.get_env())  # type: ignore[arg-type]
         self._restore_envs = True
 
     def _on_rollout_start(self) -> None:
