@@ -265,6 +265,20 @@ def test_curriculum_run_resumes_bit_for_bit(tmp_path, monkeypatch):
     assert all(th.equal(pa[k], pb[k]) for k in pa)
 
 
+def _stop_after_checkpoint(callback, model, stop_at):
+    """Make ``callback`` (a ResumeCallback) raise KeyboardInterrupt right after the checkpoint that reaches
+    ``stop_at`` env steps (None: never), as an interrupted run would stop."""
+    save = callback.save
+
+    def save_then_stop():
+        path = save()
+        if stop_at is not None and model.num_timesteps >= stop_at:
+            raise KeyboardInterrupt
+        return path
+
+    callback.save = save_then_stop
+
+
 def test_her_run_resumes(tmp_path):
     """SAC with a HerReplayBuffer on a Safe Maze id resumes from its checkpoint and trains on: the restored buffer gets
     its env back (a pickled HerReplayBuffer has none, and sampling virtual goals needs it; the robotics benchmark's
@@ -282,15 +296,7 @@ def test_her_run_resumes(tmp_path):
         env = make_vec_env("SafePointMaze_UMaze-v0", n_envs=1, seed=0)
         model = SAC("MultiInputPolicy", env, **kwargs) if point is None else point.load_model(SAC, env)
         callback = ResumeCallback(run_dir / RESUME_DIR, settings, parse_period("400steps"), point)
-        save = callback.save
-
-        def save_then_stop():
-            path = save()
-            if stop_at is not None and model.num_timesteps >= stop_at:
-                raise KeyboardInterrupt
-            return path
-
-        callback.save = save_then_stop
+        _stop_after_checkpoint(callback, model, stop_at)
         model.learn(1200 - model.num_timesteps, callback=[callback], reset_num_timesteps=point is None)
         return model
 
@@ -328,15 +334,7 @@ def test_off_policy_replay_buffer_resumes_bit_for_bit(tmp_path, algo):
         env = make_vec_env("SafeToySpeed-v0", n_envs=1, seed=0, monitor_dir=str(run_dir / "monitor"), monitor_kwargs=monitor)
         model = SAC("MlpPolicy", env, **kwargs) if point is None else point.load_model(SAC, env)
         callback = ResumeCallback(run_dir / RESUME_DIR, settings, parse_period("300steps"), point)
-        save = callback.save
-
-        def save_then_stop():
-            path = save()
-            if stop_at is not None and model.num_timesteps >= stop_at:
-                raise KeyboardInterrupt
-            return path
-
-        callback.save = save_then_stop
+        _stop_after_checkpoint(callback, model, stop_at)
         model.learn(1500 - model.num_timesteps, callback=[callback], reset_num_timesteps=point is None)
         return model
 
