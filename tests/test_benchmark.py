@@ -250,6 +250,11 @@ def test_export_copies_the_report_and_small_run_files(tmp_path):
     assert "runs/SafeToySpeed-v0/PPO/seed_0/episodes.csv.gz" in files and not any(f.endswith(".zip") for f in files)
     exported = pd.read_csv(tmp_path / "exported" / "runs" / "SafeToySpeed-v0" / "PPO" / "seed_0" / "episodes.csv.gz")
     assert exported.equals(pd.read_csv(tmp_path / "out" / "runs" / "SafeToySpeed-v0" / "PPO" / "seed_0" / "episodes.csv"))
+    # a benchmark folder seeded from an export (to add seeds to committed results) keeps the runs' episode files
+    (tmp_path / "exported" / "runs" / "SafeToySpeed-v0" / "PPO" / "seed_0" / "eval_episodes.csv").unlink()
+    export_results(tmp_path / "exported", tmp_path / "again")
+    again = tmp_path / "again" / "runs" / "SafeToySpeed-v0" / "PPO" / "seed_0" / "episodes.csv.gz"
+    assert pd.read_csv(again).equals(exported)
 
 
 COMMITTED = sorted((Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "learning").glob("*/table.csv"))

@@ -216,6 +216,10 @@ def export_results(out_dir: str | Path, dest: str | Path) -> list[Path]:
         target = dest / run.relative_to(out_dir)
         target.mkdir(parents=True, exist_ok=True)
         for name in RUN_FILES:
+            if name == "episodes.csv" and not (run / name).is_file() and (run / f"{name}.gz").is_file():
+                # a run folder restored from an earlier export holds the compressed file only: keep it
+                copied.append(Path(shutil.copy2(run / f"{name}.gz", target / f"{name}.gz")))
+                continue
             if not (run / name).is_file():
                 continue
             if name == "episodes.csv":  # one row per training episode: thousands of rows, stored compressed
