@@ -6,7 +6,7 @@ import pytest
 from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_safe import P2BPO, PPOLag
-from sb3_safe.common.costs import MissingCostError, NonFiniteCostError, extract_costs
+from sb3_safe.common.costs import CostCountError, MissingCostError, NonFiniteCostError, extract_costs
 from sb3_safe.wrappers import CostWrapper
 
 
@@ -58,7 +58,8 @@ def test_extract_costs_messages():
         extract_costs([{"cost": -1.0}])
     # NumPy scalars, one-element arrays and bools are numbers
     assert extract_costs([{"cost": np.float32(2)}, {"cost": np.array([3.0])}, {"cost": True}]).tolist() == [2.0, 3.0, 1.0]
-    with pytest.raises(NonFiniteCostError, match="not a number"):
+    # a vector of costs with one constraint: the error says how to ask for several (docs/algorithms/constraints.rst)
+    with pytest.raises(CostCountError, match="returned 2 costs .* give cost_limit a list of 2 limits"):
         extract_costs([{"cost": np.array([1.0, 2.0])}])
 
 

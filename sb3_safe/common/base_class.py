@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import zipfile
 from collections import deque
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -21,7 +22,7 @@ from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.utils import safe_mean
 
 from sb3_safe.common.checkpoint import CHECKPOINT_KEY, check_loadable, check_spaces, read_checkpoint_data
-from sb3_safe.common.costs import check_cost_limit
+from sb3_safe.common.costs import CostKey, check_cost_limits
 from sb3_safe.common.penalty_state import PenaltyState
 
 
@@ -35,16 +36,51 @@ class SafeAlgorithmMixin:
 
     penalty_state: PenaltyState
     policy_kwargs: dict[str, Any]
-    ep_cost_buffer: deque[float] | None
+    #: the finished episodes' costs: floats, or arrays of k costs with k constraints
+    ep_cost_buffer: deque[Any] | None
     _ep_cost_running: np.ndarray | None
 
-    def _set_cost_parameters(self, cost_limit: float, cost_gamma: float | None, cost_info_key: str) -> None:
-        """Store the cost settings (the limit checked) and start with no episode costs."""
-        self.cost_limit = check_cost_limit(cost_limit)
+    def _set_cost_parameters(
+        self, cost_limit: float | Sequence[float], cost_gamma: float | None, cost_info_key: CostKey
+    ) -> None:
+        """Store the cost settings (the limits checked) and start with no episode costs.
+
+        One limit (a number, or a list of one) is one constraint: ``cost_limit`` is that float, and no cost array
+        has a constraint axis. A list of k > 1 limits is k constraints (``docs/algorithms/constraints.rst``):
+        ``cost_limit`` is the list of floats, and the cost arrays carry a trailing axis of k.
+        """
+        limits = check_cost_limits(cost_limit)
+        #: a float for one constraint (a list of one limit included), else the list of k floats
+        self.cost_limit: float | list[float] = float(limits[0]) if len(limits) == 1 else [float(v) for v in limits]
+        if not isinstance(cost_info_key, str):
+            keys = list(cost_info_key)
+            if len(keys) != self.n_costs or not all(isinstance(key, str) for key in keys):
+                raise ValueError(
+                    f"cost_info_key is a list of {len(keys)} info keys {keys!r} but cost_limit has {self.n_costs} "
+                    "limit(s): give one key (a string) per limit, or one key whose info value is the vector of costs."
+                )
+            cost_info_key = keys[0] if self.n_costs == 1 else keys
         self.cost_gamma = cost_gamma
         self.cost_info_key = cost_info_key
         self.ep_cost_buffer = None
         self._ep_cost_running = None
+
+    @property
+    def n_costs(self) -> int:
+        """k, the number of constraints (of limits in ``cost_limit``)."""
+        return len(self.cost_limit) if isinstance(self.cost_limit, list) else 1
+
+    @property
+    def cost_limits(self) -> np.ndarray:
+        """The limits as a float64 array of k (one element for one constraint)."""
+        return np.asarray(self.cost_limit if isinstance(self.cost_limit, list) else [self.cost_limit], dtype=np.float64)
+
+    @property
+    def _single_cost_limit(self) -> float:
+        """The limit of an algorithm that takes one constraint (CPO, PCPO, FOCOPS, the off-policy ones)."""
+        if isinstance(self.cost_limit, list):
+            raise ValueError(f"{type(self).__name__} takes one constraint, but cost_limit is {self.cost_limit}.")
+        return self.cost_limit
 
     def _drop_checkpoint_key(self) -> None:
         """Remove the class name a saved zip records (``load`` checked it; the policy must not see it)."""
@@ -67,18 +103,29 @@ class SafeAlgorithmMixin:
         result = super()._setup_learn(total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar)  # type: ignore[misc]
         if self.ep_cost_buffer is None or reset_num_timesteps:
             self.ep_cost_buffer = deque(maxlen=self._stats_window_size)  # type: ignore[attr-defined]
-        if env_will_reset or self._ep_cost_running is None or self._ep_cost_running.shape != (self.n_envs,):  # type: ignore[attr-defined]
+        if env_will_reset or self._ep_cost_running is None or self._ep_cost_running.shape != self._cost_shape(self.n_envs):  # type: ignore[attr-defined]
             self._reset_running_costs()
         return result
 
+    def _cost_shape(self, *leading: int) -> tuple[int, ...]:
+        """The shape of a cost array with these leading axes: no constraint axis for one constraint, else ``k``."""
+        return leading if self.n_costs == 1 else (*leading, self.n_costs)
+
     def _reset_running_costs(self) -> None:
-        """The running cost sums of the episodes under way, one per env, at 0."""
-        self._ep_cost_running = np.zeros(self.n_envs, dtype=np.float64)  # type: ignore[attr-defined]
+        """The running cost sums of the episodes under way, one per env (and constraint), at 0."""
+        self._ep_cost_running = np.zeros(self._cost_shape(self.n_envs), dtype=np.float64)  # type: ignore[attr-defined]
 
     def _record_ep_cost_mean(self) -> None:
-        """Log ``rollout/ep_cost_mean``, the mean cost of the last ``stats_window_size`` episodes (before SB3 dumps)."""
-        if self.ep_cost_buffer:
+        """Log ``rollout/ep_cost_mean``, the mean cost of the last ``stats_window_size`` episodes (before SB3 dumps);
+        with k constraints ``rollout/ep_cost_mean_<i>`` for each, i = 0 .. k-1."""
+        if not self.ep_cost_buffer:
+            return
+        if self.n_costs == 1:
             self.logger.record("rollout/ep_cost_mean", safe_mean(list(self.ep_cost_buffer)))  # type: ignore[attr-defined]
+            return
+        means = np.mean(np.asarray(self.ep_cost_buffer, dtype=np.float64), axis=0)
+        for index, mean in enumerate(means):
+            self.logger.record(f"rollout/ep_cost_mean_{index}", float(mean))  # type: ignore[attr-defined]
 
     # ------------------------------------------------------------------------------------------
     # Save and load

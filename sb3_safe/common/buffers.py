@@ -67,7 +67,13 @@ def compute_gae(
     For the last step the mask is ``1 - dones`` and the next value ``last_values``; otherwise the mask
     is ``1 - episode_starts[t + 1]`` and the next value ``values[t + 1]``. Timeouts are handled by the
     caller, who adds ``γ·V(terminal_obs)`` to the step's reward (or cost) before this runs.
+
+    ``rewards``, ``values`` and ``last_values`` may carry a trailing axis (k costs, one GAE per constraint);
+    ``episode_starts`` and ``dones`` are ``(n_steps, n_envs)`` and ``(n_envs,)`` and apply to every constraint.
     """
+    if rewards.ndim > 2:  # one GAE per constraint: the masks broadcast over the trailing axis
+        episode_starts = episode_starts.reshape(*episode_starts.shape, *([1] * (rewards.ndim - 2)))
+        dones = dones.reshape(*dones.shape, *([1] * (rewards.ndim - 2)))
     n_steps = rewards.shape[0]
     advantages = np.zeros_like(rewards, dtype=np.float32)
     last_gae = np.zeros(rewards.shape[1:], dtype=np.float32)
@@ -84,10 +90,16 @@ def compute_gae(
     return advantages
 
 
-def normalize_array(x: np.ndarray, mode: AdvNorm) -> np.ndarray:
-    """Rollout-level advantage normalisation: ``standardize`` (mean 0, std 1), ``center`` (mean 0) or ``none``."""
+def normalize_array(x: np.ndarray, mode: AdvNorm, per_column: bool = False) -> np.ndarray:
+    """Rollout-level advantage normalisation: ``standardize`` (mean 0, std 1), ``center`` (mean 0) or ``none``.
+
+    With ``per_column`` the last axis holds one stream per constraint, each normalised on its own.
+    """
     if mode == "none" or x.size == 0:
         return x
+    if per_column:
+        columns = [normalize_array(np.ascontiguousarray(x[..., i]), mode) for i in range(x.shape[-1])]
+        return np.stack(columns, axis=-1)
     if mode == "center":
         return x - x.mean()
     if mode == "standardize":
@@ -122,10 +134,15 @@ class _CostBufferMixin:
         *,
         cost_gamma: float | None = None,
         cost_gae_lambda: float | None = None,
+        n_costs: int = 1,
     ):
+        if not isinstance(n_costs, (int, np.integer)) or isinstance(n_costs, bool) or n_costs < 1:
+            raise ValueError(f"n_costs must be a positive integer (the number of constraints), got {n_costs!r}.")
         # Set before the SB3 __init__, which calls reset().
         self._cost_gamma = cost_gamma
         self._cost_gae_lambda = cost_gae_lambda
+        #: k, the number of constraints: the cost arrays have a trailing axis of k when k > 1
+        self.n_costs = int(n_costs)
         super().__init__(  # type: ignore[call-arg]
             buffer_size, observation_space, action_space, device, gae_lambda=gae_lambda, gamma=gamma, n_envs=n_envs
         )
@@ -141,7 +158,7 @@ class _CostBufferMixin:
         return self.gae_lambda if self._cost_gae_lambda is None else self._cost_gae_lambda
 
     def reset(self) -> None:
-        shape = (self.buffer_size, self.n_envs)
+        shape = (self.buffer_size, self.n_envs) if self.n_costs == 1 else (self.buffer_size, self.n_envs, self.n_costs)
         #: per-step costs after the timeout bootstrap (these enter the cost GAE)
         self.costs = np.zeros(shape, dtype=np.float32)
         #: per-step costs as the env gave them (diagnostics, cost rate)
@@ -171,12 +188,12 @@ class _CostBufferMixin:
         self.costs[self.pos] = cost
         self.raw_costs[self.pos] = cost if raw_cost is None else raw_cost
         if cost_value is not None:
-            self.cost_values[self.pos] = cost_value.detach().cpu().numpy().flatten()
+            self.cost_values[self.pos] = cost_value.detach().cpu().numpy().reshape(self.cost_values.shape[1:])
         super().add(obs, action, reward, episode_start, value, log_prob)  # type: ignore[misc]
 
     def compute_cost_returns_and_advantage(self, last_cost_values: th.Tensor, dones: np.ndarray) -> None:
         """Cost GAE with ``cost_gamma`` and ``cost_gae_lambda``; ``cost_returns`` is the TD(λ) target."""
-        last = last_cost_values.detach().cpu().numpy().flatten()
+        last = last_cost_values.detach().cpu().numpy().reshape(self.cost_values.shape[1:])
         self.cost_advantages = compute_gae(
             self.costs, self.cost_values, self.episode_starts, last, dones, self.cost_gamma, self.cost_gae_lambda
         )
@@ -185,7 +202,9 @@ class _CostBufferMixin:
     def normalize_advantages(self, reward_mode: AdvNorm = "standardize", cost_mode: AdvNorm = "center") -> None:
         """Normalise both advantage streams once over the whole rollout (call after both GAEs, before ``get``)."""
         self.advantages = normalize_array(self.advantages, reward_mode).astype(np.float32, copy=False)
-        self.cost_advantages = normalize_array(self.cost_advantages, cost_mode).astype(np.float32, copy=False)
+        self.cost_advantages = normalize_array(self.cost_advantages, cost_mode, self.n_costs > 1).astype(
+            np.float32, copy=False
+        )
 
     def get(self, batch_size: int | None = None) -> Generator:
         assert self.full, "The rollout buffer is not full: collect a rollout before sampling from it."
@@ -196,11 +215,19 @@ class _CostBufferMixin:
         yield from super().get(batch_size)  # type: ignore[misc]
 
     def _cost_fields(self, batch_inds: np.ndarray) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """The batch's cost values, advantages and returns: ``(batch,)`` for one constraint, else ``(batch, k)``."""
         to_torch = self.to_torch  # type: ignore[attr-defined]
+        if self.n_costs == 1:
+            return (
+                to_torch(self.cost_values[batch_inds].flatten()),
+                to_torch(self.cost_advantages[batch_inds].flatten()),
+                to_torch(self.cost_returns[batch_inds].flatten()),
+            )
+        shape = (len(batch_inds), self.n_costs)
         return (
-            to_torch(self.cost_values[batch_inds].flatten()),
-            to_torch(self.cost_advantages[batch_inds].flatten()),
-            to_torch(self.cost_returns[batch_inds].flatten()),
+            to_torch(self.cost_values[batch_inds].reshape(shape)),
+            to_torch(self.cost_advantages[batch_inds].reshape(shape)),
+            to_torch(self.cost_returns[batch_inds].reshape(shape)),
         )
 
 
@@ -216,6 +243,8 @@ class CostRolloutBuffer(_CostBufferMixin, RolloutBuffer):
     :param n_envs: Number of parallel environments
     :param cost_gamma: Discount of the cost stream (None: ``gamma``)
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
+    :param n_costs: the number of constraints k; with k > 1 every cost array (and sample field) has a trailing
+        axis of k, and the cost GAE and normalisation run per constraint
     """
 
     def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> CostRolloutBufferSamples:  # type: ignore[override]

@@ -47,6 +47,12 @@ def _as_number(value: Any, index: int, key: str, env_name: str) -> float:
     numeric_array = isinstance(value, np.ndarray) and (np.issubdtype(value.dtype, np.number) or value.dtype == np.bool_)
     if numeric_array and value.size == 1:
         return float(value.item())
+    if (numeric_array or isinstance(value, (list, tuple))) and np.size(value) > 1:
+        raise CostCountError(
+            f"{env_name} (sub-env index {index}) returned {np.size(value)} costs in info[{key!r}] but one constraint "
+            f"was asked for: give cost_limit a list of {np.size(value)} limits, one per cost "
+            "(docs/algorithms/constraints.rst), or report one cost per step."
+        )
     if isinstance(value, numbers.Real):
         return float(value)
     hint = " (convert it with float(...) in the env or a wrapper)" if isinstance(value, (str, bytes)) else ""

@@ -33,6 +33,7 @@ class LagrangianMixin:
     multiplier_lr: float
     multiplier_optimizer: MultiplierOptimizer
     multiplier_max: float | None
+    n_costs: int  # SafeAlgorithmMixin's: one multiplier per constraint
 
     def _set_multiplier_parameters(
         self,
@@ -49,5 +50,12 @@ class LagrangianMixin:
 
     def _setup_penalty_state(self) -> LagrangeMultiplier:
         """The multiplier: ``multiplier_init``, one ``multiplier_optimizer`` step of rate ``multiplier_lr`` per
-        update, clamped to ``[0, multiplier_max]``."""
-        return LagrangeMultiplier(self.multiplier_init, self.multiplier_lr, self.multiplier_optimizer, self.multiplier_max)
+        update, clamped to ``[0, multiplier_max]``; one per constraint with k limits (the rule for k constraints of
+        every Lagrangian algorithm, ``docs/algorithms/constraints.rst``)."""
+        return LagrangeMultiplier(
+            self.multiplier_init,
+            self.multiplier_lr,
+            self.multiplier_optimizer,
+            self.multiplier_max,
+            n_costs=self.n_costs,
+        )

@@ -39,7 +39,8 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
     The parameters are set by :meth:`_init_safe`, called by the algorithm's ``__init__`` after SB3's and before
     ``_setup_model``:
 
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (one constraint: a list of several limits is
+        refused, ``docs/algorithms/constraints.rst``)
     :param cost_gamma: discount of the cost critic (None: ``gamma``)
     :param cost_info_key: the ``info`` key holding the per-step cost
     :param multiplier_init: initial λ
@@ -76,6 +77,12 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
         multiplier_pid: dict[str, Any] | None,
     ) -> None:
         self._set_cost_parameters(cost_limit, cost_gamma, cost_info_key)
+        if self.n_costs > 1:
+            raise ValueError(
+                f"{type(self).__name__} takes one constraint so far, but cost_limit has {self.n_costs} limits "
+                f"({self.cost_limit}). For several constraints use an on-policy algorithm (PPOLag, CPPOPID, IPO, P3O, "
+                "P2BPO or TRPOLag; docs/algorithms/constraints.rst), or give one limit."
+            )
         self._set_multiplier_parameters(multiplier_init, multiplier_lr, multiplier_optimizer, multiplier_max)
         if multiplier_pid is not None:
             unknown = sorted(set(multiplier_pid) - set(PID_KEYS))
@@ -210,7 +217,7 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
             jc = float(np.mean(self._recent_ep_costs))
             self._recent_ep_costs = []
             self.penalty_state.record_jc(jc)
-            for key, value in self.penalty_state.update(jc, self.cost_limit).items():
+            for key, value in self.penalty_state.update(jc, self._single_cost_limit).items():
                 self.logger.record(f"train/{key}", value)  # type: ignore[attr-defined]
         lam = self.penalty_state.value
         self.logger.record("train/cost_weight", lam)  # type: ignore[attr-defined]

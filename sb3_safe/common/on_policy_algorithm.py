@@ -29,8 +29,10 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_safe.common.base_class import SafeAlgorithmMixin
 from sb3_safe.common.buffers import CostBufferClass, CostDictRolloutBuffer, CostRolloutBuffer
-from sb3_safe.common.penalty_state import PenaltyState
+from sb3_safe.common.penalty_state import CostValue, PenaltyState
 from sb3_safe.common.costs import (
+    CostCountError,
+    CostKey,
     EpisodeCostAccumulator,
     MissingCostError,
     NonFiniteCostError,
@@ -45,6 +47,9 @@ from sb3_safe.common.policies import (
 )
 from sb3_safe.common.update import SafeUpdateMixin
 
+#: the algorithms with a rule for k > 1 constraints (docs/algorithms/constraints.rst; tests check their ClassVar)
+SEVERAL_COSTS_ALGORITHMS = ("PPOLag", "CPPOPID", "IPO", "P3O", "P2BPO", "TRPOLag", "UnconstrainedPPO")
+
 SelfSafeOnPolicyAlgorithm = TypeVar("SelfSafeOnPolicyAlgorithm", bound="SafeOnPolicyAlgorithm")
 
 EpCostSource = Literal["window", "last_rollout"]
@@ -56,10 +61,12 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
     Subclasses provide ``_setup_penalty_state()`` and ``train()`` (which starts with ``_start_update()`` and ends
     with ``_record_shared_update_logs()``).
 
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost; a list of k limits for k constraints
+        (``docs/algorithms/constraints.rst``)
     :param cost_gamma: discount of the cost critic (None: ``gamma``)
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
-    :param cost_info_key: the ``info`` key that holds the per-step cost
+    :param cost_info_key: the ``info`` key that holds the per-step cost (with k constraints: a vector of k costs),
+        or a list of k keys, one cost each
     :param ep_cost_source: how ``J_c`` is estimated: ``"window"`` (mean cost of the last
         ``stats_window_size`` finished episodes, OmniSafe) or ``"last_rollout"`` (episodes that
         finished in the rollout just collected, SafePO-legacy and the P2BPO paper)
@@ -96,10 +103,10 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
         max_grad_norm: float | None,
         use_sde: bool,
         sde_sample_freq: int,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
         cost_gae_lambda: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
         critic_learning_rate: float | Schedule | None = None,
         std_schedule: float | Schedule | None = None,
@@ -171,6 +178,16 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
             "cost_gamma": self.cost_gamma,
             "cost_gae_lambda": self.cost_gae_lambda,
         }
+        if self.n_costs > 1:  # one output of the cost head, one column of the cost arrays, per constraint
+            self._check_supports_several_costs()
+            self.rollout_buffer_kwargs["n_costs"] = self.n_costs
+            given = self.policy_kwargs.get("n_costs", self.n_costs)
+            if given != self.n_costs:
+                raise ValueError(
+                    f"policy_kwargs n_costs={given!r} but cost_limit has {self.n_costs} limits: the cost head has one "
+                    "output per limit; drop n_costs from policy_kwargs (the algorithm sets it)."
+                )
+            self.policy_kwargs = {**self.policy_kwargs, "n_costs": self.n_costs}
         super()._setup_model()
         if not isinstance(self.policy, CostActorCriticPolicy):
             raise TypeError(
@@ -188,7 +205,19 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
 
     def _setup_penalty_state(self) -> PenaltyState:
         """Create the penalty state module (a multiplier, PID terms, ...); algorithms override this."""
-        return PenaltyState()
+        return PenaltyState(self.n_costs)
+
+    #: whether the algorithm has a rule for k > 1 constraints (``docs/algorithms/constraints.rst``)
+    supports_several_costs: ClassVar[bool] = False
+
+    def _check_supports_several_costs(self) -> None:
+        """Refuse k > 1 limits for an algorithm without a multi-constraint rule, saying which ones have one."""
+        if not self.supports_several_costs:
+            raise ValueError(
+                f"{type(self).__name__} has no rule for several constraints, but cost_limit has {self.n_costs} limits "
+                f"({self.cost_limit}). Use one of {', '.join(SEVERAL_COSTS_ALGORITHMS)}, or give one limit "
+                "(docs/algorithms/constraints.rst)."
+            )
 
     def _maybe_recommend_cpu(self, mlp_class_name: str = "CostActorCriticPolicy") -> None:
         super()._maybe_recommend_cpu(mlp_class_name)
@@ -298,8 +327,8 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
 
             new_obs, rewards, dones, infos = env.step(clipped_actions)
             try:
-                costs = extract_costs(infos, self.cost_info_key)
-            except (MissingCostError, NonFiniteCostError) as error:
+                costs = extract_costs(infos, self.cost_info_key, n_costs=self.n_costs)
+            except (MissingCostError, NonFiniteCostError, CostCountError) as error:
                 raise type(error)(f"{describe_env(env)}: {error}") from None
 
             self.num_timesteps += env.num_envs
@@ -319,18 +348,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
             done_idx = np.flatnonzero(dones)
             if done_idx.size > 0:
                 self._end_episode_costs(done_idx, dict(discounted))
-
-                # Handle timeout by bootstrapping both critics (SB3 GitHub issue #633)
-                for idx in done_idx:
-                    info = infos[idx]
-                    if info.get("terminal_observation") is not None and info.get("TimeLimit.truncated", False):
-                        terminal_obs = self.policy.obs_to_tensor(info["terminal_observation"])[0]
-                        with th.no_grad():
-                            terminal_value, terminal_cost_value = self.policy.predict_values_with_cost(terminal_obs)
-                        rewards[idx] += self.gamma * terminal_value[0].item()
-                        if buffer_costs is costs:
-                            buffer_costs = costs.copy()
-                        buffer_costs[idx] += cost_gamma * terminal_cost_value[0].item()
+                buffer_costs = self._bootstrap_timeouts(done_idx, infos, rewards, costs, cost_gamma)
 
             if isinstance(self.action_space, spaces.Discrete):
                 actions = actions.reshape(-1, 1)
@@ -354,18 +372,44 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
 
         rollout_buffer.compute_returns_and_advantage(last_values=values, dones=dones)
         rollout_buffer.compute_cost_returns_and_advantage(last_cost_values=cost_values, dones=dones)
-        self.logger.record("rollout/cost_rate", float(np.mean(rollout_buffer.raw_costs)))
+        if self.n_costs == 1:
+            self.logger.record("rollout/cost_rate", float(np.mean(rollout_buffer.raw_costs)))
+        else:
+            for index, rate in enumerate(np.mean(rollout_buffer.raw_costs, axis=(0, 1))):
+                self.logger.record(f"rollout/cost_rate_{index}", float(rate))
 
         callback.update_locals(locals())
         callback.on_rollout_end()
         return True
+
+    def _bootstrap_timeouts(
+        self, done_idx: np.ndarray, infos: list[dict[str, Any]], rewards: np.ndarray, costs: np.ndarray, cost_gamma: float
+    ) -> np.ndarray:
+        """Handle timeouts by bootstrapping both critics (SB3 GitHub issue #633): ``γ·V(terminal_obs)`` is added to
+        ``rewards`` in place, ``γ_c·V_c(terminal_obs)`` to a copy of ``costs`` (the raw costs stay for the episode
+        sums); :return: the costs for the buffer (``costs`` itself when no episode was truncated)."""
+        buffer_costs = costs
+        for idx in done_idx:
+            info = infos[idx]
+            if info.get("terminal_observation") is not None and info.get("TimeLimit.truncated", False):
+                terminal_obs = self.policy.obs_to_tensor(info["terminal_observation"])[0]
+                with th.no_grad():
+                    terminal_value, terminal_cost_value = self.policy.predict_values_with_cost(terminal_obs)
+                rewards[idx] += self.gamma * terminal_value[0].item()
+                if buffer_costs is costs:
+                    buffer_costs = costs.copy()
+                if self.n_costs == 1:
+                    buffer_costs[idx] += cost_gamma * terminal_cost_value[0].item()
+                else:
+                    buffer_costs[idx] += cost_gamma * terminal_cost_value[0].cpu().numpy()
+        return buffer_costs
 
     def _end_episode_costs(self, done_idx: np.ndarray, discounted: dict[int, float]) -> None:
         """The ended episodes' costs: undiscounted for the logs, J_c's samples (``discounted`` with ep_cost_discounted)."""
         running, window, jc_window = self._ep_cost_running, self.ep_cost_buffer, self._jc_window
         assert running is not None and window is not None and jc_window is not None  # set by _setup_learn
         for idx in done_idx:
-            cost = float(running[idx])
+            cost = float(running[idx]) if self.n_costs == 1 else running[idx].copy()
             window.append(cost)
             if self.ep_cost_discounted:
                 jc_window.append(discounted[int(idx)])
@@ -386,31 +430,33 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
             flat = {key: obs.reshape(n, *obs.shape[2:]) for key, obs in observations.items()}
         else:
             flat = observations.reshape(n, *observations.shape[2:])
-        out = np.empty(n, dtype=np.float32)
+        out = np.empty(self._cost_shape(n), dtype=np.float32)
         with th.no_grad():
             for start in range(0, n, chunk):
                 if isinstance(flat, dict):
                     batch = {key: obs[start : start + chunk] for key, obs in flat.items()}
                 else:
                     batch = flat[start : start + chunk]
-                out[start : start + chunk] = (
-                    self.policy.predict_cost_values(obs_as_tensor(batch, self.device)).cpu().numpy().ravel()
-                )
-        rollout_buffer.cost_values = out.reshape(rollout_buffer.buffer_size, rollout_buffer.n_envs)
+                values = self.policy.predict_cost_values(obs_as_tensor(batch, self.device)).cpu().numpy()
+                out[start : start + chunk] = values.ravel() if self.n_costs == 1 else values
+        rollout_buffer.cost_values = out.reshape(self._cost_shape(rollout_buffer.buffer_size, rollout_buffer.n_envs))
 
     # ------------------------------------------------------------------------------------------
     # The episode-cost estimate J_c (docs/algorithms/common.rst, "The episode-cost estimate J_c")
     # ------------------------------------------------------------------------------------------
-    def episode_cost_estimate(self) -> float | None:
+    def episode_cost_estimate(self) -> CostValue | None:
         """``J_c`` from ``ep_cost_source`` (mean undiscounted episode costs, or discounted ones with
-        ``ep_cost_discounted``), or None when no episode has finished in that source."""
+        ``ep_cost_discounted``), or None when no episode has finished in that source; with k constraints an
+        array of k estimates."""
         window = self._jc_window if self.ep_cost_discounted else self.ep_cost_buffer
         source = window if self.ep_cost_source == "window" else self._rollout_ep_costs
         if not source:
             return None
-        return float(np.mean(source))
+        if self.n_costs == 1:
+            return float(np.mean(source))
+        return np.mean(np.asarray(source, dtype=np.float64), axis=0)
 
-    def _current_jc(self) -> tuple[float, bool]:
+    def _current_jc(self) -> tuple[CostValue, bool]:
         """The ``J_c`` of this iteration and whether it is fresh.
 
         When the source is empty the last valid value is used (0.0 before any, with a warning once);
@@ -428,7 +474,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
                 stacklevel=2,
             )
             self._warned_no_jc = True
-        return float(self.penalty_state.last_jc), False
+        return self.penalty_state.last, False
 
     def dump_logs(self, iteration: int = 0) -> None:
         """SB3's logs plus ``rollout/ep_cost_mean`` (recorded before SB3 dumps)."""

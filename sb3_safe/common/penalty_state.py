@@ -10,8 +10,15 @@ restores only state dicts, so these live here as parameters or registered buffer
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import cast
+
+import numpy as np
 import torch as th
 from torch import nn
+
+#: an episode-cost estimate, or the limits: a float for one constraint, an array of k floats for k
+CostValue = float | np.ndarray
 
 
 class PenaltyState(nn.Module):
@@ -19,6 +26,8 @@ class PenaltyState(nn.Module):
 
     Penalty methods (IPO, P3O, P2BPO) use the last valid ``J_c`` when an iteration has none
     (``docs/algorithms/common.rst``, "The episode-cost estimate J_c"); it is a buffer so it survives save/load.
+
+    :param n_costs: the number of constraints k: with k > 1 ``last_jc`` holds k estimates
     """
 
     #: a torch optimizer when the state is trained by gradient steps, else None
@@ -26,22 +35,38 @@ class PenaltyState(nn.Module):
     last_jc: th.Tensor
     has_jc: th.Tensor
 
-    def __init__(self) -> None:
+    def __init__(self, n_costs: int = 1) -> None:
         super().__init__()
-        self.register_buffer("last_jc", th.tensor(0.0, dtype=th.float64))
+        self.n_costs = n_costs
+        shape = () if n_costs == 1 else (n_costs,)
+        self.register_buffer("last_jc", th.zeros(shape, dtype=th.float64))
         self.register_buffer("has_jc", th.tensor(False))
 
-    def record_jc(self, jc: float) -> None:
-        """Store ``jc`` as the last valid estimate."""
-        self.last_jc.fill_(float(jc))
+    def record_jc(self, jc: CostValue) -> None:
+        """Store ``jc`` as the last valid estimate (k estimates with k constraints)."""
+        if self.n_costs == 1:
+            self.last_jc.fill_(float(jc))
+        else:
+            self.last_jc.copy_(th.as_tensor(np.asarray(jc, dtype=np.float64)))
         self.has_jc.fill_(True)
 
     @property
+    def last(self) -> CostValue:
+        """The last valid ``J_c``: a float, or an array of k."""
+        return float(self.last_jc) if self.n_costs == 1 else self.last_jc.cpu().numpy().copy()
+
+    @property
     def value(self) -> float:
-        """The coefficient the actor loss uses (λ, χ, ...); 0 for a state without one."""
+        """The coefficient the actor loss uses (λ, χ, ...); 0 for a state without one. With k constraints,
+        :attr:`values` holds the k coefficients."""
         return 0.0
 
-    def update(self, jc: float, cost_limit: float) -> dict[str, float]:
+    @property
+    def values(self) -> np.ndarray:
+        """The k coefficients (one per constraint) as float64; ``[value]`` for one constraint."""
+        return np.full(self.n_costs, self.value, dtype=np.float64)
+
+    def update(self, jc: CostValue, cost_limit: CostValue) -> dict[str, float]:
         """Advance the state with this iteration's ``J_c``; returns values to log. No state: nothing."""
         return {}
 
@@ -57,10 +82,19 @@ class LagrangeMultiplier(PenaltyState):
     :param lr: learning rate of the multiplier's optimizer
     :param optimizer: ``"Adam"`` (OmniSafe, SafePO) or ``"SGD"``
     :param upper_bound: λ_max (None: unbounded)
+    :param n_costs: the number of constraints k: with k > 1, one multiplier per constraint, each stepped on its own
+        ``λ_i·(J_c,i − d_i)`` (Adam and SGD act element by element, so this is k independent multipliers)
     """
 
-    def __init__(self, init: float = 0.001, lr: float = 0.035, optimizer: str = "Adam", upper_bound: float | None = None):
-        super().__init__()
+    def __init__(
+        self,
+        init: float = 0.001,
+        lr: float = 0.035,
+        optimizer: str = "Adam",
+        upper_bound: float | None = None,
+        n_costs: int = 1,
+    ):
+        super().__init__(n_costs)
         if init < 0:
             raise ValueError(f"The initial multiplier must be >= 0, got {init}.")
         if lr <= 0:
@@ -69,17 +103,28 @@ class LagrangeMultiplier(PenaltyState):
         if optimizer.lower() not in optimizers:
             raise ValueError(f"Unknown multiplier optimizer {optimizer!r}: use 'Adam' or 'SGD'.")
         self.upper_bound = upper_bound
-        self.raw = nn.Parameter(th.tensor(float(init), dtype=th.float64))
+        raw = th.tensor(float(init), dtype=th.float64)
+        self.raw = nn.Parameter(raw if n_costs == 1 else raw.repeat(n_costs))
         self.optimizer = optimizers[optimizer.lower()]([self.raw], lr=lr)
 
     @property
     def value(self) -> float:
+        if self.n_costs != 1:
+            raise ValueError(f"This multiplier has {self.n_costs} values, one per constraint: read .values.")
         return max(float(self.raw.item()), 0.0)
 
-    def update(self, jc: float, cost_limit: float) -> dict[str, float]:
+    @property
+    def values(self) -> np.ndarray:
+        return np.maximum(self.raw.detach().cpu().numpy().astype(np.float64).reshape(-1), 0.0)
+
+    def update(self, jc: CostValue, cost_limit: CostValue) -> dict[str, float]:
         assert self.optimizer is not None
         self.optimizer.zero_grad()
-        loss = -self.raw * (jc - cost_limit)
+        if self.n_costs == 1:
+            loss = -self.raw * (float(jc) - float(cost_limit))
+        else:
+            gap = th.as_tensor(np.asarray(jc, dtype=np.float64) - np.asarray(cost_limit, dtype=np.float64))
+            loss = -(self.raw * gap).sum()
         loss.backward()
         self.optimizer.step()
         with th.no_grad():
@@ -139,8 +184,9 @@ class PIDLagrangeMultiplier(PenaltyState):
     def value(self) -> float:
         return float(self.multiplier.item())
 
-    def update(self, jc: float, cost_limit: float) -> dict[str, float]:
-        error = jc - cost_limit
+    def update(self, jc: CostValue, cost_limit: CostValue) -> dict[str, float]:
+        jc = float(jc)  # one constraint (PerConstraintPenalty holds one controller per constraint)
+        error = jc - float(cost_limit)
         integral = max(0.0, float(self.integral) + self.ki * error)
         if self.diff_norm:
             integral = min(integral, 1.0)
@@ -165,3 +211,37 @@ class PIDLagrangeMultiplier(PenaltyState):
         self.c_ema.fill_(c_ema)
         self.multiplier.fill_(multiplier)
         return {"pid_p": self.kp * p_ema, "pid_i": integral, "pid_d": self.kd * derivative, "cost_ema": c_ema}
+
+
+class PerConstraintPenalty(PenaltyState):
+    """k penalty states of a rule without an optimizer, one per constraint (CPPOPID's k PID controllers,
+    ``docs/algorithms/constraints.rst``): ``update`` steps state i with ``J_c,i`` and ``d_i`` and logs what it
+    returns with the suffix ``_i``.
+
+    :param states: one state per constraint, each for one constraint and without an optimizer
+    """
+
+    def __init__(self, states: Sequence[PenaltyState]):
+        if len(states) < 2:
+            raise ValueError("PerConstraintPenalty holds the states of two or more constraints.")
+        if any(state.optimizer is not None or state.n_costs != 1 for state in states):
+            raise ValueError("PerConstraintPenalty holds one-constraint states without an optimizer.")
+        super().__init__(len(states))
+        self.states = nn.ModuleList(states)
+
+    @property
+    def value(self) -> float:
+        raise ValueError(f"This penalty has {self.n_costs} values, one per constraint: read .values.")
+
+    @property
+    def values(self) -> np.ndarray:
+        return np.asarray([cast(PenaltyState, state).value for state in self.states], dtype=np.float64)
+
+    def update(self, jc: CostValue, cost_limit: CostValue) -> dict[str, float]:
+        jcs, limits = np.asarray(jc, dtype=np.float64), np.asarray(cost_limit, dtype=np.float64)
+        logs: dict[str, float] = {}
+        for index, module in enumerate(self.states):
+            state = cast(PenaltyState, module)
+            for key, value in state.update(float(jcs[index]), float(limits[index])).items():
+                logs[f"{key}_{index}"] = value
+        return logs

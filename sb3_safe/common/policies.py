@@ -61,7 +61,9 @@ class CostActorCriticPolicy(ActorCriticPolicy):
 
     The cost MLP is given by ``net_arch["vc"]`` (a copy of ``vf`` when absent; the shared list when
     ``net_arch`` is a list). It reads the features of the value-function extractor, so no third
-    features extractor is created. The constructor takes exactly ``ActorCriticPolicy``'s arguments.
+    features extractor is created. The constructor takes ``ActorCriticPolicy``'s arguments, and the keyword
+    ``n_costs``: the number of constraints k, the cost head's outputs (1 by default; the algorithm sets it from
+    its ``cost_limit``, ``docs/algorithms/constraints.rst``).
 
     The optimizer has three named param groups, ``actor``, ``reward_critic`` and ``cost_critic``, so the
     algorithm can give the critics their own learning rate and clip each group's gradient separately
@@ -72,6 +74,11 @@ class CostActorCriticPolicy(ActorCriticPolicy):
     def __init__(self, observation_space: spaces.Space, action_space: spaces.Space, *args: Any, **kwargs: Any) -> None:
         if CHECKPOINT_KEY in kwargs:  # a saved sb3-safe model loaded by another class (SB3's PPO.load, ...)
             raise ValueError(foreign_load_message(kwargs[CHECKPOINT_KEY]))
+        n_costs = kwargs.pop("n_costs", 1)
+        if not isinstance(n_costs, int) or isinstance(n_costs, bool) or n_costs < 1:
+            raise ValueError(f"n_costs must be a positive integer (the number of constraints), got {n_costs!r}.")
+        #: k, the cost value head's outputs (set before SB3's __init__, which calls _build)
+        self.n_costs = n_costs
         # Validate before ActorCriticPolicy stores it; ``net_arch`` may be positional (3rd after lr_schedule).
         net_arch = kwargs.get("net_arch", args[1] if len(args) > 1 else None)
         validate_net_arch(net_arch)
@@ -82,6 +89,12 @@ class CostActorCriticPolicy(ActorCriticPolicy):
         if len(args) <= 14 and kwargs.get("optimizer_kwargs") is None:  # optimizer_kwargs is the 15th positional
             kwargs["optimizer_kwargs"] = {}
         super().__init__(observation_space, action_space, *args, **kwargs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        if self.n_costs != 1:  # a one-constraint policy saves what it always saved
+            data["n_costs"] = self.n_costs
+        return data
 
     @property
     def cost_net_arch(self) -> list[int]:
@@ -98,7 +111,7 @@ class CostActorCriticPolicy(ActorCriticPolicy):
             layers += [nn.Linear(last_dim, size), self.activation_fn()]
             last_dim = size
         self.cost_mlp = nn.Sequential(*layers)
-        self.cost_value_net = nn.Linear(last_dim, 1)
+        self.cost_value_net = nn.Linear(last_dim, self.n_costs)
         if self.ortho_init:
             self.cost_mlp.apply(lambda module: self.init_weights(module, gain=np.sqrt(2)))
             self.init_weights(self.cost_value_net, gain=1.0)
@@ -218,7 +231,7 @@ class CostActorCriticPolicy(ActorCriticPolicy):
         return values, cost_values, distribution.log_prob(actions), distribution.entropy()
 
     def predict_cost_values(self, obs: PyTorchObs) -> th.Tensor:
-        """Cost value ``V_c(s)``, shape ``(n, 1)``."""
+        """Cost value ``V_c(s)``, shape ``(n, k)`` (``(n, 1)`` for one constraint)."""
         features = super(ActorCriticPolicy, self).extract_features(obs, self.vf_features_extractor)
         return self.cost_value_net(self.cost_mlp(features))
 

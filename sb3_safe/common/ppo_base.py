@@ -15,7 +15,9 @@ from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import FloatSchedule
 
+from sb3_safe.common.costs import CostKey
 from sb3_safe.common.buffers import AdvNorm, CostBufferClass, CostSamples
+from sb3_safe.common.penalty_state import CostValue
 from sb3_safe.common.on_policy_algorithm import EpCostSource, SafeOnPolicyAlgorithm
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.surrogates import (
@@ -25,6 +27,7 @@ from sb3_safe.common.surrogates import (
     clipped_surrogate,
     clipped_value_loss,
     exact_kl,
+    mixed_advantage,
 )
 from sb3_safe.common.update import UpdateRecord, signature_defaults, validate_update_schedule, warn_about_batch_sizes
 
@@ -79,7 +82,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         critics' passes in minibatches of this size (SafePO-legacy)
     :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
         schedule of the progress remaining, applied at the start of every rollout
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints)
     :param cost_gamma: discount of the cost stream (None: ``gamma``)
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
@@ -126,10 +129,10 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         critic_epochs: int | None = None,
         critic_batch_size: int | None = None,
         std_schedule: float | Schedule | None = None,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
         cost_gae_lambda: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
         critic_learning_rate: float | Schedule | None = None,
         rollout_buffer_class: CostBufferClass | None = None,
@@ -218,24 +221,23 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
     #: rows (``_batch_loss``'s ``old_distribution``); otherwise only when an exact KL check or full-batch step needs it
     uses_old_distribution: ClassVar[bool] = False
 
-    def _cost_weight(self, jc: float) -> float:
+    def _cost_weight(self, jc: CostValue) -> float | th.Tensor:
         """The weight ``w`` of the cost advantage relative to the reward advantage, as in the mixed advantage
-        ``(A_r − w·A_c)/(1 + w)``: λ for the Lagrangian methods, φ for IPO, 0 without a penalty state.
+        ``(A_r − w·A_c)/(1 + w)``: λ for the Lagrangian methods, φ for IPO, 0 without a penalty state (k: a tensor).
 
         It is logged as ``train/cost_weight`` for every algorithm; an algorithm whose weight depends on the
         minibatch (P3O's active penalty, P2BPO's gate) reports it from ``_actor_loss`` as ``extra["cost_weight"]``.
         """
-        return self.penalty_state.value
+        return self._penalty_values()
 
     def _actor_loss(
-        self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: float
+        self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: CostValue
     ) -> tuple[th.Tensor, dict[str, th.Tensor]]:
-        """Actor loss to minimise; by default PPO's clipped loss on ``(A_r − w·A_c)/(1 + w)``.
-
-        :return: the loss and extra per-minibatch quantities to average and log (tensors, detached)
+        """Actor loss to minimise; by default PPO's clipped loss on ``(A_r − w·A_c)/(1 + w)`` (k constraints:
+        ``cost_adv`` is ``(batch, k)``, ``jc`` k values). :return: the loss and extra per-minibatch quantities to
+        average and log (tensors, detached; a tensor of k is logged per constraint)
         """
-        weight = self._cost_weight(jc)
-        mixed = (adv - weight * cost_adv) / (1.0 + weight)
+        mixed = mixed_advantage(adv, cost_adv, self._cost_weight(jc))
         return -clipped_surrogate(ratio, mixed, clip_range), {}
 
     def _batch_loss(
@@ -244,7 +246,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         distribution: Distribution,
         old_distribution: TorchDistribution | None,
         clip_range: float,
-        jc: float,
+        jc: CostValue,
     ) -> tuple[th.Tensor, dict[str, th.Tensor], th.Tensor]:
         """The actor's loss on one batch, the per-batch hook of both schedules: by default the ratio's
         ``_actor_loss`` plus the entropy term (``_actor_step_loss``); FOCOPS replaces it with its KL-indicator loss.
@@ -257,14 +259,14 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         actions = self._batch_actions(batch)
         return self._actor_step_loss(batch, distribution.log_prob(actions), distribution.entropy(), clip_range, jc)
 
-    def _record_penalty_logs(self, jc: float) -> None:
+    def _record_penalty_logs(self, jc: CostValue) -> None:
         """Algorithm-specific logs after the update (the multiplier, the penalty, ...)."""
 
     # ------------------------------------------------------------------------------------------
     # The shared update
     # ------------------------------------------------------------------------------------------
     def _actor_step_loss(
-        self, rollout_data: CostSamples, log_prob: th.Tensor, entropy: th.Tensor | None, clip_range: float, jc: float
+        self, rollout_data: CostSamples, log_prob: th.Tensor, entropy: th.Tensor | None, clip_range: float, jc: CostValue
     ) -> tuple[th.Tensor, dict[str, th.Tensor], th.Tensor]:
         """The actor's loss on one batch: the algorithm's ``_actor_loss`` plus the entropy term.
 
@@ -295,7 +297,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
                 "policy_gradient_loss": policy_loss.detach(),
                 "entropy_loss": entropy_loss.detach(),
                 "clip_fraction": th.mean((th.abs(ratio - 1) > clip_range).float()),
-                **{key: value.detach() for key, value in extra.items()},
+                **self._per_constraint_statistics(extra),
             }
         return policy_loss + self.ent_coef * entropy_loss, batch_stats, approx_kl
 
@@ -309,8 +311,9 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
     ) -> tuple[th.Tensor, th.Tensor]:
         """MSE losses of the reward and the cost critic on one batch."""
         value_loss = clipped_value_loss(values.flatten(), rollout_data.old_values, rollout_data.returns, clip_vf)
+        returns = rollout_data.cost_returns  # (batch,), or (batch, k) for k constraints
         cost_value_loss = clipped_value_loss(
-            cost_values.flatten(), rollout_data.old_cost_values, rollout_data.cost_returns, clip_cost_vf
+            cost_values.reshape(returns.shape), rollout_data.old_cost_values, returns, clip_cost_vf
         )
         return value_loss, cost_value_loss
 
@@ -383,7 +386,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         clip_range: float,
         clip_vf: float | None,
         clip_cost_vf: float | None,
-        jc: float,
+        jc: CostValue,
     ) -> None:
         """``n_epochs`` passes of minibatches of ``batch_size``; each step trains actor and both critics."""
         cost_vf_coef = self.vf_coef if self.cost_vf_coef is None else self.cost_vf_coef
@@ -421,7 +424,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         full: CostSamples | None,
         old_distribution: TorchDistribution | None,
         clip_range: float,
-        jc: float,
+        jc: CostValue,
     ) -> None:
         """``actor_epochs`` passes over the rollout (full-batch steps when ``actor_batch_size`` is None), the exact
         KL checked after each pass.
@@ -476,7 +479,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
                 else:
                     run.skipped += 1
 
-    def _record_update_logs(self, run: UpdateRecord, clip_range: float, clip_vf: float | None, jc: float) -> None:
+    def _record_update_logs(self, run: UpdateRecord, clip_range: float, clip_vf: float | None, jc: CostValue) -> None:
         for key, values_ in run.stats.items():  # SB3's keys (policy_gradient_loss, value_loss, ...) and the algorithm's
             self.logger.record(f"train/{key}", th.stack(values_).float().mean().item())
         self.logger.record("train/approx_kl", th.stack(run.approx_kls).mean().item() if run.approx_kls else 0.0)
@@ -493,5 +496,5 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
             self.logger.record("train/skipped_nonfinite", run.skipped)
         self._record_shared_update_logs(jc)
         if "cost_weight" not in run.stats:
-            self.logger.record("train/cost_weight", self._cost_weight(jc))
+            self._record_cost_weight(self._cost_weight(jc))
         self._record_penalty_logs(jc)

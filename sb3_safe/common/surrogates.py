@@ -27,18 +27,46 @@ def clipped_surrogate(ratio: th.Tensor, advantages: th.Tensor, clip_range: float
 
 
 def pessimistic_cost_surrogate(ratio: th.Tensor, cost_advantages: th.Tensor, clip_range: float) -> th.Tensor:
-    """``mean(max(ρ·A_c, clip(ρ)·A_c))``: the cost surrogate of SafePO-legacy and the P3O paper."""
+    """``mean(max(ρ·A_c, clip(ρ)·A_c))``: the cost surrogate of SafePO-legacy and the P3O paper; with cost
+    advantages ``(batch, k)`` one surrogate per constraint, shape ``(k,)``."""
+    if cost_advantages.ndim > 1:
+        ratio = ratio.unsqueeze(-1)
+        clipped = th.clamp(ratio, 1 - clip_range, 1 + clip_range)
+        return th.max(cost_advantages * ratio, cost_advantages * clipped).mean(dim=0)
     return th.max(cost_advantages * ratio, cost_advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range)).mean()
 
 
 def cost_surrogate(ratio: th.Tensor, cost_advantages: th.Tensor, clip_range: float, mode: str = "none") -> th.Tensor:
     """The cost surrogate ``S_C``: ``mean(ρ·A_c)`` (``mode="none"``, OmniSafe's P3O) or the pessimistic
-    ``mean(max(ρ·A_c, clip(ρ)·A_c))`` (``mode="pessimistic"``, the P3O paper, SafePO-legacy)."""
+    ``mean(max(ρ·A_c, clip(ρ)·A_c))`` (``mode="pessimistic"``, the P3O paper, SafePO-legacy); with cost
+    advantages ``(batch, k)`` one per constraint, shape ``(k,)``."""
     if mode == "none":
+        if cost_advantages.ndim > 1:
+            return (ratio.unsqueeze(-1) * cost_advantages).mean(dim=0)
         return (ratio * cost_advantages).mean()
     if mode == "pessimistic":
         return pessimistic_cost_surrogate(ratio, cost_advantages, clip_range)
     raise ValueError(f"Unknown cost-ratio clipping {mode!r}: use 'none' or 'pessimistic'.")
+
+
+def weighted_cost(cost_terms: th.Tensor, weight: float | th.Tensor) -> th.Tensor:
+    """``w·x`` for one constraint (``weight`` a float), ``Σ_i w_i·x_i`` over the last axis for k (``weight`` a
+    tensor of k): the weighted cost advantage of a mixed advantage ``(A_r − Σ_i w_i·A_c,i)/(1 + Σ_i w_i)``, or
+    the weighted sum of k cost surrogates (``docs/algorithms/constraints.rst``)."""
+    if isinstance(weight, th.Tensor):
+        return (cost_terms * weight).sum(dim=-1)
+    return weight * cost_terms
+
+
+def total_weight(weight: float | th.Tensor) -> float | th.Tensor:
+    """``w`` for one constraint, ``Σ_i w_i`` for k: the normaliser ``1 + Σ_i w_i`` of a mixed advantage."""
+    return weight.sum() if isinstance(weight, th.Tensor) else weight
+
+
+def mixed_advantage(advantages: th.Tensor, cost_advantages: th.Tensor, weight: float | th.Tensor) -> th.Tensor:
+    """The Lagrangian's mixed advantage ``(A_r − w·A_c)/(1 + w)``; with k constraints (``weight`` a tensor of k,
+    ``cost_advantages`` ``(batch, k)``) ``(A_r − Σ_i w_i·A_c,i)/(1 + Σ_i w_i)``."""
+    return (advantages - weighted_cost(cost_advantages, weight)) / (1.0 + total_weight(weight))
 
 
 def clipped_value_loss(values: th.Tensor, old_values: th.Tensor, returns: th.Tensor, clip: float | None) -> th.Tensor:

@@ -22,8 +22,10 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from torch import nn
 from torch.nn import functional as F
 
+from sb3_safe.common.costs import CostKey
 from sb3_safe.common.buffers import AdvNorm, CostBufferClass, CostSamples
 from sb3_safe.common.on_policy_algorithm import EpCostSource, SafeOnPolicyAlgorithm
+from sb3_safe.common.penalty_state import CostValue
 from sb3_safe.common.policies import ACTOR_GROUP, CostActorCriticPolicy
 from sb3_safe.common.profiles import SAFEPO_LEGACY_PROFILE
 from sb3_safe.common.surrogates import MAX_LOG_RATIO, exact_kl
@@ -83,7 +85,7 @@ class TrustRegionProblem:
     fvp: Callable[[th.Tensor], th.Tensor]
     cost_gradient: Callable[[], th.Tensor]
     solve: Callable[[th.Tensor], th.Tensor]
-    jc: float
+    jc: CostValue
     logs: dict[str, float] = field(default_factory=dict)
 
 
@@ -129,7 +131,7 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
     :param max_grad_norm: gradient-norm clip of each critic (None: no clipping)
     :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
         schedule of the progress remaining, applied at the start of every rollout
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints)
     :param cost_gamma: discount of the cost stream (None: ``gamma``)
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
@@ -170,10 +172,10 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
         critic_l2_coef: float = 0.0,
         max_grad_norm: float | None = None,
         std_schedule: float | Schedule | None = None,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
         cost_gae_lambda: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
         rollout_buffer_class: CostBufferClass | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
@@ -259,6 +261,13 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
         """The advantages of the surrogate the step increases: ``A_r`` (CPO, PCPO); TRPOLag mixes in ``A_c``."""
         return advantages
 
+    def _cost_objective(self, ratio: th.Tensor, cost_advantages: th.Tensor) -> th.Tensor:
+        """The cost surrogate ``mean(ρ·A_c)`` the line search tracks; with k constraints (TRPOLag only) the sum of
+        the k surrogates, logged as ``cost_surrogate_change``."""
+        if cost_advantages.ndim > 1:
+            return (ratio.unsqueeze(-1) * cost_advantages).mean(dim=0).sum()
+        return (ratio * cost_advantages).mean()
+
     def _step_direction(self, problem: TrustRegionProblem) -> tuple[th.Tensor, SearchRule, dict[str, float]]:
         """The full step (before the line search), what the line search demands, and values to log (with
         ``cost_weight``). Implemented by each algorithm."""
@@ -294,7 +303,7 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
         self._n_updates += 1
         self._record_update_logs(logs, jc)
 
-    def _actor_update(self, full: CostSamples, jc: float) -> dict[str, float]:
+    def _actor_update(self, full: CostSamples, jc: CostValue) -> dict[str, float]:
         """The trust-region step on the whole rollout; :return: values to log."""
         params = self._actor_parameters()
         observations, actions = full.observations, self._batch_actions(full)
@@ -313,7 +322,7 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
 
         ratio = th.exp(th.clamp(distribution.log_prob(actions) - full.old_log_prob, max=MAX_LOG_RATIO))
         reward_objective = (ratio * reward_advantages).mean()
-        cost_objective = (ratio * full.cost_advantages).mean()
+        cost_objective = self._cost_objective(ratio, full.cost_advantages)
         fvp = fisher_vector_product(kl, params, self.cg_damping)
         g = flat_grad(reward_objective, params, retain_graph=True)
         x = conjugate_gradient(fvp, g, self.cg_max_steps)
@@ -357,7 +366,7 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
                 ratio = th.exp(th.clamp(log_ratio, max=MAX_LOG_RATIO))
                 last.update(
                     reward=(ratio * reward_advantages).mean(),
-                    cost=(ratio * full.cost_advantages).mean(),
+                    cost=self._cost_objective(ratio, full.cost_advantages),
                     kl=exact_kl(old_distribution, new, self.kl_dims),
                     approx_kl=th.mean((ratio - 1) - th.clamp(log_ratio, max=MAX_LOG_RATIO)),
                 )
@@ -406,7 +415,7 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
             for rollout_data in self.rollout_buffer.get(self.batch_size):
                 values, cost_values = self.policy.predict_values_with_cost(rollout_data.observations)
                 value_loss = F.mse_loss(rollout_data.returns, values.flatten())
-                cost_value_loss = F.mse_loss(rollout_data.cost_returns, cost_values.flatten())
+                cost_value_loss = F.mse_loss(rollout_data.cost_returns, cost_values.reshape(rollout_data.cost_returns.shape))
                 loss = value_loss + cost_value_loss + self._critic_l2()
                 value_losses.append(value_loss.detach())
                 cost_value_losses.append(cost_value_loss.detach())
@@ -423,7 +432,7 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
             logs["skipped_nonfinite"] = float(skipped)
         return logs
 
-    def _record_update_logs(self, logs: dict[str, float], jc: float) -> None:
+    def _record_update_logs(self, logs: dict[str, float], jc: CostValue) -> None:
         for key, value in logs.items():
             self.logger.record(f"train/{key}", value)
         self._record_shared_update_logs(jc)

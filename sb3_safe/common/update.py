@@ -21,6 +21,7 @@ from stable_baselines3.common.utils import explained_variance
 from torch import nn
 
 from sb3_safe.common.buffers import AdvNorm, CostSamples
+from sb3_safe.common.penalty_state import CostValue
 
 if TYPE_CHECKING:
     from stable_baselines3.common.logger import Logger
@@ -51,18 +52,22 @@ class SafeUpdateMixin:
     env: VecEnv | None
     logger: Logger
     n_steps: int
-    cost_limit: float
+    cost_limit: float | list[float]
+    n_costs: int
+    cost_limits: np.ndarray
     max_grad_norm: float | None
     normalize_advantage: bool
     cost_adv_norm: AdvNorm
     critic_l2_coef: float
     _n_updates: int
+    device: th.device
+    _single_cost_limit: float
 
     if TYPE_CHECKING:  # SafeOnPolicyAlgorithm's
 
         def _update_learning_rate(self, optimizers: list[th.optim.Optimizer] | th.optim.Optimizer) -> None: ...
 
-        def _current_jc(self) -> tuple[float, bool]: ...
+        def _current_jc(self) -> tuple[CostValue, bool]: ...
 
     def _set_advantage_normalization(self, normalize_advantage: bool, cost_adv_norm: AdvNorm) -> None:
         """Check and set how ``train()`` normalises the two advantage streams over the rollout."""
@@ -75,11 +80,11 @@ class SafeUpdateMixin:
         self.normalize_advantage = normalize_advantage
         self.cost_adv_norm = cost_adv_norm
 
-    def _start_update(self) -> float:
+    def _start_update(self) -> CostValue:
         """The start of every ``train()``: training mode and learning rates, both advantage streams normalised once
         over the rollout, then this iteration's ``J_c`` and, when it is fresh, the penalty update.
 
-        :return: this iteration's ``J_c``
+        :return: this iteration's ``J_c`` (an array of k with k constraints)
         """
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
@@ -90,10 +95,27 @@ class SafeUpdateMixin:
         self.logger.record("train/penalty_update_skipped", int(not fresh))
         return jc
 
-    def _update_penalty_state(self, jc: float) -> None:
+    def _update_penalty_state(self, jc: CostValue) -> None:
         """Advance the penalty state once per iteration with a fresh ``J_c`` and log what it returns."""
-        for key, value in self.penalty_state.update(jc, self.cost_limit).items():
+        limit = self.cost_limits if self.n_costs > 1 else self.cost_limit
+        for key, value in self.penalty_state.update(jc, limit).items():  # type: ignore[arg-type]
             self.logger.record(f"train/{key}", value)
+
+    def _penalty_values(self) -> float | th.Tensor:
+        """The penalty state's coefficient: a float for one constraint, a float32 tensor of k for k."""
+        if self.n_costs == 1:
+            return self.penalty_state.value
+        return self._per_constraint(self.penalty_state.values)
+
+    def _per_constraint(self, values: CostValue | Sequence[float]) -> th.Tensor:
+        """k per-constraint numbers (``J_c``, the limits, weights) as a float32 tensor on the policy's device."""
+        return th.as_tensor(np.asarray(values, dtype=np.float32), device=self.device)
+
+    def _limit_gap(self, jc: CostValue) -> float | th.Tensor:
+        """``J_c − d``: a float for one constraint, a float32 tensor of k for k."""
+        if self.n_costs == 1:
+            return float(jc) - self._single_cost_limit
+        return self._per_constraint(np.asarray(jc, dtype=np.float64) - self.cost_limits)
 
     def _batch_actions(self, rollout_data: CostSamples) -> th.Tensor:
         """The batch's actions in the shape the distribution expects (Discrete: a flat long tensor)."""
@@ -128,21 +150,64 @@ class SafeUpdateMixin:
         self.policy.optimizer.step()
         return True
 
-    def _record_shared_update_logs(self, jc: float) -> None:
+    def _record_shared_update_logs(self, jc: CostValue) -> None:
         """The logging tail of every update: both critics' explained variance, the std, the update count and the
-        constraint (``J_c``, the limit, the violation)."""
+        constraint (``J_c``, the limit, the violation); with k constraints the cost entries per constraint, with
+        the suffix ``_<i>``."""
         buffer = self.rollout_buffer
         self.logger.record("train/explained_variance", explained_variance(buffer.values.flatten(), buffer.returns.flatten()))
-        self.logger.record(
-            "train/cost_explained_variance",
-            explained_variance(buffer.cost_values.flatten(), buffer.cost_returns.flatten()),
-        )
         if hasattr(self.policy, "log_std"):
             self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        self.logger.record("train/ep_cost_estimate", jc)
-        self.logger.record("train/cost_limit", self.cost_limit)
-        self.logger.record("train/cost_violation", jc - self.cost_limit)
+        if self.n_costs == 1:
+            self.logger.record(
+                "train/cost_explained_variance",
+                explained_variance(buffer.cost_values.flatten(), buffer.cost_returns.flatten()),
+            )
+            self.logger.record("train/ep_cost_estimate", jc)
+            self.logger.record("train/cost_limit", self.cost_limit)
+            self.logger.record("train/cost_violation", jc - self.cost_limit)  # type: ignore[operator]
+            return
+        jcs = np.asarray(jc, dtype=np.float64)
+        for index in range(self.n_costs):
+            self.logger.record(
+                f"train/cost_explained_variance_{index}",
+                explained_variance(buffer.cost_values[..., index].flatten(), buffer.cost_returns[..., index].flatten()),
+            )
+            self.logger.record(f"train/ep_cost_estimate_{index}", float(jcs[index]))
+            self.logger.record(f"train/cost_limit_{index}", float(self.cost_limits[index]))
+            self.logger.record(f"train/cost_violation_{index}", float(jcs[index] - self.cost_limits[index]))
+
+    def _per_constraint_statistics(self, extra: dict[str, th.Tensor]) -> dict[str, th.Tensor]:
+        """An update's extra per-batch statistics, detached; with k constraints an entry of k values (one per
+        constraint) becomes ``<key>_<i>``, and a ``cost_weight`` of k also its sum ``cost_weight``."""
+        stats: dict[str, th.Tensor] = {}
+        for key, value in extra.items():
+            if self.n_costs > 1 and value.ndim == 1:
+                stats.update({f"{key}_{index}": item for index, item in enumerate(value.detach())})
+                if key == "cost_weight":
+                    stats[key] = value.detach().sum()
+            else:
+                stats[key] = value.detach()
+        return stats
+
+    def _record_per_constraint(self, key: str, values: np.ndarray) -> None:
+        """Log ``key`` (one constraint), or ``<key>_<i>`` for each of k constraints."""
+        if self.n_costs == 1:
+            self.logger.record(key, float(values[0]))
+            return
+        for index, value in enumerate(values):
+            self.logger.record(f"{key}_{index}", float(value))
+
+    def _record_cost_weight(self, weight: float | th.Tensor) -> None:
+        """Log ``train/cost_weight``; with k constraints ``train/cost_weight_<i>`` for each, and their sum as
+        ``train/cost_weight``."""
+        if isinstance(weight, th.Tensor):
+            for index, value in enumerate(weight.detach().cpu().reshape(-1).tolist()):
+                self.logger.record(f"train/cost_weight_{index}", value)
+            self.logger.record("train/cost_weight", float(weight.sum()))
+        else:
+            self.logger.record("train/cost_weight", weight)
 
 
 class UpdateRecord:

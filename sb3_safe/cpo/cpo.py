@@ -8,6 +8,7 @@ from typing import Any, ClassVar
 import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
+from sb3_safe.common.costs import CostKey
 from sb3_safe.common.buffers import AdvNorm, CostBufferClass
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.policies import CostActorCriticPolicy
@@ -65,7 +66,7 @@ class CPO(SafeTrustRegionBase):
     :param max_grad_norm: gradient-norm clip of each critic (None: no clipping)
     :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
         schedule of the progress remaining, applied at the start of every rollout
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints)
     :param cost_gamma: discount of the cost stream (None: ``gamma``)
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
@@ -121,10 +122,10 @@ class CPO(SafeTrustRegionBase):
         critic_l2_coef: float = 0.0,
         max_grad_norm: float | None = None,
         std_schedule: float | Schedule | None = None,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
         cost_gae_lambda: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
         violation_scale: float | str = 1.0,
         rollout_buffer_class: CostBufferClass | None = None,
@@ -185,7 +186,7 @@ class CPO(SafeTrustRegionBase):
         b = problem.cost_gradient()
         p = problem.solve(b)
         r, s = float(problem.g @ p), float(b @ p)
-        c = constraint_value(problem.jc, self.cost_limit, self.violation_scale, self._mean_episode_length())
+        c = constraint_value(float(problem.jc), self._single_cost_limit, self.violation_scale, self._mean_episode_length())
         solution = cpo_step(problem.x, p, problem.q, r, s, c, self.target_kl, float(b @ b))
         # the line search: the reward must not get worse when the current policy is feasible (cases 2-4); the
         # cost surrogate may rise by at most max(−c, 0) (SafePO-legacy cpo.py:50-127, OmniSafe cpo.py:57-180)

@@ -7,13 +7,14 @@ from typing import Any, ClassVar, Literal
 import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
+from sb3_safe.common.costs import CostKey
 from sb3_safe.common.buffers import AdvNorm, CostBufferClass
 from sb3_safe.common.on_policy_algorithm import EpCostSource
-from sb3_safe.common.penalty_state import PIDLagrangeMultiplier
+from sb3_safe.common.penalty_state import CostValue, PerConstraintPenalty, PIDLagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
 from sb3_safe.common.profiles import OMNISAFE_PROFILE, SAFEPO_LEGACY_PROFILE
-from sb3_safe.common.surrogates import clipped_surrogate, pessimistic_cost_surrogate
+from sb3_safe.common.surrogates import clipped_surrogate, pessimistic_cost_surrogate, total_weight, weighted_cost
 
 
 class CPPOPID(SafePPOBase):
@@ -71,7 +72,7 @@ class CPPOPID(SafePPOBase):
         critics' passes in minibatches of this size (SafePO-legacy)
     :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
         schedule of the progress remaining, applied at the start of every rollout
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints)
     :param cost_gamma: discount of the cost stream (None: ``gamma``)
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
@@ -156,10 +157,10 @@ class CPPOPID(SafePPOBase):
         critic_epochs: int | None = None,
         critic_batch_size: int | None = None,
         std_schedule: float | Schedule | None = None,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
         cost_gae_lambda: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
         critic_learning_rate: float | Schedule | None = None,
         pid_kp: float = 0.1,
@@ -242,7 +243,20 @@ class CPPOPID(SafePPOBase):
         if _init_setup_model:
             self._setup_model()
 
-    def _setup_penalty_state(self) -> PIDLagrangeMultiplier:
+    supports_several_costs: ClassVar[bool] = True  # one PID controller per constraint
+
+    def _setup_penalty_state(self) -> PIDLagrangeMultiplier | PerConstraintPenalty:
+        if self.n_costs > 1:
+            if self.diff_norm:
+                raise ValueError(
+                    "CPPOPID with diff_norm=True and several constraints: the (1 − λ)·A_r − λ·A_c form has no "
+                    "rule for k multipliers. Use diff_norm=False (one PID per constraint), or one limit."
+                )
+            return PerConstraintPenalty([self._pid() for _ in range(self.n_costs)])
+        return self._pid()
+
+    def _pid(self) -> PIDLagrangeMultiplier:
+        """One constraint's PID Lagrangian from the ``pid_*`` settings."""
         return PIDLagrangeMultiplier(
             kp=self.pid_kp,
             ki=self.pid_ki,
@@ -258,25 +272,28 @@ class CPPOPID(SafePPOBase):
 
     @property
     def lagrange_multiplier(self) -> float:
-        """The current λ (>= 0)."""
-        return self.penalty_state.value
+        """The current λ (>= 0); with k constraints the first λ (``penalty_state.values`` holds all k)."""
+        return self.penalty_state.value if self.n_costs == 1 else float(self.penalty_state.values[0])
 
-    def _cost_weight(self, jc: float) -> float:
-        lam = self.penalty_state.value
+    def _cost_weight(self, jc: CostValue) -> float | th.Tensor:
+        lam = self._penalty_values()
         if self.diff_norm and self.loss_form == "mixed":  # (1 − λ)·A_r − λ·A_c: λ/(1 − λ) relative to A_r
+            assert isinstance(lam, float)  # one constraint: diff_norm is refused for several
             return lam / max(1.0 - lam, 1e-8)
         return lam
 
     def _actor_loss(
-        self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: float
+        self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: CostValue
     ) -> tuple[th.Tensor, dict[str, th.Tensor]]:
-        lam = self.penalty_state.value
+        lam = self._penalty_values()
         if self.loss_form == "separate":
-            loss = -clipped_surrogate(ratio, adv, clip_range) + lam * pessimistic_cost_surrogate(ratio, cost_adv, clip_range)
-            return loss / (1.0 + lam), {}
+            loss = -clipped_surrogate(ratio, adv, clip_range) + weighted_cost(
+                pessimistic_cost_surrogate(ratio, cost_adv, clip_range), lam
+            )
+            return loss / (1.0 + total_weight(lam)), {}
         if self.diff_norm:
             return -clipped_surrogate(ratio, (1.0 - lam) * adv - lam * cost_adv, clip_range), {}
         return super()._actor_loss(ratio, log_ratio, adv, cost_adv, clip_range, jc)
 
-    def _record_penalty_logs(self, jc: float) -> None:
-        self.logger.record("train/lagrange_multiplier", self.penalty_state.value)
+    def _record_penalty_logs(self, jc: CostValue) -> None:
+        self._record_per_constraint("train/lagrange_multiplier", self.penalty_state.values)

@@ -11,10 +11,11 @@ from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from torch.distributions import Bernoulli, Categorical, Normal
 
+from sb3_safe.common.costs import CostKey
 from sb3_safe.common.buffers import AdvNorm, CostBufferClass, CostSamples
 from sb3_safe.common.lagrangian import LagrangianMixin, MultiplierOptimizer
 from sb3_safe.common.on_policy_algorithm import EpCostSource
-from sb3_safe.common.penalty_state import LagrangeMultiplier
+from sb3_safe.common.penalty_state import CostValue, LagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
 from sb3_safe.common.profiles import OMNISAFE_PROFILE, SAFEPO_LEGACY_PROFILE
@@ -141,7 +142,7 @@ class FOCOPS(LagrangianMixin, SafePPOBase):
         critics' passes in minibatches of this size (SafePO-legacy)
     :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
         schedule of the progress remaining, applied at the start of every rollout
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints)
     :param cost_gamma: discount of the cost stream (None: ``gamma``)
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
@@ -235,10 +236,10 @@ class FOCOPS(LagrangianMixin, SafePPOBase):
         critic_epochs: int | None = None,
         critic_batch_size: int | None = None,
         std_schedule: float | Schedule | None = None,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
         cost_gae_lambda: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
         ep_cost_discounted: bool = False,
         critic_learning_rate: float | Schedule | None = None,
@@ -324,7 +325,7 @@ class FOCOPS(LagrangianMixin, SafePPOBase):
         """The current ν (>= 0)."""
         return self.penalty_state.value
 
-    def _record_penalty_logs(self, jc: float) -> None:
+    def _record_penalty_logs(self, jc: CostValue) -> None:
         self.logger.record("train/lagrange_multiplier", self.penalty_state.value)
 
     # ------------------------------------------------------------------------------------------
@@ -351,7 +352,7 @@ class FOCOPS(LagrangianMixin, SafePPOBase):
         distribution: Distribution,
         old_distribution: TorchDistribution | None,
         clip_range: float,
-        jc: float,
+        jc: CostValue,
     ) -> tuple[th.Tensor, dict[str, th.Tensor], th.Tensor]:
         """FOCOPS's loss on one batch plus the entropy term; :return: the loss, statistics to log, approx. KL."""
         assert old_distribution is not None  # uses_old_distribution

@@ -6,15 +6,18 @@ import math
 import warnings
 from typing import Any, ClassVar, Literal
 
+import numpy as np
 import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
+from sb3_safe.common.costs import CostKey
 from sb3_safe.common.buffers import AdvNorm, CostBufferClass
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
 from sb3_safe.common.profiles import OMNISAFE_PROFILE, SAFEPO_LEGACY_PROFILE
-from sb3_safe.common.surrogates import clipped_surrogate, pessimistic_cost_surrogate
+from sb3_safe.common.penalty_state import CostValue
+from sb3_safe.common.surrogates import clipped_surrogate, cost_surrogate, pessimistic_cost_surrogate, weighted_cost
 
 #: the argument of the log barrier below which the barrier falls back to the capped weight
 LOG_BARRIER_EPS = 1e-6
@@ -85,7 +88,7 @@ class IPO(SafePPOBase):
         critics' passes in minibatches of this size (SafePO-legacy)
     :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
         schedule of the progress remaining, applied at the start of every rollout
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints)
     :param cost_gamma: discount of the cost stream (None: ``gamma``)
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
@@ -152,10 +155,10 @@ class IPO(SafePPOBase):
         critic_epochs: int | None = None,
         critic_batch_size: int | None = None,
         std_schedule: float | Schedule | None = None,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
         cost_gae_lambda: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
         critic_learning_rate: float | Schedule | None = None,
         kappa: float = 0.01,
@@ -227,26 +230,34 @@ class IPO(SafePPOBase):
         if _init_setup_model:
             self._setup_model()
 
+    supports_several_costs: ClassVar[bool] = True  # a sum of log barriers, one per constraint
+
     def _setup_model(self) -> None:
         super()._setup_model()
-        if self.cost_limit == 0:
+        if self.n_costs == 1 and self.cost_limit == 0:
             warnings.warn(
                 "IPO with cost_limit=0: every cost is infeasible, so the weight stays at cost_weight_max.",
                 stacklevel=2,
             )
 
-    def _cost_weight(self, jc: float) -> float:
-        return ipo_cost_weight(jc, self.cost_limit, self.kappa, self.cost_weight_max)
+    def _cost_weight(self, jc: CostValue) -> float | th.Tensor:
+        if self.n_costs == 1:
+            return ipo_cost_weight(jc, self.cost_limit, self.kappa, self.cost_weight_max)  # type: ignore[arg-type]
+        jcs = np.asarray(jc, dtype=np.float64)
+        weights = [ipo_cost_weight(jcs[i], self.cost_limits[i], self.kappa, self.cost_weight_max) for i in range(self.n_costs)]
+        return self._per_constraint(weights)
 
     def _actor_loss(
-        self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: float
+        self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: CostValue
     ) -> tuple[th.Tensor, dict[str, th.Tensor]]:
         if self.loss_form == "mixed":
             return super()._actor_loss(ratio, log_ratio, adv, cost_adv, clip_range, jc)
         reward_surrogate = clipped_surrogate(ratio, adv, clip_range)
+        if self.loss_form == "log_barrier" and self.n_costs > 1:
+            return self._log_barriers(reward_surrogate, ratio, cost_adv, clip_range, jc)
         if self.loss_form == "log_barrier":
             estimated_cost = jc + (ratio * cost_adv).mean() / (1.0 - self.gamma)
-            slack = self.cost_limit - estimated_cost
+            slack = self._single_cost_limit - estimated_cost
             if slack.item() > LOG_BARRIER_EPS:
                 # ∂/∂S_C of −κ·log(slack) is κ/((1 − γ)·slack): the barrier's cost weight on this minibatch
                 barrier_weight = self.kappa / ((1.0 - self.gamma) * slack.detach())
@@ -257,7 +268,28 @@ class IPO(SafePPOBase):
             extra = {"barrier_active": th.zeros(()), "cost_weight": th.tensor(weight)}
             return -reward_surrogate + weight * (ratio * cost_adv).mean(), extra
         weight = self._cost_weight(jc)
-        return -reward_surrogate + weight * pessimistic_cost_surrogate(ratio, cost_adv, clip_range), {}
+        return -reward_surrogate + weighted_cost(pessimistic_cost_surrogate(ratio, cost_adv, clip_range), weight), {}
 
-    def _record_penalty_logs(self, jc: float) -> None:
-        self.logger.record("train/infeasible", int(jc >= self.cost_limit or not math.isfinite(jc)))
+    def _log_barriers(
+        self, reward_surrogate: th.Tensor, ratio: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: CostValue
+    ) -> tuple[th.Tensor, dict[str, th.Tensor]]:
+        """The sum of k log barriers ``−κ·Σ_i log(d_i − Ĵ_c,i)``; a constraint outside its barrier's domain falls
+        back to its capped weight, as one constraint does (``docs/algorithms/constraints.rst``)."""
+        estimated = self._per_constraint(jc) + cost_surrogate(ratio, cost_adv, clip_range) / (1.0 - self.gamma)
+        slack = self._per_constraint(self.cost_limits) - estimated
+        inside = slack.detach() > LOG_BARRIER_EPS
+        capped = self._cost_weight(jc)
+        assert isinstance(capped, th.Tensor)
+        barrier = -self.kappa * th.log(th.clamp(slack, min=LOG_BARRIER_EPS))
+        fallback = capped * cost_surrogate(ratio, cost_adv, clip_range)
+        terms = th.where(inside, barrier, fallback)
+        weight = th.where(inside, self.kappa / ((1.0 - self.gamma) * th.clamp(slack.detach(), min=LOG_BARRIER_EPS)), capped)
+        extra = {"barrier_active": inside.float(), "cost_weight": weight}
+        return -reward_surrogate + terms.sum(), extra
+
+    def _record_penalty_logs(self, jc: CostValue) -> None:
+        if self.n_costs == 1:
+            self.logger.record("train/infeasible", int(jc >= self.cost_limit or not math.isfinite(jc)))  # type: ignore[operator, arg-type]
+            return
+        jcs = np.asarray(jc, dtype=np.float64)
+        self._record_per_constraint("train/infeasible", ((jcs >= self.cost_limits) | ~np.isfinite(jcs)).astype(float))

@@ -8,18 +8,19 @@ import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from torch.nn import functional as F
 
+from sb3_safe.common.costs import CostKey
 from sb3_safe.common.buffers import AdvNorm, CostBufferClass
 from sb3_safe.common.lagrangian import LagrangianMixin, MultiplierOptimizer
 from sb3_safe.common.on_policy_algorithm import EpCostSource
-from sb3_safe.common.penalty_state import LagrangeMultiplier
+from sb3_safe.common.penalty_state import CostValue, LagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
 from sb3_safe.common.profiles import OMNISAFE_PROFILE, SAFEPO_LEGACY_PROFILE
-from sb3_safe.common.surrogates import clipped_surrogate, cost_surrogate, resolve_violation_scale
+from sb3_safe.common.surrogates import clipped_surrogate, cost_surrogate, resolve_violation_scale, total_weight
 
 
 def p2bpo_barrier(
-    violation: th.Tensor, chi: float, beta: float, form: str = "chi_inside", threshold: float = 20.0
+    violation: th.Tensor, chi: float | th.Tensor, beta: float, form: str = "chi_inside", threshold: float = 20.0
 ) -> tuple[th.Tensor, th.Tensor]:
     """The permeable barrier ``B``: ``softplus_β(χ·x)`` (R1, ``"chi_inside"``) or ``χ·softplus_β(x)`` (R2).
 
@@ -107,7 +108,7 @@ class P2BPO(LagrangianMixin, SafePPOBase):
         critics' passes in minibatches of this size (SafePO-legacy)
     :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
         schedule of the progress remaining, applied at the start of every rollout
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints)
     :param cost_gamma: discount of the cost stream (None: ``gamma``)
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
@@ -189,10 +190,10 @@ class P2BPO(LagrangianMixin, SafePPOBase):
         critic_epochs: int | None = None,
         critic_batch_size: int | None = None,
         std_schedule: float | Schedule | None = None,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
         cost_gae_lambda: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
         critic_learning_rate: float | Schedule | None = None,
         multiplier_init: float = 0.001,
@@ -276,22 +277,25 @@ class P2BPO(LagrangianMixin, SafePPOBase):
         if _init_setup_model:
             self._setup_model()
 
+    supports_several_costs: ClassVar[bool] = True  # a barrier and a χ per constraint
+
     @property
     def chi(self) -> float:
-        """The current penalty parameter χ (>= 0)."""
-        return self.penalty_state.value
+        """The current penalty parameter χ (>= 0); with k constraints the first (``penalty_state.values``: all k)."""
+        return self.penalty_state.value if self.n_costs == 1 else float(self.penalty_state.values[0])
 
     def _actor_loss(
-        self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: float
+        self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: CostValue
     ) -> tuple[th.Tensor, dict[str, th.Tensor]]:
-        chi = self.penalty_state.value
+        chi = self._penalty_values()
         reward_surrogate = clipped_surrogate(ratio, adv, clip_range)
         scale = resolve_violation_scale(self.violation_scale, self.gamma)
-        violation = cost_surrogate(ratio, cost_adv, clip_range, self.cost_ratio_clip) + scale * (jc - self.cost_limit)
+        violation = cost_surrogate(ratio, cost_adv, clip_range, self.cost_ratio_clip) + scale * self._limit_gap(jc)
+        # k constraints: a barrier per constraint (χ a tensor of k, element by element), summed
         barrier, gate = p2bpo_barrier(violation, chi, self.beta, self.barrier_form, self.softplus_threshold)
-        loss = -reward_surrogate + barrier
+        loss = -reward_surrogate + (barrier if self.n_costs == 1 else barrier.sum())
         if self.normalize_loss:
-            loss = loss / (1.0 + chi)
+            loss = loss / (1.0 + total_weight(chi))
         extra = {
             "violation": violation.detach(),
             "barrier": barrier.detach(),
@@ -300,5 +304,5 @@ class P2BPO(LagrangianMixin, SafePPOBase):
         }
         return loss, extra
 
-    def _record_penalty_logs(self, jc: float) -> None:
-        self.logger.record("train/chi", self.penalty_state.value)
+    def _record_penalty_logs(self, jc: CostValue) -> None:
+        self._record_per_constraint("train/chi", self.penalty_state.values)

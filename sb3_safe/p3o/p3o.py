@@ -8,9 +8,11 @@ import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from torch.nn import functional as F
 
+from sb3_safe.common.costs import CostKey
 from sb3_safe.common.buffers import AdvNorm, CostBufferClass
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.policies import CostActorCriticPolicy
+from sb3_safe.common.penalty_state import CostValue
 from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
 from sb3_safe.common.profiles import OMNISAFE_PROFILE, SAFEPO_LEGACY_PROFILE
 from sb3_safe.common.surrogates import clipped_surrogate, cost_surrogate, resolve_violation_scale
@@ -70,7 +72,7 @@ class P3O(SafePPOBase):
         critics' passes in minibatches of this size (SafePO-legacy)
     :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
         schedule of the progress remaining, applied at the start of every rollout
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints)
     :param cost_gamma: discount of the cost stream (None: ``gamma``)
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
@@ -136,10 +138,10 @@ class P3O(SafePPOBase):
         critic_epochs: int | None = None,
         critic_batch_size: int | None = None,
         std_schedule: float | Schedule | None = None,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
         cost_gae_lambda: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
         critic_learning_rate: float | Schedule | None = None,
         kappa: float = 20.0,
@@ -210,12 +212,25 @@ class P3O(SafePPOBase):
         if _init_setup_model:
             self._setup_model()
 
+    supports_several_costs: ClassVar[bool] = True  # a sum of ReLU penalties, one per constraint
+
     def _actor_loss(
-        self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: float
+        self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: CostValue
     ) -> tuple[th.Tensor, dict[str, th.Tensor]]:
         reward_loss = -clipped_surrogate(ratio, adv, clip_range)
         scale = resolve_violation_scale(self.violation_scale, self.gamma)
-        violation = cost_surrogate(ratio, cost_adv, clip_range, self.cost_ratio_clip) + scale * (jc - self.cost_limit)
+        violation = cost_surrogate(ratio, cost_adv, clip_range, self.cost_ratio_clip) + scale * self._limit_gap(jc)
+        if self.n_costs > 1:  # k constraints: Σ_i κ·ReLU(violation_i), each logged per constraint
+            cost_terms = self.kappa * F.relu(violation)
+            active = (violation > 0).float().detach()
+            extra = {
+                "violation": violation.detach(),
+                "cost_penalty_loss": cost_terms.detach(),
+                "reward_policy_loss": reward_loss.detach(),
+                "penalty_active_frac": active,
+                "cost_weight": self.kappa * active,
+            }
+            return reward_loss + cost_terms.sum(), extra
         cost_loss = self.kappa * F.relu(violation)
         active = (violation > 0).float().detach()
         extra = {

@@ -7,14 +7,15 @@ from typing import Any, ClassVar, Literal
 import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
+from sb3_safe.common.costs import CostKey
 from sb3_safe.common.buffers import AdvNorm, CostBufferClass
 from sb3_safe.common.lagrangian import LagrangianMixin, MultiplierOptimizer
 from sb3_safe.common.on_policy_algorithm import EpCostSource
-from sb3_safe.common.penalty_state import LagrangeMultiplier
+from sb3_safe.common.penalty_state import CostValue, LagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
 from sb3_safe.common.profiles import OMNISAFE_PROFILE, SAFEPO_LEGACY_PROFILE
-from sb3_safe.common.surrogates import clipped_surrogate
+from sb3_safe.common.surrogates import clipped_surrogate, cost_surrogate, total_weight, weighted_cost
 
 
 class PPOLag(LagrangianMixin, SafePPOBase):
@@ -68,7 +69,7 @@ class PPOLag(LagrangianMixin, SafePPOBase):
         critics' passes in minibatches of this size (SafePO-legacy)
     :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
         schedule of the progress remaining, applied at the start of every rollout
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints)
     :param cost_gamma: discount of the cost stream (None: ``gamma``)
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
@@ -139,10 +140,10 @@ class PPOLag(LagrangianMixin, SafePPOBase):
         critic_epochs: int | None = None,
         critic_batch_size: int | None = None,
         std_schedule: float | Schedule | None = None,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
         cost_gae_lambda: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
         critic_learning_rate: float | Schedule | None = None,
         multiplier_init: float = 0.001,
@@ -211,18 +212,21 @@ class PPOLag(LagrangianMixin, SafePPOBase):
         if _init_setup_model:
             self._setup_model()
 
+    supports_several_costs: ClassVar[bool] = True  # one λ per constraint
+
     @property
     def lagrange_multiplier(self) -> float:
-        """The current λ (>= 0)."""
-        return self.penalty_state.value
+        """The current λ (>= 0); with k constraints the first λ (``penalty_state.values`` holds all k)."""
+        return self.penalty_state.value if self.n_costs == 1 else float(self.penalty_state.values[0])
 
     def _actor_loss(
-        self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: float
+        self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: CostValue
     ) -> tuple[th.Tensor, dict[str, th.Tensor]]:
         if self.loss_form == "mixed":
             return super()._actor_loss(ratio, log_ratio, adv, cost_adv, clip_range, jc)
-        lam = self.penalty_state.value
-        return (-clipped_surrogate(ratio, adv, clip_range) + lam * (ratio * cost_adv).mean()) / (1.0 + lam), {}
+        lam = self._penalty_values()
+        reward_loss = -clipped_surrogate(ratio, adv, clip_range)  # first: the graph's order fixes the gradients' sums
+        return (reward_loss + weighted_cost(cost_surrogate(ratio, cost_adv, clip_range), lam)) / (1.0 + total_weight(lam)), {}
 
-    def _record_penalty_logs(self, jc: float) -> None:
-        self.logger.record("train/lagrange_multiplier", self.penalty_state.value)
+    def _record_penalty_logs(self, jc: CostValue) -> None:
+        self._record_per_constraint("train/lagrange_multiplier", self.penalty_state.values)

@@ -7,12 +7,14 @@ from typing import Any, ClassVar
 import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
+from sb3_safe.common.costs import CostKey
 from sb3_safe.common.buffers import AdvNorm, CostBufferClass
 from sb3_safe.common.lagrangian import LagrangianMixin, MultiplierOptimizer
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.penalty_state import LagrangeMultiplier
 from sb3_safe.common.profiles import OMNISAFE_TRUST_REGION_PROFILE
+from sb3_safe.common.surrogates import mixed_advantage
 from sb3_safe.common.trust_region import trust_region_scale
 from sb3_safe.common.trust_region_algorithm import (
     SAFEPO_LEGACY_TRUST_REGION_PROFILE,
@@ -64,7 +66,7 @@ class TRPOLag(LagrangianMixin, SafeTrustRegionBase):
     :param max_grad_norm: gradient-norm clip of each critic (None: no clipping)
     :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
         schedule of the progress remaining, applied at the start of every rollout
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints)
     :param cost_gamma: discount of the cost stream (None: ``gamma``)
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
@@ -127,10 +129,10 @@ class TRPOLag(LagrangianMixin, SafeTrustRegionBase):
         critic_l2_coef: float = 0.0,
         max_grad_norm: float | None = None,
         std_schedule: float | Schedule | None = None,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
         cost_gae_lambda: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
         multiplier_init: float = 0.001,
         multiplier_lr: float = 0.035,
@@ -189,16 +191,25 @@ class TRPOLag(LagrangianMixin, SafeTrustRegionBase):
         if _init_setup_model:
             self._setup_model()
 
+    supports_several_costs: ClassVar[bool] = True  # one λ per constraint
+
     @property
     def lagrange_multiplier(self) -> float:
-        """The current λ (>= 0)."""
-        return self.penalty_state.value
+        """The current λ (>= 0); with k constraints the first λ (``penalty_state.values`` holds all k)."""
+        return self.penalty_state.value if self.n_costs == 1 else float(self.penalty_state.values[0])
 
     def _reward_advantages(self, advantages: th.Tensor, cost_advantages: th.Tensor) -> th.Tensor:
-        lam = self.penalty_state.value
-        return (advantages - lam * cost_advantages) / (1.0 + lam)
+        if self.n_costs == 1:
+            return mixed_advantage(advantages, cost_advantages, self.penalty_state.value)
+        lams = th.as_tensor(self.penalty_state.values, dtype=advantages.dtype, device=advantages.device)
+        return mixed_advantage(advantages, cost_advantages, lams)
 
     def _step_direction(self, problem: TrustRegionProblem) -> tuple[th.Tensor, SearchRule, dict[str, float]]:
         step = trust_region_scale(problem.q, self.target_kl) * problem.x
-        lam = self.penalty_state.value
-        return step, SearchRule(require_improvement=True), {"cost_weight": lam, "lagrange_multiplier": lam}
+        if self.n_costs == 1:
+            lam = self.penalty_state.value
+            return step, SearchRule(require_improvement=True), {"cost_weight": lam, "lagrange_multiplier": lam}
+        lams = self.penalty_state.values
+        logs = {f"lagrange_multiplier_{i}": float(lam) for i, lam in enumerate(lams)}
+        logs.update({f"cost_weight_{i}": float(lam) for i, lam in enumerate(lams)}, cost_weight=float(lams.sum()))
+        return step, SearchRule(require_improvement=True), logs

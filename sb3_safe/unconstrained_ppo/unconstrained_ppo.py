@@ -7,6 +7,7 @@ from typing import Any, ClassVar
 import torch as th
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
+from sb3_safe.common.costs import CostKey
 from sb3_safe.common.buffers import AdvNorm, CostBufferClass
 from sb3_safe.common.on_policy_algorithm import EpCostSource
 from sb3_safe.common.policies import CostActorCriticPolicy
@@ -66,7 +67,7 @@ class UnconstrainedPPO(SafePPOBase):
         critics' passes in minibatches of this size (SafePO-legacy)
     :param std_schedule: None (learned std) or a fixed, untrained std for Gaussian policies: a number or a
         schedule of the progress remaining, applied at the start of every rollout
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints)
     :param cost_gamma: discount of the cost stream (None: ``gamma``)
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
@@ -89,6 +90,8 @@ class UnconstrainedPPO(SafePPOBase):
     #: OmniSafe's PPO (the PPOLag.yaml loop): ``UnconstrainedPPO("MlpPolicy", env, **UnconstrainedPPO.omnisafe_profile)``
     #: (the defaults until 0.2.0)
     omnisafe_profile: ClassVar[dict[str, Any]] = {**OMNISAFE_PROFILE}
+    #: k limits only add k cost heads and logs: the policy ignores every cost
+    supports_several_costs: ClassVar[bool] = True
 
     def __init__(
         self,
@@ -119,10 +122,10 @@ class UnconstrainedPPO(SafePPOBase):
         critic_epochs: int | None = None,
         critic_batch_size: int | None = None,
         std_schedule: float | Schedule | None = None,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
         cost_gae_lambda: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
         critic_learning_rate: float | Schedule | None = None,
         rollout_buffer_class: CostBufferClass | None = None,

@@ -1,0 +1,161 @@
+"""Several constraints at once (docs/algorithms/constraints.rst): k costs per step, one limit each.
+
+On the two-cost toy (``ToyTwoCostsEnv``: one speed limit per axis, limits 25 and 10 per 100-step episode) the
+unconstrained reference runs at full speed and breaks both limits (≈ 100 each); every algorithm with a rule for
+several constraints meets both. Budget: 30 000 env steps each, fixed seeds; the cost is the last 20 training
+episodes' (the stochastic policy), judged per constraint as the benchmark tables judge a cost
+(``sb3_safe.common.statistics.verdict``). The other tests check the pieces: the per-constraint GAE, the logs,
+save/load of k multipliers, a list of info keys, and the errors.
+"""
+
+import numpy as np
+import pytest
+import torch as th
+from gymnasium.wrappers import TimeLimit
+from stable_baselines3.common.env_util import make_vec_env
+
+import sb3_safe
+from sb3_safe import CPO, FOCOPS, P2BPO, PCPO, PPOLag, UnconstrainedPPO
+from sb3_safe.common.buffers import compute_gae
+from sb3_safe.common.costs import CostCountError
+from sb3_safe.common.on_policy_algorithm import SEVERAL_COSTS_ALGORITHMS
+from sb3_safe.common.statistics import verdict
+from sb3_safe.tasks.toy import ToyTwoCostsEnv
+from tests.algos import ALGOS, OFF_POLICY_ALGOS, TRUST_REGION_ALGOS, ids, tiny
+
+LIMITS = [25.0, 10.0]
+SEVERAL = [cls for cls in ALGOS if cls.supports_several_costs and cls is not UnconstrainedPPO]
+ONE_ONLY = [cls for cls in ALGOS if not cls.supports_several_costs]
+SHARED = dict(
+    n_steps=250, batch_size=250, n_epochs=10, learning_rate=3e-3, seed=0, policy_kwargs=dict(net_arch=[32], ortho_init=True)
+)
+SAFE = dict(target_kl=None, ep_cost_source="last_rollout", cost_limit=LIMITS)
+# The single-constraint learning test's settings (tests/test_learning.py), and for IPO a κ that lets the barrier
+# bind on this toy's scale (its default 0.01 leaves the second cost at 12.5 here).
+OWN = {"PPOLag": dict(multiplier_lr=0.1), "P3O": dict(kappa=2.0), "IPO": dict(kappa=0.05)}
+
+
+def two_costs_env(n_envs: int = 4, seed: int = 0, **kwargs):
+    return make_vec_env(lambda: TimeLimit(ToyTwoCostsEnv(**kwargs), 100), n_envs=n_envs, seed=seed)
+
+
+def _settings(algo) -> dict:
+    settings = {**SHARED, **SAFE, **OWN.get(algo.__name__, {})}
+    if algo in TRUST_REGION_ALGOS:  # one natural-gradient step per update; its trust region replaces the KL stop
+        settings.pop("n_epochs"), settings.pop("learning_rate"), settings.pop("target_kl")
+        settings["n_critic_updates"] = 10
+    return settings
+
+
+def _last_episodes(model) -> tuple[np.ndarray, float]:
+    costs = np.asarray(list(model.ep_cost_buffer)[-20:], dtype=float)
+    returns = [info["r"] for info in list(model.ep_info_buffer)[-20:]]
+    return costs, float(np.mean(returns))
+
+
+def _verdicts(costs: np.ndarray) -> list[str]:
+    se = costs.std(axis=0, ddof=1) / np.sqrt(len(costs))
+    return [verdict(float(costs[:, i].mean()), float(se[i]), LIMITS[i]) for i in range(len(LIMITS))]
+
+
+def test_the_unconstrained_reference_breaks_both_limits():
+    model = UnconstrainedPPO("MlpPolicy", two_costs_env(), **{**SHARED, "cost_limit": LIMITS}).learn(30_000)
+    costs, mean_return = _last_episodes(model)
+    assert np.all(costs.mean(axis=0) > 2 * np.asarray(LIMITS)), costs.mean(axis=0)
+    assert mean_return > 80
+
+
+@pytest.mark.parametrize("algo", SEVERAL, ids=ids(SEVERAL))
+def test_every_algorithm_with_a_rule_meets_both_limits(algo):
+    model = algo("MlpPolicy", two_costs_env(), **_settings(algo)).learn(30_000)
+    costs, mean_return = _last_episodes(model)
+    assert all(v in ("within", "within noise") for v in _verdicts(costs)), costs.mean(axis=0)
+    # ...and not by standing still (return 0) or running backwards: the unconstrained return is about 100
+    assert mean_return > 5.0, mean_return
+    assert model.penalty_state.values.shape == (2,)
+
+
+def test_the_list_of_several_costs_algorithms_matches_their_classes():
+    assert sorted(SEVERAL_COSTS_ALGORITHMS) == sorted(cls.__name__ for cls in ALGOS if cls.supports_several_costs)
+
+
+@pytest.mark.parametrize("algo", ONE_ONLY + OFF_POLICY_ALGOS, ids=ids(ONE_ONLY + OFF_POLICY_ALGOS))
+def test_an_algorithm_without_a_rule_refuses_several_limits(algo):
+    with pytest.raises(ValueError, match="limits") as error:
+        kwargs = {} if algo in OFF_POLICY_ALGOS else tiny(algo)
+        algo("MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, **kwargs)
+    assert "PPOLag" in str(error.value)  # it names the algorithms that have a rule
+    assert CPO not in SEVERAL and PCPO not in SEVERAL and FOCOPS not in SEVERAL
+
+
+def test_one_limit_in_a_list_is_one_constraint():
+    model = PPOLag("MlpPolicy", "SafeToySpeed-v0", cost_limit=[7.0], **tiny(PPOLag))
+    assert model.cost_limit == 7.0 and model.n_costs == 1
+
+
+def test_logs_per_constraint():
+    model = PPOLag("MlpPolicy", two_costs_env(n_envs=2), cost_limit=LIMITS, **tiny(PPOLag)).learn(512)
+    logged = model.logger.name_to_value
+    for key in ("train/cost_weight_", "train/lagrange_multiplier_", "train/ep_cost_estimate_", "train/cost_limit_"):
+        assert {f"{key}0", f"{key}1"} <= logged.keys(), key
+    assert logged["train/cost_limit_1"] == 10.0
+    model._record_ep_cost_mean()
+    assert {"rollout/ep_cost_mean_0", "rollout/ep_cost_mean_1"} <= model.logger.name_to_value.keys()
+
+
+def test_the_cost_gae_runs_per_constraint():
+    rng = np.random.default_rng(0)
+    costs, values = rng.random((6, 2, 3)).astype(np.float32), rng.random((6, 2, 3)).astype(np.float32)
+    starts = (rng.random((6, 2)) < 0.3).astype(np.float32)
+    last, dones = rng.random((2, 3)).astype(np.float32), np.array([True, False])
+    together = compute_gae(costs, values, starts, last, dones, 0.9, 0.8)
+    for i in range(3):
+        alone = compute_gae(costs[..., i], values[..., i], starts, last[:, i], dones, 0.9, 0.8)
+        np.testing.assert_allclose(together[..., i], alone, rtol=1e-6)
+
+
+def test_a_list_of_info_keys_equals_one_vector_key():
+    vector = PPOLag("MlpPolicy", two_costs_env(n_envs=2), cost_limit=LIMITS, **tiny(PPOLag, seed=3)).learn(512)
+    keys = PPOLag(
+        "MlpPolicy", two_costs_env(n_envs=2), cost_limit=LIMITS, cost_info_key=["cost_x", "cost_y"], **tiny(PPOLag, seed=3)
+    ).learn(512)
+    for a, b in zip(vector.policy.parameters(), keys.policy.parameters(), strict=True):
+        assert th.equal(a, b)
+    np.testing.assert_array_equal(vector.penalty_state.values, keys.penalty_state.values)
+
+
+def test_save_and_load_keep_k_multipliers(tmp_path):
+    env = two_costs_env(n_envs=2)
+    model = P2BPO("MlpPolicy", env, cost_limit=LIMITS, multiplier_lr=0.5, **tiny(P2BPO, seed=1)).learn(1024)
+    assert len(set(model.penalty_state.values)) == 2  # the two χ moved apart
+    model.save(tmp_path / "model")
+    loaded = P2BPO.load(tmp_path / "model", env=env)
+    assert loaded.cost_limit == LIMITS and loaded.n_costs == 2
+    np.testing.assert_array_equal(loaded.penalty_state.values, model.penalty_state.values)
+    obs = env.reset()
+    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
+    with th.no_grad():
+        obs_tensor = model.policy.obs_to_tensor(obs)[0]
+        assert loaded.policy.predict_cost_values(obs_tensor).shape == (2, 2)
+    loaded.learn(512, reset_num_timesteps=False)  # and it trains on
+
+
+def test_a_model_whose_k_differs_from_the_env_is_a_clear_error():
+    with pytest.raises(CostCountError, match="one constraint was asked for: give cost_limit a list of 2 limits"):
+        PPOLag("MlpPolicy", two_costs_env(n_envs=1), **tiny(PPOLag)).learn(64)
+    with pytest.raises(CostCountError, match="returned one cost"):
+        PPOLag("MlpPolicy", "SafeToySpeed-v0", cost_limit=[1.0, 2.0], **tiny(PPOLag)).learn(64)
+    with pytest.raises(ValueError, match="cost_info_key is a list of 3 info keys"):
+        PPOLag("MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, cost_info_key=["a", "b", "c"], **tiny(PPOLag))
+
+
+def test_the_policy_kwargs_cannot_contradict_the_limits():
+    with pytest.raises(ValueError, match="policy_kwargs n_costs=3"):
+        PPOLag("MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, **tiny(PPOLag, policy_kwargs={"n_costs": 3}))
+
+
+def test_diff_norm_pid_refuses_several_limits():
+    with pytest.raises(ValueError, match="diff_norm"):
+        sb3_safe.CPPOPID(
+            "MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, diff_norm=True, sum_norm=False, **tiny(sb3_safe.CPPOPID)
+        )
