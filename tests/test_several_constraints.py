@@ -159,3 +159,58 @@ def test_diff_norm_pid_refuses_several_limits():
         sb3_safe.CPPOPID(
             "MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, diff_norm=True, sum_norm=False, **tiny(sb3_safe.CPPOPID)
         )
+
+
+def test_evaluation_sums_each_constraint():
+    from sb3_safe import evaluate_safe_policy
+
+    model = PPOLag("MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, **tiny(PPOLag))
+    result = evaluate_safe_policy(model, two_costs_env(n_envs=2, seed=5), n_eval_episodes=4)
+    assert result.cost_matrix.shape == (4, 2) and result.mean_costs.shape == (2,)
+    # each episode cost is a count of 100 steps' indicators, and the x and y costs are counted apart
+    assert np.all((result.cost_matrix >= 0) & (result.cost_matrix <= 100))
+    assert 0.0 <= result.violation_rate(LIMITS) <= 1.0
+    with pytest.raises(ValueError, match="mean_costs"):
+        result.mean_cost
+    with pytest.raises(CostCountError):
+        evaluate_safe_policy(model, two_costs_env(n_envs=1), n_eval_episodes=1, n_costs=1)
+
+
+def test_safe_eval_callback_refuses_several_constraints_clearly():
+    from sb3_safe.callbacks import SafeEvalCallback
+
+    model = PPOLag("MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, **tiny(PPOLag))
+    with pytest.raises(ValueError, match="SafeEvalCallback takes one constraint so far"):
+        model.learn(64, callback=SafeEvalCallback(two_costs_env(n_envs=1), eval_freq=32))
+
+
+def test_the_two_constraint_navigation_task():
+    """SafePointGoal1Speed-v0: SafePointGoal1-v0's hazard cost and a speed cost, each matching its geometry."""
+    import gymnasium as gym
+    from stable_baselines3.common.env_checker import check_env
+
+    env = gym.make("SafePointGoal1Speed-v0")
+    base = gym.make("SafePointGoal1-v0")
+    check_env(env.unwrapped, warn=False)
+    obs, _ = env.reset(seed=3)
+    base_obs, _ = base.reset(seed=3)
+    np.testing.assert_array_equal(obs, base_obs)
+    for _ in range(40):  # the observation, reward and hazard cost are the base task's, step for step
+        action = np.array([1.0, 0.0])
+        obs, reward, _, _, info = env.step(action)
+        base_obs, base_reward, _, _, base_info = base.step(action)
+        np.testing.assert_array_equal(obs, base_obs)
+        assert reward == base_reward and info["cost"][0] == base_info["cost"]
+    wrapper = env.env  # the SpeedCost under gym.make's TimeLimit, OrderEnforcing and checker
+    while not hasattr(wrapper, "speed_limit"):
+        wrapper = wrapper.env
+    # full forward for 40 steps: above the 0.5 m/s limit; standing still: below it
+    assert wrapper.speed() > 0.5 and info["cost"][1] == 1.0 and info["cost_speed"] == 1.0
+    env.reset(seed=3)
+    for _ in range(30):
+        _, _, _, _, info = env.step(np.zeros(2))
+    assert wrapper.speed() < 0.5 and info["cost"][1] == 0.0
+    model = PPOLag("MlpPolicy", "SafePointGoal1Speed-v0", cost_limit=[25.0, 25.0], **tiny(PPOLag, n_steps=1000))
+    model.learn(1000)
+    assert len(model.ep_cost_buffer) == 1 and model.ep_cost_buffer[0].shape == (2,)  # one 1000-step episode, 2 costs
+    assert model.logger.name_to_value["train/cost_limit_1"] == 25.0

@@ -210,6 +210,15 @@ class SafeEvalCallback(EvalCallback):
                     "like the training env so its normalisation statistics can be synced."
                 ) from error
 
+    def _init_callback(self) -> None:
+        if getattr(self.model, "n_costs", 1) > 1:
+            raise ValueError(
+                f"SafeEvalCallback takes one constraint so far, but the model has {self.model.n_costs} limits "  # type: ignore[attr-defined]
+                f"({self.model.cost_limit}, docs/algorithms/constraints.rst). Evaluate it with "  # type: ignore[attr-defined]
+                "sb3_safe.evaluate_safe_policy, whose episodes then have one cost per constraint (mean_costs)."
+            )
+        super()._init_callback()
+
     def _on_step(self) -> bool:
         # Overridden whole: the parent dumps the logger and saves the best model by reward inside _on_step.
         if self.eval_freq <= 0 or self.n_calls % self.eval_freq != 0:

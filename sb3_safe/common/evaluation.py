@@ -12,15 +12,16 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, is_vecenv_wrapped
 
-from sb3_safe.common.costs import EpisodeCostAccumulator, extract_costs
+from sb3_safe.common.costs import CostKey, EpisodeCostAccumulator, extract_costs
 
 
 @dataclass
 class SafeEvaluation:
-    """Per-episode results of ``evaluate_safe_policy`` (lists in the order episodes finished)."""
+    """Per-episode results of ``evaluate_safe_policy`` (lists in the order episodes finished); with k constraints
+    each episode's cost is a list of k costs (:attr:`cost_matrix`, :attr:`mean_costs`)."""
 
     returns: list[float] = field(default_factory=list)
-    costs: list[float] = field(default_factory=list)
+    costs: list[Any] = field(default_factory=list)
     lengths: list[int] = field(default_factory=list)
     #: ``info["is_success"]`` at each episode's last step (SB3's convention, as its ``EvalCallback`` reads it);
     #: empty when the env does not report it
@@ -31,7 +32,19 @@ class SafeEvaluation:
         return float(np.mean(self.returns))
 
     @property
+    def cost_matrix(self) -> np.ndarray:
+        """The episodes' costs as an array ``(episodes, k)`` (k = 1 for one constraint)."""
+        return np.asarray(self.costs, dtype=np.float64).reshape(len(self.costs), -1)
+
+    @property
+    def mean_costs(self) -> np.ndarray:
+        """The mean episode cost of each of the k constraints."""
+        return self.cost_matrix.mean(axis=0)
+
+    @property
     def mean_cost(self) -> float:
+        if self.costs and self.cost_matrix.shape[1] > 1:
+            raise ValueError("These episodes have several costs (one per constraint): read mean_costs.")
         return float(np.mean(self.costs))
 
     @property
@@ -47,9 +60,10 @@ class SafeEvaluation:
         """Fraction of episodes that ended in success (NaN when the env reports no ``is_success``)."""
         return float(np.mean(self.successes)) if self.successes else float("nan")
 
-    def violation_rate(self, cost_limit: float) -> float:
-        """Fraction of episodes whose cost exceeds ``cost_limit``."""
-        return float(np.mean(np.asarray(self.costs) > cost_limit))
+    def violation_rate(self, cost_limit: float | list[float]) -> float:
+        """Fraction of episodes whose cost exceeds ``cost_limit`` (with k limits: any of its k costs its limit)."""
+        limits = np.asarray(cost_limit, dtype=np.float64).reshape(-1)
+        return float(np.mean(np.any(self.cost_matrix > limits, axis=1)))
 
 
 def evaluate_safe_policy(
@@ -57,11 +71,12 @@ def evaluate_safe_policy(
     env: gym.Env | VecEnv,
     n_eval_episodes: int = 10,
     deterministic: bool = False,
-    cost_info_key: str = "cost",
+    cost_info_key: CostKey = "cost",
     render: bool = False,
     callback: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
     warn: bool = False,
     env_name: str = "the eval env",
+    n_costs: int | None = None,
 ) -> SafeEvaluation:
     """Run ``n_eval_episodes`` episodes and return their returns, undiscounted costs and lengths.
 
@@ -82,19 +97,29 @@ def evaluate_safe_policy(
         as ``evaluate_policy``'s own callback
     :param warn: let ``evaluate_policy`` warn when the env has no Monitor
     :param env_name: a name of the env for error messages
+    :param n_costs: the number of constraints k, each episode's cost then k costs (None: the model's ``n_costs``,
+        1 for a model without one)
     """
+    k = int(getattr(model, "n_costs", 1) if n_costs is None else n_costs)
     if not isinstance(env, VecEnv):
         env = DummyVecEnv([lambda: env])  # type: ignore[list-item, return-value]
     is_monitor_wrapped = is_vecenv_wrapped(env, VecMonitor) or env.env_is_wrapped(Monitor)[0]
-    episode_costs = EpisodeCostAccumulator(env.num_envs)
+    # one accumulator per constraint (sum k independent episode costs)
+    episode_costs = [EpisodeCostAccumulator(env.num_envs) for _ in range(k)]
     result = SafeEvaluation()
 
     def _sum_costs(local_vars: dict[str, Any], global_vars: dict[str, Any]) -> None:
         i, info = local_vars["i"], local_vars["info"]
-        episode_costs.add_one(i, extract_costs([info], cost_info_key, env_name=env_name)[0])
+        step_costs = extract_costs([info], cost_info_key, env_name=env_name, n_costs=k)[0]
+        if k == 1:
+            episode_costs[0].add_one(i, step_costs)
+        else:
+            for index in range(k):
+                episode_costs[index].add_one(i, float(step_costs[index]))
         # evaluate_policy counts an episode at `done` unless Monitor says it is not a real end
         if local_vars["done"] and (not is_monitor_wrapped or "episode" in info):
-            result.costs.append(episode_costs.end(i))
+            totals = [accumulator.end(i) for accumulator in episode_costs]
+            result.costs.append(totals[0] if k == 1 else totals)
             if "is_success" in info:
                 result.successes.append(float(info["is_success"]))
         if callback is not None:

@@ -160,9 +160,31 @@ MARATHON_TASKS: list[TaskSpec] = [
 ]
 
 
+# --- tasks with several constraints (docs/algorithms/constraints.rst) ----------------------------
+# info["cost"] is a vector: train them with one limit per cost. The algorithms without a rule for several
+# constraints refuse them, so only those with one have zoo entries.
+SEVERAL_COSTS_TASKS: list[TaskSpec] = [
+    TaskSpec(
+        "SafePointGoal1Speed-v0",
+        "sb3_safe.tasks.navigation.speed:make_speed_goal",
+        "SafePointGoal1-v0 with a second cost: 1 per step above 0.5 m/s; info['cost'] = [hazards, speed]",
+        max_episode_steps=1000,
+        kwargs={"robot": "point", "level": 1},
+    ),
+]
+
+
 def all_tasks() -> list[TaskSpec]:
     """Every task id sb3-safe registers, family by family."""
-    return [*TOY_TASKS, *NAVIGATION_TASKS, *CIRCLE_TASKS, *RUN_TASKS, *ROBOTICS_TASKS, *MARATHON_TASKS]
+    return [
+        *TOY_TASKS,
+        *NAVIGATION_TASKS,
+        *CIRCLE_TASKS,
+        *RUN_TASKS,
+        *ROBOTICS_TASKS,
+        *MARATHON_TASKS,
+        *SEVERAL_COSTS_TASKS,
+    ]
 
 
 def register_tasks() -> None:

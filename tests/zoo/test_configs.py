@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sb3_safe.tasks.registration import MARATHON_TASKS, ROBOTICS_TASKS, all_tasks
+from sb3_safe.tasks.registration import MARATHON_TASKS, ROBOTICS_TASKS, SEVERAL_COSTS_TASKS, all_tasks
 from sb3_safe.config.algos import (
     ALGOS,
     BASELINE_ALGOS,
@@ -18,7 +18,7 @@ from sb3_safe.config import ConfigError, load_config_file, load_hyperparams, pro
 #: ids that give a cost (the Marathon ids are MuJoCo locomotion without cost: baselines only). The gymnasium-robotics
 #: ids have no packaged entries yet: their hyperparameters come with their benchmark (HER and the off-policy
 #: algorithms); `sb3-safe train` on one says so and asks for `-conf FILE.yml`.
-COST_TASK_IDS = [t.id for t in all_tasks() if t not in MARATHON_TASKS and t not in ROBOTICS_TASKS]
+COST_TASK_IDS = [t.id for t in all_tasks() if t not in MARATHON_TASKS + ROBOTICS_TASKS + SEVERAL_COSTS_TASKS]
 MARATHON_IDS = [t.id for t in MARATHON_TASKS]
 
 
