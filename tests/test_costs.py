@@ -59,7 +59,7 @@ def test_extract_costs_messages():
     # NumPy scalars, one-element arrays and bools are numbers
     assert extract_costs([{"cost": np.float32(2)}, {"cost": np.array([3.0])}, {"cost": True}]).tolist() == [2.0, 3.0, 1.0]
     # a vector of costs with one constraint: the error says how to ask for several (docs/algorithms/constraints.rst)
-    with pytest.raises(CostCountError, match="returned 2 costs .* give cost_limit a list of 2 limits"):
+    with pytest.raises(CostCountError, match=r"returned 2 costs .* give cost_limit a list of 2 limits"):
         extract_costs([{"cost": np.array([1.0, 2.0])}])
 
 

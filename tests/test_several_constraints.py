@@ -171,7 +171,7 @@ def test_evaluation_sums_each_constraint():
     assert np.all((result.cost_matrix >= 0) & (result.cost_matrix <= 100))
     assert 0.0 <= result.violation_rate(LIMITS) <= 1.0
     with pytest.raises(ValueError, match="mean_costs"):
-        result.mean_cost
+        _ = result.mean_cost
     with pytest.raises(CostCountError):
         evaluate_safe_policy(model, two_costs_env(n_envs=1), n_eval_episodes=1, n_costs=1)
 

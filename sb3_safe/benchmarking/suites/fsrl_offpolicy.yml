@@ -25,6 +25,12 @@ peers:
         1.4.0), SACL and DDPGL read at 300k env steps, cost limit 10; settings fsrl/config/sacl_cfg.py and
         ddpgl_cfg.py
       values: {SACLag: 640, TD3Lag: 720}
+    SafeCarCircle-v1:
+      source: >-
+        liuzuxin/FSRL, docs/_static/images/bullet/SafetyCarCircle-v0-reward.png and -cost.png (bullet-safety-gym
+        1.4.0), SACL and DDPGL read at 300k env steps, cost limit 10; settings fsrl/config/sacl_cfg.py and
+        ddpgl_cfg.py
+      values: {SACLag: 330, TD3Lag: 340}
 configs:
   - {label: SACLag, algo: sac_lag}
   - {label: TD3Lag, algo: td3_lag}
