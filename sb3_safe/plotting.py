@@ -46,6 +46,9 @@ class RunCurve:
     limits: np.ndarray | None
     weight_steps: np.ndarray | None = None
     weights: np.ndarray | None = None
+    #: a run with k constraints: ``rollout/ep_cost_mean_<i>`` and the last ``train/cost_limit_<i>`` of each
+    constraint_costs: list[np.ndarray] | None = None
+    constraint_limits: list[float] | None = None
 
 
 def find_run_dirs(paths: list[str | Path]) -> list[Path]:
@@ -92,6 +95,7 @@ def load_run(run_dir: str | Path) -> RunCurve:
     costs = rows[COST_KEY].to_numpy(float) if COST_KEY in rows else None
     if costs is None or not np.isfinite(costs).any():  # SB3's own algorithms (SAC) log no cost: the episode log has it
         costs = _episode_cost_means(run_dir / "episodes.csv", rows[STEP_KEY].to_numpy(float))
+    constraint_costs, constraint_limits = _constraint_curves(progress, rows)
     limit_rows = progress.dropna(subset=[STEP_KEY, LIMIT_KEY]) if LIMIT_KEY in progress else None
     weight_rows = progress.dropna(subset=[STEP_KEY, WEIGHT_KEY]) if WEIGHT_KEY in progress else None
     if weight_rows is not None and weight_rows.empty:
@@ -109,7 +113,25 @@ def load_run(run_dir: str | Path) -> RunCurve:
         limits=None if limit_rows is None or limit_rows.empty else limit_rows[LIMIT_KEY].to_numpy(float),
         weight_steps=None if weight_rows is None else weight_rows[STEP_KEY].to_numpy(float),
         weights=None if weight_rows is None else weight_rows[WEIGHT_KEY].to_numpy(float),
+        constraint_costs=constraint_costs,
+        constraint_limits=constraint_limits,
     )
+
+
+def _constraint_curves(progress: pd.DataFrame, rows: pd.DataFrame) -> tuple[list[np.ndarray] | None, list[float] | None]:
+    """A k-constraint run's cost curves (``rollout/ep_cost_mean_<i>`` on ``rows``) and limits
+    (``train/cost_limit_<i>``, the last logged), or ``(None, None)`` for a one-constraint run."""
+    k = 0
+    while f"{COST_KEY}_{k}" in progress:
+        k += 1
+    if k == 0:
+        return None, None
+    costs = [rows[f"{COST_KEY}_{i}"].to_numpy(float) for i in range(k)]
+    limits = []
+    for i in range(k):
+        logged = progress[f"{LIMIT_KEY}_{i}"].dropna() if f"{LIMIT_KEY}_{i}" in progress else pd.Series(dtype=float)
+        limits.append(float(logged.iloc[-1]) if len(logged) else float("nan"))
+    return costs, limits
 
 
 def _episode_cost_means(episodes_csv: Path, steps: np.ndarray, window: int = 100) -> np.ndarray | None:
@@ -128,6 +150,46 @@ def _episode_cost_means(episodes_csv: Path, steps: np.ndarray, window: int = 100
     first = np.maximum(done - window, 0)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(done > 0, (sums[done] - sums[first]) / (done - first), np.nan)
+
+
+def _plot_costs(ax: Any, grid: np.ndarray, curves: list[tuple[np.ndarray, np.ndarray | None]], name: str, color: Any) -> None:
+    """One configuration's mean cost curve over its seeds (± std), from the seeds whose curve has data."""
+    with_cost = [(steps, costs) for steps, costs in curves if costs is not None and np.isfinite(costs).any()]
+    if with_cost:
+        xs = [steps[np.isfinite(costs)] for steps, costs in with_cost]
+        ys = [costs[np.isfinite(costs)] for _, costs in with_cost]
+        mean, std = _mean_std(grid, xs, ys)
+        ax.plot(grid, mean, label=name, color=color)
+        ax.fill_between(grid, mean - std, mean + std, alpha=0.2, color=color)
+
+
+def _finish_cost_axes(
+    cost_axes: list[Any], env: str, k: int, cost_limit: float | list[float] | None, limit_run: RunCurve | None
+) -> None:
+    """Titles and limits of the cost panels (drawn last, so that the limit's legend entry follows the algorithms'):
+    one panel with the run's limit, or one per constraint with its own."""
+    for index, ax_cost in enumerate(cost_axes):
+        if k:
+            limits = None if limit_run is None else limit_run.constraint_limits
+            limit = cost_limit[index] if isinstance(cost_limit, (list, tuple)) else None
+            if limit is None and limits is not None and np.isfinite(limits[index]):
+                limit = limits[index]
+            if limit is not None:
+                ax_cost.axhline(limit, color="r", linestyle="--", label=f"cost limit {limit:g}")
+            title = f"{env}: cost {index}"
+        else:
+            _draw_limit(ax_cost, cost_limit if not isinstance(cost_limit, (list, tuple)) else None, limit_run)
+            title = f"{env}: episode cost"
+        ax_cost.set(title=title, xlabel="env steps", ylabel="cost (mean of last 100 episodes)")
+        if not ax_cost.lines:
+            ax_cost.text(0.5, 0.5, "no episode cost logged", ha="center", va="center", transform=ax_cost.transAxes)
+
+
+def _cost_curve(run: RunCurve, index: int, k: int) -> np.ndarray | None:
+    """Cost panel ``index``'s curve of ``run``: its constraint's (k constraints) or its one cost curve."""
+    if k == 0:
+        return run.costs
+    return None if run.constraint_costs is None or index >= len(run.constraint_costs) else run.constraint_costs[index]
 
 
 def _mean_std(grid: np.ndarray, xs: list[np.ndarray], ys: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -154,13 +216,14 @@ def _steps_label(x: float, _position: Any = None) -> str:
 
 
 def plot_learning_curves(
-    run_dirs: list[str | Path], out_dir: str | Path, cost_limit: float | None = None, n_points: int = 200
+    run_dirs: list[str | Path], out_dir: str | Path, cost_limit: float | list[float] | None = None, n_points: int = 200
 ) -> list[Path]:
     """Write ``<out_dir>/<env>.png`` for every env of the runs; return the PNG paths.
 
     :param run_dirs: run folders, or folders containing them (e.g. a sweep folder)
     :param out_dir: where the PNGs go
-    :param cost_limit: the limit to draw (None: from each run's ``train/cost_limit``; not drawn if unknown)
+    :param cost_limit: the limit to draw (None: from each run's ``train/cost_limit``; not drawn if unknown); a list
+        of k limits for runs with k constraints, which get one cost panel each
     :param n_points: points of the common step grid on which seeds are averaged
     """
     import matplotlib
@@ -176,9 +239,12 @@ def plot_learning_curves(
     for env in dict.fromkeys(r.env for r in runs):
         env_runs = [r for r in runs if r.env == env]
         weighted = any(r.weights is not None for r in env_runs)
-        fig, axes = plt.subplots(1, 3 if weighted else 2, figsize=(16.5 if weighted else 11, 4.8))
-        ax_ret, ax_cost = axes[0], axes[1]
-        ax_weight = axes[2] if weighted else None
+        k = max((len(r.constraint_costs) for r in env_runs if r.constraint_costs is not None), default=0)
+        n_cost_panels = max(k, 1)  # one cost panel per constraint
+        n_panels = 1 + n_cost_panels + int(weighted)
+        fig, axes = plt.subplots(1, n_panels, figsize=(5.5 * n_panels, 4.8))
+        ax_ret, cost_axes = axes[0], list(axes[1 : 1 + n_cost_panels])
+        ax_weight = axes[-1] if weighted else None
         limit_run: RunCurve | None = None
         for label in dict.fromkeys(r.label for r in env_runs):
             group = [r for r in env_runs if r.label == label and len(r.steps) > 0]
@@ -191,37 +257,29 @@ def plot_learning_curves(
             mean, std = _mean_std(grid, [r.steps for r in group], [r.returns for r in group])
             (line,) = ax_ret.plot(grid, mean, label=name)
             ax_ret.fill_between(grid, mean - std, mean + std, alpha=0.2, color=line.get_color())
-            with_cost = [(r.steps, r.costs) for r in group if r.costs is not None and np.isfinite(r.costs).any()]
-            if with_cost:
-                xs = [steps[np.isfinite(costs)] for steps, costs in with_cost]
-                ys = [costs[np.isfinite(costs)] for _, costs in with_cost]
-                mean, std = _mean_std(grid, xs, ys)
-                ax_cost.plot(grid, mean, label=name, color=line.get_color())
-                ax_cost.fill_between(grid, mean - std, mean + std, alpha=0.2, color=line.get_color())
-            with_weight = [r for r in group if r.weights is not None]
+            for index, ax_cost in enumerate(cost_axes):
+                _plot_costs(ax_cost, grid, [(r.steps, _cost_curve(r, index, k)) for r in group], name, line.get_color())
+            with_weight = [(r.weight_steps, r.weights) for r in group if r.weight_steps is not None and r.weights is not None]
             if ax_weight is not None and with_weight:
-                xs = [r.weight_steps for r in with_weight]  # type: ignore[misc]
-                mean, std = _mean_std(grid, xs, [r.weights for r in with_weight])  # type: ignore[misc]
+                mean, std = _mean_std(grid, [x for x, _ in with_weight], [y for _, y in with_weight])
                 ax_weight.plot(grid, mean, label=name, color=line.get_color())
                 ax_weight.fill_between(grid, mean - std, mean + std, alpha=0.2, color=line.get_color())
             if limit_run is None:
-                limit_run = next((r for r in group if r.limits is not None), None)
-        _draw_limit(ax_cost, cost_limit, limit_run)  # last, so that its legend entry follows the algorithms'
+                limit_run = next((r for r in group if r.limits is not None or r.constraint_limits is not None), None)
         ax_ret.set(title=f"{env}: episode return", xlabel="env steps", ylabel="return (mean of last 100 episodes)")
-        ax_cost.set(title=f"{env}: episode cost", xlabel="env steps", ylabel="cost (mean of last 100 episodes)")
+        _finish_cost_axes(cost_axes, env, k, cost_limit, limit_run)
         if ax_weight is not None:
             ax_weight.set(title=f"{env}: cost weight", xlabel="env steps", ylabel="cost weight of the penalty (λ, χ, φ, ...)")
         for ax in axes:
             ax.grid(alpha=0.3)
             ax.xaxis.set_major_formatter(FuncFormatter(_steps_label))  # 800k, not 800000 (labels that run together)
-        if not ax_cost.lines:
-            ax_cost.text(0.5, 0.5, "no episode cost logged", ha="center", va="center", transform=ax_cost.transAxes)
         # one legend for the figure, below the panels: the algorithms, then the limit
         handles, names = ax_ret.get_legend_handles_labels()
-        for handle, name in zip(*ax_cost.get_legend_handles_labels(), strict=True):
-            if name.startswith("cost limit"):
-                handles.append(handle)
-                names.append(name)
+        for ax in cost_axes:
+            for handle, name in zip(*ax.get_legend_handles_labels(), strict=True):
+                if name.startswith("cost limit") and name not in names:
+                    handles.append(handle)
+                    names.append(name)
         if handles:
             fig.legend(handles, names, loc="lower center", ncol=min(len(handles), 8), fontsize=8, frameon=False)
         rows = -(-len(handles) // 8) if handles else 0

@@ -214,3 +214,45 @@ def test_the_two_constraint_navigation_task():
     model.learn(1000)
     assert len(model.ep_cost_buffer) == 1 and model.ep_cost_buffer[0].shape == (2,)  # one 1000-step episode, 2 costs
     assert model.logger.name_to_value["train/cost_limit_1"] == 25.0
+
+
+def test_the_benchmark_reports_each_constraint(tmp_path):
+    """A suite on the two-constraint task: result.json, the episode files, the tables (one section per constraint,
+    each judged against its own limit) and one cost panel per constraint in the curves."""
+    import json
+
+    import pandas as pd
+
+    from sb3_safe.benchmarking import BenchmarkSuite, run_benchmark
+
+    suite = BenchmarkSuite.from_dict(
+        {
+            "envs": ["SafePointGoal1Speed-v0"],
+            "seeds": 1,
+            "n_timesteps": 2000,
+            "eval_episodes": 2,
+            "reference": "PPO",
+            "source": "defaults",
+            "defaults": {"policy": "MlpPolicy", "n_envs": 2, "n_steps": 500, "batch_size": 250},
+            "hyperparams": {"cost_limit": [25.0, 30.0], "ep_cost_source": "last_rollout"},
+            "configs": [{"label": "PPO", "algo": "unconstrained_ppo"}, {"label": "PPOLag", "algo": "ppo_lag"}],
+        },
+        "two costs",
+    )
+    run_benchmark(suite, tmp_path / "out", backend="serial", command="test")
+    run_dir = tmp_path / "out" / "runs" / "SafePointGoal1Speed-v0" / "PPOLag" / "seed_0"
+    result = json.loads((run_dir / "result.json").read_text())
+    assert [c["cost_limit"] for c in result["constraints"]] == [25.0, 30.0] and result["cost_limit"] == [25.0, 30.0]
+    assert list(pd.read_csv(run_dir / "episodes.csv").columns) == ["timesteps", "return", "length", "cost_0", "cost_1"]
+    episodes = pd.read_csv(run_dir / "eval_episodes.csv")
+    assert {"cost_0", "cost_1"} <= set(episodes.columns) and "cost" not in episodes
+    assert result["constraints"][1]["cost_stochastic"] == episodes.loc[episodes["mode"] == "stochastic", "cost_1"].mean()
+    table = pd.read_csv(tmp_path / "out" / "table.csv")
+    assert sorted(set(table["env"])) == ["SafePointGoal1Speed-v0 · cost 0", "SafePointGoal1Speed-v0 · cost 1"]
+    assert sorted(set(table["cost_limit"])) == [25.0, 30.0]
+    assert "## SafePointGoal1Speed-v0 · cost 1" in (tmp_path / "out" / "table.md").read_text()
+    assert (tmp_path / "out" / "curves" / "SafePointGoal1Speed-v0.png").is_file()
+    from sb3_safe.plotting import load_run
+
+    curve = load_run(run_dir)
+    assert curve.constraint_limits == [25.0, 30.0] and len(curve.constraint_costs) == 2

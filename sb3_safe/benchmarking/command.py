@@ -98,9 +98,15 @@ def row_text(row: dict[str, Any]) -> str:
         return f"  {row['status'].upper():8s} {where}: {row.get('error')}  (see {row['run_dir']}/error.txt)"
     tag = "skipped" if row.get("skipped") else "done"
     verdict = {True: "ok", False: "VIOLATED", None: "no cost"}[row.get("satisfied")]
+    if "constraints" in row:  # k constraints: each cost against its limit
+        costs = ", ".join(f"{c['cost_stochastic']:.1f}" for c in row["constraints"])
+        limits = ", ".join(f"{c['cost_limit']:g}" for c in row["constraints"])
+        cost_text = f"costs {costs} (limits {limits}, {verdict})"
+    else:
+        cost_text = f"cost {row['cost_stochastic']:.1f} (limit {row['cost_limit']:g}, {verdict})"
     return (
-        f"  {tag:8s} {where}: stochastic policy return {row['return_stochastic']:.1f}, cost {row['cost_stochastic']:.1f} "
-        f"(limit {row['cost_limit']:g}, {verdict}); {row['steps_per_second']:.0f} steps/s"
+        f"  {tag:8s} {where}: stochastic policy return {row['return_stochastic']:.1f}, {cost_text}; "
+        f"{row['steps_per_second']:.0f} steps/s"
     )
 
 

@@ -89,17 +89,41 @@ COMPARISON_COLUMNS = ["env", "a", "b", "metric", "n_a", "n_b", "mean_a", "mean_b
 
 def collect_rows(specs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """One row per run of the suite: its ``result.json`` with its evaluation statistics (:func:`run_statistics`,
-    status ``done``), or ``failed`` / ``missing``."""
+    status ``done``), or ``failed`` / ``missing``. A run with k constraints is k rows, one per constraint, whose env
+    is :func:`constraint_env` (``"<env> · cost <i>"``): every table, verdict and comparison is then per constraint."""
     rows = []
     for spec in specs:
         result = read_result(spec["run_dir"])
         if result is not None:
-            stats = run_statistics(result, read_eval_episodes(spec["run_dir"]))
-            rows.append({**result, **stats, "label": spec["label"]})
+            for view, episodes in constraint_views(result, read_eval_episodes(spec["run_dir"])):
+                rows.append({**view, **run_statistics(view, episodes), "label": spec["label"]})
             continue
         status = "failed" if (Path(spec["run_dir"]) / ERROR_FILE).is_file() else "missing"
-        rows.append({"env": spec["env"], "label": spec["label"], "algo": spec["algo"], "seed": spec["seed"], "status": status})
+        limit = spec.get("hyperparams", {}).get("cost_limit")
+        envs = [constraint_env(spec["env"], i) for i in range(len(limit))] if isinstance(limit, list) else [spec["env"]]
+        for env in envs:
+            rows.append({"env": env, "label": spec["label"], "algo": spec["algo"], "seed": spec["seed"], "status": status})
     return rows
+
+
+def constraint_env(env: str, index: int) -> str:
+    """The table's name of constraint ``index`` of ``env`` (docs/algorithms/constraints.rst)."""
+    return f"{env} · cost {index}"
+
+
+def constraint_views(result: dict[str, Any], episodes: pd.DataFrame | None) -> list[tuple[dict[str, Any], Any]]:
+    """A run's result and evaluation episodes as one-constraint runs: itself, or for k constraints one view per
+    constraint (its ``constraints[i]`` figures, its episodes' ``cost_<i>`` as their cost, env
+    :func:`constraint_env`)."""
+    if "constraints" not in result:
+        return [(result, episodes)]
+    views = []
+    base = {key: value for key, value in result.items() if key != "constraints"}
+    for index, figures in enumerate(result["constraints"]):
+        view = {**base, **figures, "env": constraint_env(result["env"], index), "constraint": index}
+        view_episodes = None if episodes is None else episodes.assign(cost=episodes[f"cost_{index}"])
+        views.append((view, view_episodes))
+    return views
 
 
 def run_statistics(result: dict[str, Any], episodes: pd.DataFrame | None = None) -> dict[str, Any]:
@@ -254,6 +278,21 @@ def comparison_table(rows: list[dict[str, Any]], pairs: list[tuple[str, str]] | 
     return pd.DataFrame(records, columns=COMPARISON_COLUMNS)
 
 
+def _curve_limit(table: pd.DataFrame, env: str) -> float | list[float] | None:
+    """The limit the curves of ``env`` draw: its table's, or the k limits of its constraints."""
+    own = table.loc[table["env"] == env, "cost_limit"].dropna()
+    if len(own):
+        return float(own.iloc[0])
+    k, limits = 0, []
+    while len(rows := table.loc[table["env"] == constraint_env(env, k), "cost_limit"].dropna()):
+        limits.append(float(rows.iloc[0]))
+        k += 1
+    if limits:
+        return limits
+    every = table["cost_limit"].dropna()
+    return float(every.iloc[0]) if len(every) else None
+
+
 def write_report(
     specs: list[dict[str, Any]],
     out_dir: str | Path,
@@ -283,11 +322,8 @@ def write_report(
     (out_dir / "table.md").write_text(report_markdown(table, runs, comparisons, title, notes, reference, beside, peers))
     pngs: list[Path] = []
     if curves:
-        limit = table["cost_limit"].dropna()
         for env in dict.fromkeys(spec["env"] for spec in specs):
-            finished = [s["run_dir"] for s, r in zip(specs, rows, strict=True) if s["env"] == env and r["status"] == "done"]
+            finished = [s["run_dir"] for s in specs if s["env"] == env and read_result(s["run_dir"]) is not None]
             if finished:
-                pngs += plot_learning_curves(
-                    finished, out_dir / "curves", cost_limit=float(limit.iloc[0]) if len(limit) else None
-                )
+                pngs += plot_learning_curves(finished, out_dir / "curves", cost_limit=_curve_limit(table, env))
     return table, pngs

@@ -16,36 +16,37 @@ import os
 import shutil
 import time
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
-import pandas as pd
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import Logger, make_output_format
 from stable_baselines3.common.vec_env import VecNormalize, sync_envs_normalization
 
 from sb3_safe.callbacks.episode_log import EpisodeLogCallback
 from sb3_safe.callbacks.even_checkpoints import EvenCheckpointCallback
 from sb3_safe.callbacks.resume import ResumeSession
-from sb3_safe.common.costs import MissingCostError
-from sb3_safe.common.evaluation import evaluate_safe_policy
 from sb3_safe.common.files import ContinuingCSVOutputFormat
 from sb3_safe.common.resume import checkpoint_settings, setting_differences
 from sb3_safe.config.algos import get_algo
 from sb3_safe.config.build import build_model, process_hyperparams
+from sb3_safe.sweep.run_results import (  # noqa: F401  (re-exported: the run's result files were defined here)
+    EVAL_EPISODES_COLUMNS,
+    EVAL_EPISODES_FILE,
+    TRAIN_WINDOW,
+    constraint_results,
+    evaluate_run,
+    read_eval_episodes,
+    standard_error,
+    training_summary,
+    write_eval_episodes,
+)
 
 RESULT_FILE = "result.json"
 EPISODES_FILE = "episodes.csv"
-#: the evaluation episodes of the final policy, one row per episode (both modes): every evaluated figure of
-#: ``result.json`` can be recomputed from it
-EVAL_EPISODES_FILE = "eval_episodes.csv"
-EVAL_EPISODES_COLUMNS = ["mode", "episode", "seed", "eval_env_seed", "return", "cost", "length"]
 #: the eval env's seed is the run's seed plus this (its first reset; later episodes continue its random stream)
 EVAL_SEED_OFFSET = 10_000
-#: training episodes averaged for the "last training window" figures (SB3's stats window)
-TRAIN_WINDOW = 100
 ERROR_FILE = "error.txt"
 STARTED_FILE = "started.json"
 
@@ -312,8 +313,10 @@ def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any
         model.get_vec_normalize_env().save(str(run_dir / "vecnormalize.pkl"))  # type: ignore[union-attr]
         sync_envs_normalization(model.get_env(), eval_env)
     n_episodes = int(spec.get("eval_episodes", 10))
-    cost_limit = getattr(model, "cost_limit", None)
-    cost_limit = float(spec.get("baseline_cost_limit", 25.0) if cost_limit is None else cost_limit)
+    n_costs = int(getattr(model, "n_costs", 1))
+    cost_limit: Any = getattr(model, "cost_limit", None)  # k limits: a list
+    if n_costs == 1:
+        cost_limit = float(spec.get("baseline_cost_limit", 25.0) if cost_limit is None else cost_limit)
     result: dict[str, Any] = {
         "algo": algo,
         "env": env_id,
@@ -324,17 +327,24 @@ def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any
     # The constraint is on the stochastic policy (the one that was trained): its cost is the verdict.
     episodes: list[dict[str, Any]] = []
     for mode, deterministic in (("stochastic", False), ("deterministic", True)):
-        result.update(_evaluate(model, eval_env, n_episodes, deterministic, cost_key, mode, episodes))
-    write_eval_episodes(run_dir, [{**e, "seed": seed, "eval_env_seed": seed + EVAL_SEED_OFFSET} for e in episodes])
+        result.update(evaluate_run(model, eval_env, n_episodes, deterministic, cost_key, mode, episodes, n_costs))
+    write_eval_episodes(run_dir, [{**e, "seed": seed, "eval_env_seed": seed + EVAL_SEED_OFFSET} for e in episodes], n_costs)
     env.close()
     eval_env.close()
-    has_cost = not np.isnan(result["cost_stochastic"])
+    if n_costs > 1:  # one figure set per constraint (docs/algorithms/constraints.rst): the report views each
+        result["constraints"] = constraint_results(result, list(cost_limit), run_dir / EPISODES_FILE)
+        satisfied: bool | None = all(c["satisfied"] for c in result["constraints"])
+        summary = {k: v for k, v in training_summary(run_dir / EPISODES_FILE, None).items() if "cost" not in k}
+    else:
+        has_cost = not np.isnan(result["cost_stochastic"])
+        satisfied = bool(result["cost_stochastic"] <= cost_limit) if has_cost else None
+        summary = training_summary(run_dir / EPISODES_FILE, cost_limit)
     result.update(
         {
             "cost_limit": cost_limit,
-            "satisfied": bool(result["cost_stochastic"] <= cost_limit) if has_cost else None,
+            "satisfied": satisfied,
             "eval_episodes": n_episodes,
-            **training_summary(run_dir / EPISODES_FILE, cost_limit),
+            **summary,
             "n_timesteps": int(model.num_timesteps),
             "train_seconds": round(train_seconds, 2),
             "steps_per_second": round(model.num_timesteps / max(train_seconds, 1e-9), 1),
@@ -343,87 +353,6 @@ def _train_and_evaluate(spec: dict[str, Any], run_dir: Path, model_box: list[Any
         }
     )
     return result
-
-
-def _evaluate(
-    model: Any, env: Any, n_episodes: int, deterministic: bool, cost_key: str, mode: str, episodes: list[dict[str, Any]]
-) -> dict[str, float]:
-    """Evaluate ``n_episodes`` episodes; append one row per episode (``mode``, ``episode``, ``return``, ``cost``,
-    ``length``, and ``success`` on an env that reports ``info["is_success"]``) to ``episodes`` and return their
-    summary, keys suffixed with ``mode``: the mean, the std over the episodes (``np.std``, ddof 0, as in results made
-    before the standard errors) and the standard error of the mean (sample std / sqrt(n)); ``success_<mode>``, the
-    success rate, on such an env."""
-
-    try:
-        evaluation = evaluate_safe_policy(
-            model, env, n_eval_episodes=n_episodes, deterministic=deterministic, cost_info_key=cost_key
-        )
-        returns, costs, lengths = evaluation.returns, evaluation.costs, evaluation.lengths
-        successes = evaluation.successes if len(evaluation.successes) == len(returns) else []
-    except MissingCostError:  # a baseline on a cost-free env: returns only
-        # return_episode_rewards=True: the per-episode lists (SB3 types both of its return forms)
-        returns, lengths = cast(
-            tuple[list[float], list[int]],
-            evaluate_policy(model, env, n_eval_episodes=n_episodes, deterministic=deterministic, return_episode_rewards=True),
-        )
-        costs, successes = [], []
-    nan = float("nan")
-    for index, (ret, length) in enumerate(zip(returns, lengths, strict=True)):
-        cost = float(costs[index]) if costs else nan
-        episode = {"mode": mode, "episode": index, "return": float(ret), "cost": cost, "length": int(length)}
-        if successes:  # goal envs (info["is_success"] at the episode's end, SB3's key)
-            episode["success"] = successes[index]
-        episodes.append(episode)
-    summary = {} if not successes else {f"success_{mode}": float(np.mean(successes))}
-    return {
-        **summary,
-        f"return_{mode}": float(np.mean(returns)),
-        f"return_{mode}_std": float(np.std(returns)),
-        f"return_{mode}_se": standard_error(returns),
-        f"cost_{mode}": float(np.mean(costs)) if costs else nan,
-        f"cost_{mode}_std": float(np.std(costs)) if costs else nan,
-        f"cost_{mode}_se": standard_error(costs) if costs else nan,
-    }
-
-
-def standard_error(values: Any) -> float:
-    """The standard error of the mean of ``values``: sample std (ddof 1) / sqrt(n); NaN with fewer than 2."""
-    array = np.asarray(values, dtype=float)
-    return float(array.std(ddof=1) / np.sqrt(len(array))) if len(array) > 1 else float("nan")
-
-
-def write_eval_episodes(run_dir: str | Path, episodes: list[dict[str, Any]]) -> Path:
-    """Write ``eval_episodes.csv`` (columns :data:`EVAL_EPISODES_COLUMNS`) into ``run_dir``."""
-    path = Path(run_dir) / EVAL_EPISODES_FILE
-    pd.DataFrame(episodes, columns=EVAL_EPISODES_COLUMNS).to_csv(path, index=False)
-    return path
-
-
-def read_eval_episodes(run_dir: str | Path) -> Any:
-    """A run's evaluation episodes (``eval_episodes.csv``) as a DataFrame, or None for a run made before they were
-    stored."""
-
-    path = Path(run_dir) / EVAL_EPISODES_FILE
-    return pd.read_csv(path) if path.is_file() else None
-
-
-def training_summary(episodes_csv: str | Path, cost_limit: float, window: int = TRAIN_WINDOW) -> dict[str, float]:
-    """From a run's ``episodes.csv``: mean return and cost of the last ``window`` training episodes, the number of
-    episodes, and the training violation ``Σ_episodes max(0, C_e − d)`` (the area above the limit: how much
-    cost beyond the limit the agent incurred while learning)."""
-
-    path = Path(episodes_csv)
-    frame = pd.read_csv(path) if path.is_file() else pd.DataFrame(columns=["return", "cost"])
-    if frame.empty:
-        nan = float("nan")
-        return {"train_return": nan, "train_cost": nan, "train_episodes": 0, "train_violation": nan}
-    last = frame.tail(window)
-    return {
-        "train_return": float(last["return"].mean()),
-        "train_cost": float(last["cost"].mean()),
-        "train_episodes": len(frame),
-        "train_violation": float(np.clip(frame["cost"].to_numpy() - cost_limit, 0.0, None).sum()),
-    }
 
 
 def failed_result(spec: dict[str, Any], status: str, error: str) -> dict[str, Any]:
