@@ -176,12 +176,21 @@ def test_evaluation_sums_each_constraint():
         evaluate_safe_policy(model, two_costs_env(n_envs=1), n_eval_episodes=1, n_costs=1)
 
 
-def test_safe_eval_callback_refuses_several_constraints_clearly():
+def test_safe_eval_callback_judges_each_constraint(tmp_path):
     from sb3_safe.callbacks import SafeEvalCallback
 
     model = PPOLag("MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, **tiny(PPOLag))
-    with pytest.raises(ValueError, match="SafeEvalCallback takes one constraint so far"):
-        model.learn(64, callback=SafeEvalCallback(two_costs_env(n_envs=1), eval_freq=32))
+    callback = SafeEvalCallback(
+        two_costs_env(n_envs=1, seed=9), eval_freq=64, n_eval_episodes=2, log_path=str(tmp_path), verbose=0,
+        best_model_save_path=str(tmp_path),
+    )  # fmt: skip
+    model.learn(128, callback=callback)
+    logged = np.load(tmp_path / "evaluations.npz")
+    assert logged["costs"].shape == (2, 2, 2) and logged["cost_limit"].tolist() == LIMITS  # (evaluations, episodes, k)
+    costs = logged["costs"][-1].mean(axis=0)
+    assert callback.last_feasible == bool(np.all(costs <= np.asarray(LIMITS)))
+    assert callback.last_mean_cost == pytest.approx(float(np.maximum(costs - np.asarray(LIMITS), 0).sum()))
+    assert (tmp_path / "best_model.zip").is_file()
 
 
 def test_the_two_constraint_navigation_task():

@@ -100,7 +100,7 @@ class SafeEvalCallback(EvalCallback):
         self.selection: SelectionLiteral = selection
         self.lagrangian_coef = lagrangian_coef
         self.cost_info_key = cost_info_key
-        self.evaluations_costs: list[list[float]] = []
+        self.evaluations_costs: list[list[Any]] = []  # per evaluation, episode costs (k constraints: lists of k)
         self.evaluations_results_deterministic: list[list[float]] = []
         self.evaluations_costs_deterministic: list[list[float]] = []
         self.last_mean_cost = np.inf
@@ -183,7 +183,7 @@ class SafeEvalCallback(EvalCallback):
         )
         return evaluation.returns, evaluation.lengths, evaluation.costs
 
-    def _save_evaluations(self, limit: float | None) -> None:
+    def _save_evaluations(self, limit: float | list[float] | None) -> None:
         extra: dict[str, Any] = {}
         if self.evaluations_successes:
             extra["successes"] = self.evaluations_successes
@@ -210,15 +210,6 @@ class SafeEvalCallback(EvalCallback):
                     "like the training env so its normalisation statistics can be synced."
                 ) from error
 
-    def _init_callback(self) -> None:
-        if getattr(self.model, "n_costs", 1) > 1:
-            raise ValueError(
-                f"SafeEvalCallback takes one constraint so far, but the model has {self.model.n_costs} limits "  # type: ignore[attr-defined]
-                f"({self.model.cost_limit}, docs/algorithms/constraints.rst). Evaluate it with "  # type: ignore[attr-defined]
-                "sb3_safe.evaluate_safe_policy, whose episodes then have one cost per constraint (mean_costs)."
-            )
-        super()._init_callback()
-
     def _on_step(self) -> bool:
         # Overridden whole: the parent dumps the logger and saves the best model by reward inside _on_step.
         if self.eval_freq <= 0 or self.n_calls % self.eval_freq != 0:
@@ -226,6 +217,8 @@ class SafeEvalCallback(EvalCallback):
         self._sync_normalization()
         self._is_success_buffer = []
         returns, lengths, costs = self._evaluate()
+        if int(getattr(self.model, "n_costs", 1)) > 1:
+            return self._on_step_several_costs(returns, lengths, costs)
         limit = self.current_cost_limit()
         mean_reward, mean_cost = float(np.mean(returns)), float(np.mean(costs))
         self.last_mean_reward = mean_reward
@@ -250,6 +243,51 @@ class SafeEvalCallback(EvalCallback):
             self._save_evaluations(limit)
         self._report(returns, lengths, costs, limit)
         return self._update_best(mean_reward, mean_cost, limit)
+
+    def _on_step_several_costs(self, returns: list[float], lengths: list[int], costs: list[Any]) -> bool:
+        """An evaluation of a model with k constraints (docs/algorithms/constraints.rst): each episode's cost is k
+        costs; it is feasible when every mean cost is within its limit, and the selection rules judge the total
+        excess ``Σ_i max(0, C_i − d_i)`` against 0 (the lagrangian rule weighs each excess by its own multiplier)."""
+        matrix = np.asarray(costs, dtype=np.float64).reshape(len(costs), -1)
+        means = matrix.mean(axis=0)
+        limits = np.asarray(self.cost_limit if self.cost_limit is not None else self.model.cost_limit, dtype=np.float64)  # type: ignore[attr-defined]
+        excess = np.maximum(means - limits, 0.0)
+        mean_reward = float(np.mean(returns))
+        self.last_mean_reward = mean_reward
+        self.last_mean_cost = float(excess.sum())  # the total excess over the limits (0: feasible)
+        self.last_feasible = bool(np.all(means <= limits))
+        if self.log_path is not None:
+            self.evaluations_timesteps.append(self.num_timesteps)
+            self.evaluations_results.append(returns)  # type: ignore[arg-type]
+            self.evaluations_length.append(lengths)
+            self.evaluations_costs.append(matrix.tolist())
+            self._save_evaluations(limits.tolist())
+        if self.verbose >= 1:
+            verdict = "feasible" if self.last_feasible else "INFEASIBLE"
+            shown = ", ".join(f"{mean:.2f} (limit {limit:g})" for mean, limit in zip(means, limits, strict=True))
+            print(f"Eval num_timesteps={self.num_timesteps}, stochastic policy: episode_reward={mean_reward:.2f}, "
+                  f"episode costs {shown}: {verdict}")  # fmt: skip
+        self.logger.record("eval/mean_reward", mean_reward)
+        self.logger.record("eval/mean_ep_length", float(np.mean(lengths)))
+        for index, mean in enumerate(means):
+            self.logger.record(f"eval/mean_cost_{index}", float(mean))
+            self.logger.record(f"eval/cost_violation_rate_{index}", float(np.mean(matrix[:, index] > limits[index])))
+        self.logger.record("eval/feasible", float(self.last_feasible))
+        self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
+        self.logger.dump(self.num_timesteps)
+        if self.selection == "reward":
+            key = (0.0, mean_reward)
+        elif self.selection == "feasible_reward":
+            key = (1.0, mean_reward) if self.last_feasible else (0.0, -self.last_mean_cost)
+        else:  # lagrangian: each excess weighted by its constraint's multiplier (or by lagrangian_coef)
+            weights = getattr(getattr(self.model, "penalty_state", None), "values", np.ones(len(means)))
+            coefs = np.full(len(means), self.lagrangian_coef) if self.lagrangian_coef is not None else weights
+            key = (0.0, mean_reward - float(np.dot(np.asarray(coefs, dtype=np.float64), excess)))
+        text = (
+            f"New best model ({self.selection}; stochastic policy): reward {mean_reward:.2f}, costs "
+            f"{', '.join(f'{mean:.2f}' for mean in means)} (limits {', '.join(f'{limit:g}' for limit in limits)})"
+        )
+        return self._update_best(mean_reward, self.last_mean_cost, None, key=key, text=text)
 
     def _report(self, returns: list[float], lengths: list[int], costs: list[float], limit: float | None) -> None:
         """Print (verbose) and log the evaluation; the stochastic policy's keys are SB3's, the deterministic suffixed."""
@@ -295,16 +333,24 @@ class SafeEvalCallback(EvalCallback):
         }[self.selection]
         return f"New best model ({rule}; stochastic policy): reward {mean_reward:.2f}, cost {mean_cost:.2f}"
 
-    def _update_best(self, mean_reward: float, mean_cost: float, limit: float | None) -> bool:
-        """Save the best model by the selection rule; run the child callbacks; whether training goes on."""
+    def _update_best(
+        self,
+        mean_reward: float,
+        mean_cost: float,
+        limit: float | None,
+        key: tuple[float, float] | None = None,
+        text: str | None = None,
+    ) -> bool:
+        """Save the best model by the selection rule (or by ``key``, with ``text`` to print: several constraints);
+        run the child callbacks; whether training goes on."""
         continue_training = True
-        key = self._selection_key(mean_reward, mean_cost, limit)
+        key = self._selection_key(mean_reward, mean_cost, limit) if key is None else key
         if key > self._best_key:
             self._best_key = key
             self.best_mean_reward = mean_reward
             self.best_mean_cost = mean_cost
             if self.verbose >= 1:
-                print(self._new_best_text(mean_reward, mean_cost, limit))
+                print(self._new_best_text(mean_reward, mean_cost, limit) if text is None else text)
             if self.best_model_save_path is not None:
                 self.model.save(os.path.join(self.best_model_save_path, "best_model"))
             if self.callback_on_new_best is not None:
