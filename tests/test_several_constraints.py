@@ -32,7 +32,12 @@ SHARED = dict(
 SAFE = dict(target_kl=None, ep_cost_source="last_rollout", cost_limit=LIMITS)
 # The single-constraint learning test's settings (tests/test_learning.py), and for IPO a κ that lets the barrier
 # bind on this toy's scale (its default 0.01 leaves the second cost at 12.5 here).
-OWN = {"PPOLag": dict(multiplier_lr=0.1), "P3O": dict(kappa=2.0), "IPO": dict(kappa=0.05)}
+OWN = {
+    "PPOLag": dict(multiplier_lr=0.1),
+    "P3O": dict(kappa=2.0),
+    "IPO": dict(kappa=0.05),
+    "FOCOPS": dict(multiplier_lr=0.1, normalize_loss=False),
+}
 
 
 def two_costs_env(n_envs: int = 4, seed: int = 0, **kwargs):
@@ -85,7 +90,7 @@ def test_an_algorithm_without_a_rule_refuses_several_limits(algo):
         kwargs = {} if algo in OFF_POLICY_ALGOS else tiny(algo)
         algo("MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, **kwargs)
     assert "PPOLag" in str(error.value)  # it names the algorithms that have a rule
-    assert CPO not in SEVERAL and PCPO not in SEVERAL and FOCOPS not in SEVERAL
+    assert CPO not in SEVERAL and PCPO not in SEVERAL and FOCOPS in SEVERAL
 
 
 def test_one_limit_in_a_list_is_one_constraint():
@@ -152,6 +157,11 @@ def test_a_model_whose_k_differs_from_the_env_is_a_clear_error():
 def test_the_policy_kwargs_cannot_contradict_the_limits():
     with pytest.raises(ValueError, match="policy_kwargs n_costs=3"):
         PPOLag("MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, **tiny(PPOLag, policy_kwargs={"n_costs": 3}))
+
+
+def test_discounted_focops_refuses_several_limits():
+    with pytest.raises(ValueError, match="ep_cost_discounted"):
+        FOCOPS("MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, ep_cost_discounted=True, **tiny(FOCOPS))
 
 
 def test_diff_norm_pid_refuses_several_limits():

@@ -81,7 +81,7 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
             raise ValueError(
                 f"{type(self).__name__} takes one constraint so far, but cost_limit has {self.n_costs} limits "
                 f"({self.cost_limit}). For several constraints use an on-policy algorithm (PPOLag, CPPOPID, IPO, P3O, "
-                "P2BPO or TRPOLag; docs/algorithms/constraints.rst), or give one limit."
+                "P2BPO, FOCOPS or TRPOLag; docs/algorithms/constraints.rst), or give one limit."
             )
         self._set_multiplier_parameters(multiplier_init, multiplier_lr, multiplier_optimizer, multiplier_max)
         if multiplier_pid is not None:

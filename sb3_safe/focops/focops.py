@@ -19,7 +19,7 @@ from sb3_safe.common.penalty_state import CostValue, LagrangeMultiplier
 from sb3_safe.common.policies import CostActorCriticPolicy
 from sb3_safe.common.ppo_base import KLCheck, SafePPOBase
 from sb3_safe.common.profiles import OMNISAFE_PROFILE, SAFEPO_LEGACY_PROFILE
-from sb3_safe.common.surrogates import MAX_LOG_RATIO, AnyDistribution, TorchDistribution
+from sb3_safe.common.surrogates import MAX_LOG_RATIO, AnyDistribution, TorchDistribution, total_weight, weighted_cost
 from sb3_safe.common.update import UpdateRecord
 
 KLDirection = Literal["forward", "reverse"]
@@ -69,20 +69,22 @@ def focops_loss(
     ratio: th.Tensor,
     advantages: th.Tensor,
     cost_advantages: th.Tensor,
-    nu: float,
+    nu: float | th.Tensor,
     temperature: float,
     eta: float,
     normalize_loss: bool,
 ) -> tuple[th.Tensor, th.Tensor]:
     """FOCOPS's loss (Zhang, Vuong & Ross 2020, eq. 12): the mean over samples of
     ``(KL_i − ρ_i·Â_i/λ)·1[KL_i ≤ η]`` with ``Â = A_r − ν·A_c`` (divided by ``1 + ν`` when ``normalize_loss``)
-    and ``KL_i = KL(π_θ ‖ π_old)`` at the sample's state; a state whose KL exceeds η stops contributing.
+    and ``KL_i = KL(π_θ ‖ π_old)`` at the sample's state; a state whose KL exceeds η stops contributing. With k
+    constraints (``nu`` a tensor of k, ``cost_advantages`` ``(batch, k)``): ``Â = A_r − Σ_i ν_i·A_c,i``, divided by
+    ``1 + Σ_i ν_i``.
 
     :return: the loss and the fraction of samples inside the KL bound
     """
-    mixed = advantages - nu * cost_advantages
+    mixed = advantages - weighted_cost(cost_advantages, nu)
     if normalize_loss:
-        mixed = mixed / (1.0 + nu)
+        mixed = mixed / (1.0 + total_weight(nu))
     active = (kl.detach() <= eta).to(kl.dtype)
     return ((kl - ratio * mixed / temperature) * active).mean(), active.mean()
 
@@ -320,13 +322,24 @@ class FOCOPS(LagrangianMixin, SafePPOBase):
         if _init_setup_model:
             self._setup_model()
 
+    supports_several_costs: ClassVar[bool] = True  # one ν per constraint
+
+    def _setup_model(self) -> None:
+        if self.n_costs > 1 and self.ep_cost_discounted:
+            raise ValueError(
+                "FOCOPS with ep_cost_discounted=True and several constraints: the discounted episode costs are summed "
+                "for one constraint only so far. Use ep_cost_discounted=False (J_c from the undiscounted episode "
+                "costs, as the other algorithms), or one limit."
+            )
+        super()._setup_model()
+
     @property
     def lagrange_multiplier(self) -> float:
-        """The current ν (>= 0)."""
-        return self.penalty_state.value
+        """The current ν (>= 0); with k constraints the first ν (``penalty_state.values`` holds all k)."""
+        return self.penalty_state.value if self.n_costs == 1 else float(self.penalty_state.values[0])
 
     def _record_penalty_logs(self, jc: CostValue) -> None:
-        self.logger.record("train/lagrange_multiplier", self.penalty_state.value)
+        self._record_per_constraint("train/lagrange_multiplier", self.penalty_state.values)
 
     # ------------------------------------------------------------------------------------------
     # The update: the shared schedules, with the old policy's distribution carried into every batch
@@ -361,7 +374,7 @@ class FOCOPS(LagrangianMixin, SafePPOBase):
         log_ratio = log_prob - batch.old_log_prob
         ratio = th.exp(th.clamp(log_ratio, max=MAX_LOG_RATIO))
         kl = per_state_kl(distribution.distribution, old_distribution)
-        nu = self.penalty_state.value
+        nu = self._penalty_values()
         policy_loss, active = focops_loss(
             kl, ratio, batch.advantages, batch.cost_advantages, nu, self.temperature, self.eta, self.normalize_loss
         )
