@@ -81,14 +81,14 @@ def test_every_algorithm_with_a_rule_meets_both_limits(algo):
 
 
 def test_the_list_of_several_costs_algorithms_matches_their_classes():
-    assert sorted(SEVERAL_COSTS_ALGORITHMS) == sorted(cls.__name__ for cls in ALGOS if cls.supports_several_costs)
+    classes = ALGOS + OFF_POLICY_ALGOS
+    assert sorted(SEVERAL_COSTS_ALGORITHMS) == sorted(cls.__name__ for cls in classes if cls.supports_several_costs)
 
 
-@pytest.mark.parametrize("algo", ONE_ONLY + OFF_POLICY_ALGOS, ids=ids(ONE_ONLY + OFF_POLICY_ALGOS))
+@pytest.mark.parametrize("algo", ONE_ONLY, ids=ids(ONE_ONLY))
 def test_an_algorithm_without_a_rule_refuses_several_limits(algo):
     with pytest.raises(ValueError, match="limits") as error:
-        kwargs = {} if algo in OFF_POLICY_ALGOS else tiny(algo)
-        algo("MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, **kwargs)
+        algo("MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, **tiny(algo))
     assert "PPOLag" in str(error.value)  # it names the algorithms that have a rule
     assert CPO not in SEVERAL and PCPO not in SEVERAL and FOCOPS in SEVERAL
 
@@ -275,3 +275,66 @@ def test_the_benchmark_reports_each_constraint(tmp_path):
 
     curve = load_run(run_dir)
     assert curve.constraint_limits == [25.0, 30.0] and len(curve.constraint_costs) == 2
+
+
+# --- the off-policy Lagrangians: one cost column in the replay buffer, one cost-critic output and one multiplier
+# per constraint; the toy with 20-step episodes and tests/test_off_policy_learning.py's settings, limits 6 and 3
+OFF_LIMITS = [6.0, 3.0]
+OFF_SHARED = dict(seed=0, learning_starts=100, batch_size=64, learning_rate=1e-3, gamma=0.9, device="cpu")
+
+
+def _short_env(seed):
+    return make_vec_env(lambda: TimeLimit(ToyTwoCostsEnv(episode_length=20), 20), n_envs=1, seed=seed)
+
+
+def test_sac_breaks_both_short_limits():
+    from stable_baselines3 import SAC
+
+    from sb3_safe import evaluate_safe_policy
+
+    model = SAC("MlpPolicy", _short_env(0), policy_kwargs=dict(net_arch=[32, 32]), **OFF_SHARED).learn(1500)
+    result = evaluate_safe_policy(model, _short_env(1), 20, n_costs=2)
+    assert np.all(result.mean_costs > 2 * np.asarray(OFF_LIMITS)), result.mean_costs
+
+
+@pytest.mark.parametrize("name, steps", [("SACLag", 1500), ("TD3Lag", 3000)])
+def test_off_policy_lagrangians_meet_both_limits(name, steps):
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    from sb3_safe import evaluate_safe_policy
+
+    algo = getattr(sb3_safe, name)
+    noise = NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)) if name == "TD3Lag" else None
+    model = algo(
+        "MlpPolicy", _short_env(0), cost_limit=OFF_LIMITS, multiplier_lr=0.2, action_noise=noise,
+        policy_kwargs=dict(net_arch=[32, 32]), **OFF_SHARED,
+    )  # fmt: skip
+    model.learn(steps)
+    assert model.replay_buffer.costs.shape[-1] == 2 and model.penalty_state.values.shape == (2,)
+    result = evaluate_safe_policy(model, _short_env(1), 20)
+    se = result.cost_matrix.std(axis=0, ddof=1) / np.sqrt(20)
+    verdicts = [verdict(float(result.mean_costs[i]), float(se[i]), OFF_LIMITS[i]) for i in range(2)]
+    assert all(v in ("within", "within noise") for v in verdicts), result.mean_costs
+    assert result.mean_return > 1.0, result.mean_return  # not by standing still
+
+
+def test_off_policy_save_load_keeps_k_multipliers(tmp_path):
+    env = _short_env(0)
+    model = sb3_safe.SACLag(
+        "MlpPolicy", env, cost_limit=OFF_LIMITS, multiplier_lr=0.5, learning_starts=50, batch_size=32, seed=1,
+        policy_kwargs=dict(net_arch=[16]),
+    )  # fmt: skip
+    model.learn(300)
+    model.save(tmp_path / "model")
+    model.save_replay_buffer(tmp_path / "buffer")
+    loaded = sb3_safe.SACLag.load(tmp_path / "model", env=env)
+    loaded.load_replay_buffer(tmp_path / "buffer")
+    np.testing.assert_array_equal(loaded.penalty_state.values, model.penalty_state.values)
+    np.testing.assert_array_equal(loaded.replay_buffer.costs, model.replay_buffer.costs)
+    obs = env.reset()
+    with th.no_grad():
+        obs_tensor, _ = model.policy.obs_to_tensor(obs)
+        action = th.zeros((1, 2))
+        for a, b in zip(model.cost_critic(obs_tensor, action), loaded.cost_critic(obs_tensor, action), strict=True):
+            assert a.shape == (1, 2) and th.equal(a, b)
+    loaded.learn(100, reset_num_timesteps=False)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
@@ -24,9 +24,9 @@ from stable_baselines3.common.utils import get_parameters_by_name, polyak_update
 from torch.nn import functional as F
 
 from sb3_safe.common.base_class import SafeAlgorithmMixin
-from sb3_safe.common.costs import MissingCostError, NonFiniteCostError, describe_env
+from sb3_safe.common.costs import CostCountError, CostKey, MissingCostError, NonFiniteCostError, describe_env
 from sb3_safe.common.lagrangian import LagrangianMixin, MultiplierOptimizer
-from sb3_safe.common.penalty_state import PenaltyState, PIDLagrangeMultiplier
+from sb3_safe.common.penalty_state import PenaltyState, PerConstraintPenalty, PIDLagrangeMultiplier
 from sb3_safe.common.replay_buffers import CostReplayBufferMixin, cost_replay_buffer_class
 
 #: keys of ``multiplier_pid``: the arguments of :class:`~sb3_safe.common.penalty_state.PIDLagrangeMultiplier`
@@ -39,8 +39,8 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
     The parameters are set by :meth:`_init_safe`, called by the algorithm's ``__init__`` after SB3's and before
     ``_setup_model``:
 
-    :param cost_limit: d, the limit on the undiscounted episode cost (one constraint: a list of several limits is
-        refused, ``docs/algorithms/constraints.rst``)
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints,
+        ``docs/algorithms/constraints.rst``)
     :param cost_gamma: discount of the cost critic (None: ``gamma``)
     :param cost_info_key: the ``info`` key holding the per-step cost
     :param multiplier_init: initial λ
@@ -52,6 +52,9 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
         (``PIDLagrangeMultiplier``'s arguments; FSRL's SACL uses ``dict(kp=0.05, ki=0.0005, kd=0.1)``); the
         integral starts at ``multiplier_init`` and ``multiplier_max`` caps λ when no norm mode is on
     """
+
+    #: one cost column, cost-critic output and multiplier per constraint (docs/algorithms/constraints.rst)
+    supports_several_costs: ClassVar[bool] = True
 
     penalty_state: PenaltyState
     replay_buffer: Any
@@ -67,9 +70,9 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
 
     def _init_safe(
         self,
-        cost_limit: float,
+        cost_limit: float | list[float],
         cost_gamma: float | None,
-        cost_info_key: str,
+        cost_info_key: CostKey,
         multiplier_init: float,
         multiplier_lr: float,
         multiplier_optimizer: MultiplierOptimizer,
@@ -77,19 +80,13 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
         multiplier_pid: dict[str, Any] | None,
     ) -> None:
         self._set_cost_parameters(cost_limit, cost_gamma, cost_info_key)
-        if self.n_costs > 1:
-            raise ValueError(
-                f"{type(self).__name__} takes one constraint so far, but cost_limit has {self.n_costs} limits "
-                f"({self.cost_limit}). For several constraints use an on-policy algorithm (PPOLag, CPPOPID, IPO, P3O, "
-                "P2BPO, FOCOPS or TRPOLag; docs/algorithms/constraints.rst), or give one limit."
-            )
         self._set_multiplier_parameters(multiplier_init, multiplier_lr, multiplier_optimizer, multiplier_max)
         if multiplier_pid is not None:
             unknown = sorted(set(multiplier_pid) - set(PID_KEYS))
             if unknown:
                 raise ValueError(f"multiplier_pid has unknown keys {unknown}: use keys among {', '.join(PID_KEYS)}.")
         self.multiplier_pid = multiplier_pid
-        self._recent_ep_costs: list[float] = []
+        self._recent_ep_costs: list[Any] = []  # floats, or arrays of k costs with k constraints
 
     # ------------------------------------------------------------------------------------------
     # Model set-up
@@ -104,6 +101,15 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
             )
         self.replay_buffer_class = cost_replay_buffer_class(self.replay_buffer_class, self.observation_space)
         self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "cost_info_key": self.cost_info_key}
+        if self.n_costs > 1:  # k cost columns in the buffer, k outputs per cost head (docs/algorithms/constraints.rst)
+            given = self.policy_kwargs.get("n_costs", self.n_costs)
+            if given != self.n_costs:
+                raise ValueError(
+                    f"policy_kwargs n_costs={given!r} but cost_limit has {self.n_costs} limits: the cost critic has one "
+                    "output per limit; drop n_costs from policy_kwargs (the algorithm sets it)."
+                )
+            self.replay_buffer_kwargs["n_costs"] = self.n_costs
+            self.policy_kwargs = {**self.policy_kwargs, "n_costs": self.n_costs}
         super()._setup_model()  # type: ignore[misc]
         if not hasattr(self.policy, "cost_critic"):
             raise TypeError(
@@ -124,12 +130,16 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
         if self.multiplier_pid is None:
             return super()._setup_penalty_state()
         cap = float("inf") if self.multiplier_max is None else self.multiplier_max
-        return PIDLagrangeMultiplier(**self.multiplier_pid, init=self.multiplier_init, multiplier_max=cap)
+        pids = [
+            PIDLagrangeMultiplier(**self.multiplier_pid, init=self.multiplier_init, multiplier_max=cap)
+            for _ in range(self.n_costs)
+        ]
+        return pids[0] if self.n_costs == 1 else PerConstraintPenalty(pids)
 
     @property
     def lagrange_multiplier(self) -> float:
-        """The current λ (>= 0)."""
-        return self.penalty_state.value
+        """The current λ (>= 0); with k constraints the first λ (``penalty_state.values`` holds all k)."""
+        return self.penalty_state.value if self.n_costs == 1 else float(self.penalty_state.values[0])
 
     @property
     def cost_discount(self) -> float:
@@ -172,13 +182,13 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
         """SB3's (the cost buffer reads the cost from ``infos``), then the episode costs."""
         try:
             super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)  # type: ignore[misc]
-        except (MissingCostError, NonFiniteCostError) as error:
+        except (MissingCostError, NonFiniteCostError, CostCountError) as error:
             where = describe_env(self.env)  # type: ignore[attr-defined]
             raise type(error)(f"{where}, at env step {self.num_timesteps} (num_timesteps): {error}") from None  # type: ignore[attr-defined]
         assert self._ep_cost_running is not None and self.ep_cost_buffer is not None
         self._ep_cost_running += replay_buffer.last_costs
         for index in np.flatnonzero(dones):
-            cost = float(self._ep_cost_running[index])
+            cost = float(self._ep_cost_running[index]) if self.n_costs == 1 else self._ep_cost_running[index].copy()
             self.ep_cost_buffer.append(cost)
             self._recent_ep_costs.append(cost)
             self._ep_cost_running[index] = 0.0
@@ -203,16 +213,18 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
     # ------------------------------------------------------------------------------------------
     # The update's pieces (each algorithm's train() calls them)
     # ------------------------------------------------------------------------------------------
-    def _start_train(self, optimizers: list[th.optim.Optimizer]) -> float:
+    def _start_train(self, optimizers: list[th.optim.Optimizer]) -> float | th.Tensor:
         """The start of ``train()``: training mode, SB3's learning rates for ``optimizers`` and the multiplier's
         step (:meth:`_update_multiplier`); returns λ for this ``train()``."""
         self.policy.set_training_mode(True)
         self._update_learning_rate(optimizers)  # type: ignore[attr-defined]
         return self._update_multiplier()
 
-    def _update_multiplier(self) -> float:
+    def _update_multiplier(self) -> float | th.Tensor:
         """One multiplier step on ``J_c``, the mean cost of the episodes that finished since the last step (none
-        finished: no step); logs the multiplier and returns λ for this ``train()``."""
+        finished: no step); logs the multiplier and returns λ for this ``train()`` (k constraints: a tensor of k)."""
+        if self.n_costs > 1:
+            return self._update_multipliers()
         if self._recent_ep_costs:
             jc = float(np.mean(self._recent_ep_costs))
             self._recent_ep_costs = []
@@ -226,12 +238,46 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
             self.logger.record("train/episode_cost_estimate", float(self.penalty_state.last_jc))  # type: ignore[attr-defined]
         return lam
 
+    def _update_multipliers(self) -> th.Tensor:
+        """:meth:`_update_multiplier` with k constraints: ``J_c`` per constraint, one multiplier each, logged with
+        the suffix ``_<i>`` (``train/cost_weight`` is their sum)."""
+        if self._recent_ep_costs:
+            jc = np.mean(np.asarray(self._recent_ep_costs, dtype=np.float64), axis=0)
+            self._recent_ep_costs = []
+            self.penalty_state.record_jc(jc)
+            for key, value in self.penalty_state.update(jc, self.cost_limits).items():
+                self.logger.record(f"train/{key}", value)  # type: ignore[attr-defined]
+        lams = self.penalty_state.values
+        for index, lam in enumerate(lams):
+            self.logger.record(f"train/cost_weight_{index}", float(lam))  # type: ignore[attr-defined]
+            self.logger.record(f"train/lagrange_multiplier_{index}", float(lam))  # type: ignore[attr-defined]
+        self.logger.record("train/cost_weight", float(lams.sum()))  # type: ignore[attr-defined]
+        if bool(self.penalty_state.has_jc):
+            for index, jc_i in enumerate(self.penalty_state.last_jc.tolist()):
+                self.logger.record(f"train/episode_cost_estimate_{index}", jc_i)  # type: ignore[attr-defined]
+        return th.as_tensor(lams, dtype=th.float32, device=self.device)  # type: ignore[attr-defined]
+
+    @staticmethod
+    def _penalty_on(lam: float | th.Tensor) -> bool:
+        """Whether the actor's loss has a cost term this update (some λ > 0)."""
+        return bool((lam > 0).any()) if isinstance(lam, th.Tensor) else lam > 0.0
+
+    def _min_cost_q(self, observations: Any, actions: th.Tensor) -> th.Tensor:
+        """``min_j Q_c,j(s, a)`` over the cost heads: ``(batch,)``, or ``(batch, k)`` with k constraints."""
+        heads = self.cost_critic(observations, actions)
+        if self.n_costs == 1:
+            return th.min(th.cat(heads, dim=1), dim=1)[0]
+        return th.min(th.stack(heads, dim=1), dim=1)[0]
+
     def _train_cost_critic(self, replay_data: Any, next_actions: th.Tensor, loss_scale: float) -> float:
         """One step of the cost critics on ``c + γ_c·(1 − done)·min_j Q_c,targ_j(s', a')`` with the next actions
         the reward target uses (min over the twin heads, as FSRL's SACL); SB3's critic loss, times ``loss_scale``."""
         with th.no_grad():
-            next_q = th.cat(self.cost_critic_target(replay_data.next_observations, next_actions), dim=1)
-            next_q, _ = th.min(next_q, dim=1, keepdim=True)
+            heads = self.cost_critic_target(replay_data.next_observations, next_actions)
+            if self.n_costs == 1:
+                next_q, _ = th.min(th.cat(heads, dim=1), dim=1, keepdim=True)
+            else:  # (batch, heads, k): the min over the heads, per constraint
+                next_q, _ = th.min(th.stack(heads, dim=1), dim=1)
             target = replay_data.costs + (1 - replay_data.dones) * self.cost_discount * next_q
         current = self.cost_critic(replay_data.observations, replay_data.actions)
         loss = loss_scale * sum(F.mse_loss(q, target) for q in current)
@@ -253,7 +299,7 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
         self.critic.optimizer.step()  # type: ignore[attr-defined]
         return float(critic_loss.item()), self._train_cost_critic(replay_data, next_actions, loss_scale)
 
-    def _actor_backward(self, reward_loss: th.Tensor, cost_q: th.Tensor | None, lam: float) -> float:
+    def _actor_backward(self, reward_loss: th.Tensor, cost_q: th.Tensor | None, lam: float | th.Tensor) -> float:
         """The actor's loss, :meth:`_penalised` by ``cost_q`` (given when λ > 0; λ = 0: the SB3 loss, and no
         cost-critic forward pass), and its backward pass (inside :meth:`_critics_frozen`); returns the loss."""
         actor_loss = reward_loss if cost_q is None else self._penalised(reward_loss, cost_q, lam)
@@ -262,9 +308,12 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
         return float(actor_loss.item())
 
     @staticmethod
-    def _penalised(reward_loss: th.Tensor, cost_q: th.Tensor, lam: float) -> th.Tensor:
+    def _penalised(reward_loss: th.Tensor, cost_q: th.Tensor, lam: float | th.Tensor) -> th.Tensor:
         """The actor loss ``(reward_loss + λ·mean Q_c)/(1 + λ)`` (OmniSafe's and FSRL's scaling: the gradient's size
-        stays that of the unconstrained loss whatever λ, so the actor's learning rate keeps its meaning)."""
+        stays that of the unconstrained loss whatever λ, so the actor's learning rate keeps its meaning); with k
+        constraints ``(reward_loss + Σ_i λ_i·mean Q_c,i)/(1 + Σ_i λ_i)``."""
+        if isinstance(lam, th.Tensor):
+            return (reward_loss + (cost_q.mean(dim=0) * lam).sum()) / (1.0 + lam.sum())
         return (reward_loss + lam * cost_q.mean()) / (1.0 + lam)
 
     @contextmanager

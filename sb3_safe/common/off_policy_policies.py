@@ -11,10 +11,11 @@ share of a gradient step (``docs/algorithms/off_policy.rst``, "Speed").
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import torch as th
 from stable_baselines3.common.policies import ContinuousCritic
+from torch import nn
 from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.sac.policies import CnnPolicy as SACCnnPolicy
 from stable_baselines3.sac.policies import MultiInputPolicy as SACMultiInputPolicy
@@ -32,12 +33,30 @@ def fused_adam_kwargs(optimizer_class: type[th.optim.Optimizer], optimizer_kwarg
     return kwargs
 
 
+class CostContinuousCritic(ContinuousCritic):
+    """SB3's ``ContinuousCritic`` whose heads output k values, one ``Q_c,i`` per constraint
+    (docs/algorithms/constraints.rst): each head's last layer has ``n_costs`` outputs.
+
+    :param n_costs: the number of constraints k; every other argument is ``ContinuousCritic``'s
+    """
+
+    def __init__(self, *args: Any, n_costs: int = 1, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.n_costs = n_costs
+        for q_net in self.q_networks:
+            layers = cast(nn.Sequential, q_net)  # create_mlp's layers: the last is the output layer
+            output = cast(nn.Linear, layers[-1])
+            layers[-1] = nn.Linear(output.in_features, n_costs)
+
+
 class CostCriticMixin:
     """Adds ``cost_critic`` and ``cost_critic_target`` to an SB3 actor-critic policy that has ``make_critic``.
 
     :param n_cost_critics: heads of the cost critic (None: the reward critic's ``n_critics``, twin for SAC and
         TD3). One head is OmniSafe's choice for its off-policy Lagrangians and saves about a third of a TD3 update
         (``docs/algorithms/off_policy.rst``, "The cost critic"); every other argument is SB3's policy's.
+    :param n_costs: the number of constraints k, each cost head's outputs (1; the algorithm sets it from its
+        ``cost_limit``)
     """
 
     cost_critic: ContinuousCritic
@@ -46,7 +65,7 @@ class CostCriticMixin:
     optimizer_kwargs: dict[str, Any]
     critic_kwargs: dict[str, Any]
 
-    def __init__(self, *args: Any, n_cost_critics: int | None = None, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, n_cost_critics: int | None = None, n_costs: int = 1, **kwargs: Any) -> None:
         if n_cost_critics is not None and (
             not isinstance(n_cost_critics, int) or isinstance(n_cost_critics, bool) or n_cost_critics < 1
         ):
@@ -55,21 +74,29 @@ class CostCriticMixin:
                 f"critic's n_critics, got {n_cost_critics!r}."
             )
         self.n_cost_critics = n_cost_critics  # read by _build, which SB3's __init__ calls
+        self.n_costs = n_costs
         super().__init__(*args, **kwargs)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data: dict[str, Any] = super()._get_constructor_parameters()  # type: ignore[misc]
         data["n_cost_critics"] = self.n_cost_critics
+        if self.n_costs != 1:  # a one-constraint policy saves what it always saved
+            data["n_costs"] = self.n_costs
         return data
 
     def make_cost_critic(self, features_extractor: Any = None) -> ContinuousCritic:
-        """A cost critic built as SB3's ``make_critic`` builds the reward critic, with ``n_cost_critics`` heads."""
-        if self.n_cost_critics is None:
+        """A cost critic built as SB3's ``make_critic`` builds the reward critic, with ``n_cost_critics`` heads
+        (of k outputs each with k constraints: :class:`CostContinuousCritic`)."""
+        if self.n_cost_critics is None and self.n_costs == 1:
             return self.make_critic(features_extractor=features_extractor)  # type: ignore[attr-defined]
         requested = self.critic_kwargs
-        self.critic_kwargs = {**requested, "n_critics": self.n_cost_critics}
+        heads = {} if self.n_cost_critics is None else {"n_critics": self.n_cost_critics}
+        self.critic_kwargs = {**requested, **heads}
         try:
-            return self.make_critic(features_extractor=features_extractor)  # type: ignore[attr-defined]
+            if self.n_costs == 1:
+                return self.make_critic(features_extractor=features_extractor)  # type: ignore[attr-defined]
+            kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)  # type: ignore[attr-defined]
+            return CostContinuousCritic(**kwargs, n_costs=self.n_costs).to(self.device)  # type: ignore[attr-defined]
         finally:
             self.critic_kwargs = requested
 

@@ -48,7 +48,10 @@ from sb3_safe.common.policies import (
 from sb3_safe.common.update import SafeUpdateMixin
 
 #: the algorithms with a rule for k > 1 constraints (docs/algorithms/constraints.rst; tests check their ClassVar)
-SEVERAL_COSTS_ALGORITHMS = ("PPOLag", "CPPOPID", "IPO", "P3O", "P2BPO", "FOCOPS", "TRPOLag", "UnconstrainedPPO")
+SEVERAL_COSTS_ALGORITHMS = (
+    *("PPOLag", "CPPOPID", "IPO", "P3O", "P2BPO", "FOCOPS", "TRPOLag", "UnconstrainedPPO"),
+    *("SACLag", "TD3Lag", "DDPGLag"),
+)
 
 SelfSafeOnPolicyAlgorithm = TypeVar("SelfSafeOnPolicyAlgorithm", bound="SafeOnPolicyAlgorithm")
 

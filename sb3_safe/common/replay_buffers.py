@@ -23,7 +23,7 @@ from stable_baselines3.common.type_aliases import TensorDict
 from stable_baselines3.common.vec_env import VecNormalize
 from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 
-from sb3_safe.common.costs import MissingCostError, extract_costs
+from sb3_safe.common.costs import CostKey, MissingCostError, extract_costs
 
 
 class CostReplayBufferSamples(NamedTuple):
@@ -54,7 +54,9 @@ class CostReplayBufferMixin:
     """The cost array and its bookkeeping, placed before an SB3 replay buffer class (as sb3-contrib's maskable
     buffers do for rollout buffers).
 
-    :param cost_info_key: the ``info`` key holding the per-step cost
+    :param cost_info_key: the ``info`` key holding the per-step cost (or, with k constraints, a vector of k costs;
+        or a list of k keys)
+    :param n_costs: the number of constraints k: the costs array and the samples' ``costs`` get k columns
     """
 
     costs: np.ndarray
@@ -64,17 +66,19 @@ class CostReplayBufferMixin:
     #: added to the missing-cost message (HER says why the cost cannot be relabelled)
     missing_cost_hint: str = ""
 
-    def __init__(self, *args: Any, cost_info_key: str = "cost", **kwargs: Any):
+    def __init__(self, *args: Any, cost_info_key: CostKey = "cost", n_costs: int = 1, **kwargs: Any):
         super().__init__(*args, **kwargs)
         self.cost_info_key = cost_info_key
-        self.costs = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
+        self.n_costs = int(n_costs)
+        shape = (self.buffer_size, self.n_envs) if self.n_costs == 1 else (self.buffer_size, self.n_envs, self.n_costs)
+        self.costs = np.zeros(shape, dtype=np.float32)
 
     def add(
         self, obs: Any, next_obs: Any, action: np.ndarray, reward: np.ndarray, done: np.ndarray, infos: list[dict[str, Any]]
     ) -> None:  # type: ignore[override]
         """SB3's ``add``; the cost is read from ``infos`` first, so a bad cost stores nothing."""
         try:
-            costs = extract_costs(infos, self.cost_info_key)
+            costs = extract_costs(infos, self.cost_info_key, n_costs=self.n_costs)
         except MissingCostError as error:
             raise MissingCostError(f"{error}{self.missing_cost_hint}") from None
         self.costs[self.pos] = costs
@@ -95,7 +99,8 @@ class CostReplayBufferMixin:
         return env_indices
 
     def _cost_tensor(self, costs: np.ndarray) -> th.Tensor:
-        return self.to_torch(costs.reshape(-1, 1))  # type: ignore[attr-defined]
+        """The sampled costs as ``(batch, 1)``, or ``(batch, k)`` with k constraints."""
+        return self.to_torch(costs.reshape(-1, self.n_costs))  # type: ignore[attr-defined]
 
 
 class CostReplayBuffer(CostReplayBufferMixin, ReplayBuffer):

@@ -10,6 +10,7 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
+from sb3_safe.common.costs import CostKey
 from sb3_safe.common.off_policy_policies import CostTD3Policy
 from sb3_safe.td3_lag.td3_lag import TD3Lag
 
@@ -37,7 +38,7 @@ class DDPGLag(TD3Lag):
         ``DictReplayBuffer`` or ``HerReplayBuffer`` (replaced by their cost versions), or a cost buffer class
     :param replay_buffer_kwargs: keyword arguments to pass to the replay buffer on creation
     :param optimize_memory_usage: enable a memory efficient variant of the replay buffer
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints)
     :param cost_gamma: discount of the cost critic (None: ``gamma``)
     :param cost_info_key: the ``info`` key holding the per-step cost
     :param multiplier_init: initial λ
@@ -71,9 +72,9 @@ class DDPGLag(TD3Lag):
         replay_buffer_class: type[ReplayBuffer] | None = None,
         replay_buffer_kwargs: dict[str, Any] | None = None,
         optimize_memory_usage: bool = False,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         multiplier_init: float = 0.001,
         multiplier_lr: float = 0.035,
         multiplier_optimizer: Literal["Adam", "SGD"] = "Adam",

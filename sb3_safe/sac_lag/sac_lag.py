@@ -13,6 +13,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import polyak_update
 
+from sb3_safe.common.costs import CostKey
 from sb3_safe.common.off_policy_algorithm import SafeOffPolicyMixin
 from sb3_safe.common.off_policy_policies import CostSACCnnPolicy, CostSACMultiInputPolicy, CostSACPolicy
 
@@ -53,7 +54,7 @@ class SACLag(SafeOffPolicyMixin, SAC):
     :param use_sde: whether to use generalized State Dependent Exploration (gSDE)
     :param sde_sample_freq: sample a new noise matrix every n steps when using gSDE (-1: once per rollout)
     :param use_sde_at_warmup: whether to use gSDE instead of uniform sampling during the warm up phase
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints)
     :param cost_gamma: discount of the cost critic (None: ``gamma``)
     :param cost_info_key: the ``info`` key holding the per-step cost
     :param multiplier_init: initial λ
@@ -100,9 +101,9 @@ class SACLag(SafeOffPolicyMixin, SAC):
         use_sde: bool = False,
         sde_sample_freq: int = -1,
         use_sde_at_warmup: bool = False,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         multiplier_init: float = 0.001,
         multiplier_lr: float = 0.035,
         multiplier_optimizer: Literal["Adam", "SGD"] = "Adam",
@@ -201,8 +202,8 @@ class SACLag(SafeOffPolicyMixin, SAC):
                 min_qf_pi, _ = th.min(q_values_pi, dim=1, keepdim=True)
                 reward_loss = (ent_coef * log_prob - min_qf_pi).mean()
                 cost_q_pi = None
-                if lam > 0.0:
-                    cost_q_pi, _ = th.min(th.cat(self.cost_critic(replay_data.observations, actions_pi), dim=1), dim=1)
+                if self._penalty_on(lam):
+                    cost_q_pi = self._min_cost_q(replay_data.observations, actions_pi)
                 actor_losses.append(self._actor_backward(reward_loss, cost_q_pi, lam))
             self.actor.optimizer.step()
 

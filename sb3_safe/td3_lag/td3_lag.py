@@ -13,6 +13,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import polyak_update
 
+from sb3_safe.common.costs import CostKey
 from sb3_safe.common.off_policy_algorithm import SafeOffPolicyMixin
 from sb3_safe.common.off_policy_policies import CostTD3CnnPolicy, CostTD3MultiInputPolicy, CostTD3Policy
 
@@ -48,7 +49,7 @@ class TD3Lag(SafeOffPolicyMixin, TD3):
         critic updates
     :param target_policy_noise: standard deviation of the Gaussian noise added to the target action
     :param target_noise_clip: limit of the absolute value of the target policy smoothing noise
-    :param cost_limit: d, the limit on the undiscounted episode cost
+    :param cost_limit: d, the limit on the undiscounted episode cost (a list of k limits for k constraints)
     :param cost_gamma: discount of the cost critic (None: ``gamma``)
     :param cost_info_key: the ``info`` key holding the per-step cost
     :param multiplier_init: initial λ
@@ -92,9 +93,9 @@ class TD3Lag(SafeOffPolicyMixin, TD3):
         policy_delay: int = 2,
         target_policy_noise: float = 0.2,
         target_noise_clip: float = 0.5,
-        cost_limit: float = 25.0,
+        cost_limit: float | list[float] = 25.0,
         cost_gamma: float | None = None,
-        cost_info_key: str = "cost",
+        cost_info_key: CostKey = "cost",
         multiplier_init: float = 0.001,
         multiplier_lr: float = 0.035,
         multiplier_optimizer: Literal["Adam", "SGD"] = "Adam",
@@ -166,7 +167,8 @@ class TD3Lag(SafeOffPolicyMixin, TD3):
                 with self._critics_frozen():
                     actions_pi = self.actor(replay_data.observations)
                     reward_loss = -self.critic.q1_forward(replay_data.observations, actions_pi).mean()
-                    cost_q_pi = self.cost_critic.q1_forward(replay_data.observations, actions_pi) if lam > 0.0 else None
+                    on = self._penalty_on(lam)
+                    cost_q_pi = self.cost_critic.q1_forward(replay_data.observations, actions_pi) if on else None
                     actor_losses.append(self._actor_backward(reward_loss, cost_q_pi, lam))
                 self.actor.optimizer.step()
 
