@@ -42,7 +42,7 @@ def test_the_model_is_saved_before_the_evaluation(tmp_path, monkeypatch):
         assert json.loads((tmp_path / "r" / "started.json").read_text())["phase"] == "evaluating"
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(runner, "_evaluate", interrupted_evaluation)
+    monkeypatch.setattr(runner, "evaluate_run", interrupted_evaluation)  # run_one calls it by this module's name
     with pytest.raises(KeyboardInterrupt):
         run_one(_spec(tmp_path, {"tests.interrupt_helpers.RecordPhases": {}}))
     assert PPOLag.load(tmp_path / "r" / "model.zip").num_timesteps == 1024

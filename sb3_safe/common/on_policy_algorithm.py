@@ -48,10 +48,8 @@ from sb3_safe.common.policies import (
 from sb3_safe.common.update import SafeUpdateMixin
 
 #: the algorithms with a rule for k > 1 constraints (docs/algorithms/constraints.rst; tests check their ClassVar)
-SEVERAL_COSTS_ALGORITHMS = (
-    *("PPOLag", "CPPOPID", "IPO", "P3O", "P2BPO", "FOCOPS", "TRPOLag", "UnconstrainedPPO"),
-    *("SACLag", "TD3Lag", "DDPGLag"),
-)
+SEVERAL_COSTS_ALGORITHMS = ("PPOLag", "CPPOPID", "IPO", "P3O", "P2BPO", "FOCOPS", "TRPOLag", "UnconstrainedPPO",
+                            "SACLag", "TD3Lag", "DDPGLag")  # fmt: skip
 
 SelfSafeOnPolicyAlgorithm = TypeVar("SelfSafeOnPolicyAlgorithm", bound="SafeOnPolicyAlgorithm")
 
@@ -210,8 +208,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
         """Create the penalty state module (a multiplier, PID terms, ...); algorithms override this."""
         return PenaltyState(self.n_costs)
 
-    #: whether the algorithm has a rule for k > 1 constraints (``docs/algorithms/constraints.rst``)
-    supports_several_costs: ClassVar[bool] = False
+    supports_several_costs: ClassVar[bool] = False  # a rule for k > 1 constraints (docs/algorithms/constraints.rst)
 
     def _check_supports_several_costs(self) -> None:
         """Refuse k > 1 limits for an algorithm without a multi-constraint rule, saying which ones have one."""
