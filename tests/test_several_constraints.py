@@ -338,3 +338,16 @@ def test_off_policy_save_load_keeps_k_multipliers(tmp_path):
         for a, b in zip(model.cost_critic(obs_tensor, action), loaded.cost_critic(obs_tensor, action), strict=True):
             assert a.shape == (1, 2) and th.equal(a, b)
     loaded.learn(100, reset_num_timesteps=False)
+
+
+def test_enjoy_prints_each_episode_cost(capsys):
+    """``sb3-safe enjoy``'s cost printer on a two-cost env: each episode's two costs, and their means at close."""
+    from sb3_safe.zoo.enjoy import VecCostPrinter
+
+    printer = VecCostPrinter(two_costs_env(n_envs=1))
+    printer.reset()
+    for _ in range(200):
+        printer.step(np.array([[1.0, 0.0]]))  # full speed on x only: cost 100 on x, 0 on y per 100-step episode
+    printer.close()
+    assert printer.episode_costs == [[100.0, 0.0], [100.0, 0.0]]
+    assert "Episode Cost: 100.00, 0.00" in capsys.readouterr().out

@@ -224,7 +224,8 @@ class BenchmarkResults:
         return row[field]
 
     def run_dir(self, env: str, label: str, seed: int) -> Path:
-        return self.folder / "runs" / self.env(env) / label / f"seed_{seed}"
+        """The run's folder (a constraint ``"<env> · cost <i>"`` of a k-constraint run: the run's own folder)."""
+        return self.folder / "runs" / self.env(env).split(" · cost ")[0] / label / f"seed_{seed}"
 
     def progress(self, env: str, label: str, seed: int) -> pd.DataFrame:
         """The run's ``progress.csv`` (one row per iteration; ``train/*`` of update i is in row i)."""

@@ -25,7 +25,8 @@ from sb3_safe.zoo.train import check_key_value_flags
 class VecCostPrinter(VecEnvWrapper):
     """Sum ``info[cost_info_key]`` per episode of sub-env 0, print it at episode end and the mean at close.
 
-    Envs without the key are passed through silently (baselines on cost-free envs).
+    Envs without the key are passed through silently (baselines on cost-free envs). An env whose cost is a vector
+    of k costs (several constraints, docs/algorithms/constraints.rst) gets its k episode costs printed.
 
     :param venv: the env to wrap
     :param cost_info_key: the info key with the per-step cost
@@ -36,28 +37,34 @@ class VecCostPrinter(VecEnvWrapper):
         super().__init__(venv)
         self.cost_info_key = cost_info_key
         self.policy = policy
-        self._running = EpisodeCostAccumulator(venv.num_envs)
-        self.episode_costs: list[float] = []
+        self._running: list[EpisodeCostAccumulator] = []  # one per constraint, made at the first step
+        self.episode_costs: list[Any] = []  # floats, or lists of k costs
 
     def reset(self) -> Any:
-        self._running.reset()
+        for running in self._running:
+            running.reset()
         return self.venv.reset()
 
     def step_wait(self) -> Any:
         obs, rewards, dones, infos = self.venv.step_wait()
         if all(self.cost_info_key in info for info in infos):
-            for index, total in self._running.step(extract_costs(infos, self.cost_info_key), dones):
-                if index == 0:
-                    self.episode_costs.append(total)
-                    print(f"Episode Cost: {total:.2f}")
+            if not self._running:  # k from the env's first cost: a number, or a vector of k
+                k = max(int(np.size(infos[0][self.cost_info_key])), 1)
+                self._running = [EpisodeCostAccumulator(self.num_envs) for _ in range(k)]
+            costs = extract_costs(infos, self.cost_info_key, n_costs=len(self._running))
+            columns = [costs] if costs.ndim == 1 else [costs[:, i] for i in range(costs.shape[1])]
+            ended = [dict(running.step(column, dones)) for running, column in zip(self._running, columns, strict=True)]
+            if 0 in ended[0]:
+                totals = [episode[0] for episode in ended]
+                self.episode_costs.append(totals[0] if len(totals) == 1 else totals)
+                print("Episode Cost: " + ", ".join(f"{total:.2f}" for total in totals))
         return obs, rewards, dones, infos
 
     def close(self) -> None:
         if self.episode_costs:
-            print(
-                f"Mean cost: {np.mean(self.episode_costs):.2f} +/- {np.std(self.episode_costs):.2f} "
-                f"({self.policy} policy, {len(self.episode_costs)} episodes)"
-            )
+            costs = np.asarray(self.episode_costs, dtype=float).reshape(len(self.episode_costs), -1)
+            shown = ", ".join(f"{m:.2f} +/- {s:.2f}" for m, s in zip(costs.mean(axis=0), costs.std(axis=0), strict=True))
+            print(f"Mean cost: {shown} ({self.policy} policy, {len(self.episode_costs)} episodes)")
         self.venv.close()
 
 

@@ -125,3 +125,9 @@ SafeAntVelocity-v1:
 
 SafeHumanoidVelocity-v1:
   <<: *mujoco
+
+# --- several constraints (docs/algorithms/constraints.rst): the MuJoCo entry (rl-zoo3's), one limit per cost;
+# NOT tuned
+SafePointGoal1Speed-v0:
+  <<: *mujoco
+  cost_limit: [25.0, 25.0]  # hazards, speed

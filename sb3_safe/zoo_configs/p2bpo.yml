@@ -201,3 +201,14 @@ SafePointMaze_UMazeDense-v0:
   gae_lambda: 0.95
   cost_limit: 10.0
   # chi's step and the barrier: the class defaults (untuned)
+
+# --- several constraints (docs/algorithms/constraints.rst): suite `constraints`' settings, hand-set and NOT tuned:
+# the class defaults (SB3's PPO) with 8 envs x 1000 steps per rollout (8 episodes) and J_c from that rollout
+SafePointGoal1Speed-v0:
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  n_envs: 8
+  n_steps: 1000
+  batch_size: 500
+  ep_cost_source: 'last_rollout'
+  cost_limit: [25.0, 25.0]  # hazards, speed

@@ -137,3 +137,11 @@ SafeAntVelocity-v1:
 
 SafeHumanoidVelocity-v1:
   <<: *mujoco
+
+# --- several constraints (docs/algorithms/constraints.rst): the MuJoCo entry (rl-zoo3's), one limit per cost;
+# NOT tuned
+SafePointGoal1Speed-v0:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+  learning_starts: 10000
+  cost_limit: [25.0, 25.0]  # hazards, speed

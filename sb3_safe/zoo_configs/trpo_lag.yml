@@ -182,3 +182,14 @@ SafePointButton2-v0:
 
 SafeCarButton2-v0:
   <<: *omnisafe
+
+# --- several constraints (docs/algorithms/constraints.rst): suite `constraints`' settings, hand-set and NOT tuned:
+# the class defaults (sb3-contrib's TRPO) with 8 envs x 1000 steps per rollout (8 episodes) and J_c from that rollout
+SafePointGoal1Speed-v0:
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  n_envs: 8
+  n_steps: 1000
+  batch_size: 500
+  ep_cost_source: 'last_rollout'
+  cost_limit: [25.0, 25.0]  # hazards, speed

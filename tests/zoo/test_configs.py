@@ -58,6 +58,23 @@ def test_every_registered_task_has_an_entry(algo):
     assert "# Sources:" in text or "# Sources" in text
 
 
+def test_the_several_costs_tasks_have_entries_for_the_algorithms_that_take_them():
+    """``sb3-safe train --algo ppo_lag --env SafePointGoal1Speed-v0`` works from the packaged config (one limit per
+    cost); the algorithms without a rule for several constraints have no entry (they refuse the task)."""
+    import sb3_safe
+    from sb3_safe.common.on_policy_algorithm import SEVERAL_COSTS_ALGORITHMS
+
+    names = {**SAFE_ALGO_CLASS_NAMES, **OFF_POLICY_ALGO_CLASS_NAMES}
+    for algo, class_name in names.items():
+        data = load_config_file(config_path(algo))
+        for task in SEVERAL_COSTS_TASKS:
+            if class_name not in SEVERAL_COSTS_ALGORITHMS or not hasattr(sb3_safe, class_name):
+                assert task.id not in data, (algo, task.id)
+                continue
+            config = process_hyperparams(algo, task.id, dict(data[task.id]), f"{algo}.yml[{task.id}]")
+            assert config.algo_kwargs["cost_limit"] == [25.0, 25.0], algo
+
+
 @pytest.mark.parametrize("algo", list(ALGOS))
 def test_every_entry_validates(algo):
     for env_id, entry in load_config_file(config_path(algo)).items():
