@@ -36,10 +36,18 @@ MARATHON = ROOT / "benchmarks" / "results" / "marathon_hopper_trpo"
 MARATHON_PPO = ROOT / "benchmarks" / "results" / "marathon_hopper"
 RECOVERY = ROOT / "benchmarks" / "results" / "lagrangian_recovery.json"
 FSRL = ROOT / "benchmarks" / "results" / "learning" / "fsrl"
-#: the other learning benchmarks with a reading: name -> (results folder, its one env)
+#: the other learning benchmarks with a reading: name -> (results folder, its envs by the templates' alias; "E" is
+#: the default; a constraint of a k-constraint env is its table's env "<env> · cost <i>")
 BENCHMARKS = {
-    "robotics": (ROOT / "benchmarks" / "results" / "learning" / "robotics", "SafePointMaze_UMazeDense-v0"),
-    "fsrl_offpolicy": (ROOT / "benchmarks" / "results" / "learning" / "fsrl_offpolicy", "SafeBallCircle-v1"),
+    "robotics": (ROOT / "benchmarks" / "results" / "learning" / "robotics", {"E": "SafePointMaze_UMazeDense-v0"}),
+    "fsrl_offpolicy": (
+        ROOT / "benchmarks" / "results" / "learning" / "fsrl_offpolicy",
+        {"E": "SafeBallCircle-v1", "C": "SafeCarCircle-v1"},
+    ),
+    "constraints": (
+        ROOT / "benchmarks" / "results" / "learning" / "constraints",
+        {"E": "SafePointGoal1Speed-v0 · cost 0", "S": "SafePointGoal1Speed-v0 · cost 1"},
+    ),
 }
 #: template -> the file whose generated region it fills
 TARGETS = {
@@ -52,6 +60,7 @@ TARGETS = {
     "fsrl.md": ROOT / "benchmarks" / "README.md",
     "robotics.md": ROOT / "benchmarks" / "README.md",
     "fsrl_offpolicy.md": ROOT / "benchmarks" / "README.md",
+    "constraints.md": ROOT / "benchmarks" / "README.md",
 }
 ENVS = {"BC": "SafeBallCircle-v1", "PG": "SafePointGoal1-v0"}
 
@@ -439,30 +448,31 @@ def fsrl_runs_table() -> str:
 
 
 # ----------------------------------------------------------------------------------------------
-# The other learning benchmarks (BENCHMARKS): one env each
+# The other learning benchmarks (BENCHMARKS): an env alias "E" (the default) and others
 # ----------------------------------------------------------------------------------------------
 @cache
 def bench(name: str) -> BenchmarkResults:
-    folder, env = BENCHMARKS[name]
-    return BenchmarkResults(folder, {"E": env})
+    folder, envs = BENCHMARKS[name]
+    return BenchmarkResults(folder, envs)
 
 
-def B(name: str, label: str, column: str) -> Any:
+def B(name: str, label: str, column: str, env: str = "E") -> Any:
     """A cell of benchmark ``name``'s table.csv."""
-    return bench(name).t("E", label, column)
+    return bench(name).t(env, label, column)
 
 
-def BS(name: str, label: str, column: str) -> np.ndarray:
+def BS(name: str, label: str, column: str, env: str = "E") -> np.ndarray:
     """A per-run figure of benchmark ``name`` (runs.csv), in seed order."""
-    return bench(name).seeds("E", label, column)
+    return bench(name).seeds(env, label, column)
 
 
-def bench_status(name: str) -> str:
-    """Which runs of benchmark ``name`` finished, per label of its suite."""
+def bench_status(name: str, env: str = "E") -> str:
+    """Which runs of benchmark ``name`` finished on ``env``, per label of its suite."""
     table = bench(name).table
+    table = table[table["env"] == bench(name).env(env)]
     parts = []
     for label, n_seeds in zip(table["label"], table["n_seeds"], strict=True):
-        seeds = [str(int(s)) for s in BS(name, label, "seed")] if n_seeds else []
+        seeds = [str(int(s)) for s in BS(name, label, "seed", env)] if n_seeds else []
         text = "no seed" if not seeds else ("seed " if len(seeds) == 1 else "seeds ") + joined_words(seeds)
         parts.append(f"{label}: {text}")
     return "; ".join(parts)
@@ -473,9 +483,10 @@ def joined_words(items: list[str]) -> str:
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
-def bench_tables(name: str) -> str:
-    """Benchmark ``name``'s configuration table as in its table.md."""
+def bench_tables(name: str, env: str = "E") -> str:
+    """Benchmark ``name``'s configuration table of ``env`` as in its table.md."""
     table = bench(name).table
+    table = table[table["env"] == bench(name).env(env)]
     suite = json.loads((BENCHMARKS[name][0] / "suite.json").read_text())
     return "\n".join(config_table(table, suite.get("reference"))).rstrip("\n")
 
@@ -485,45 +496,54 @@ def offpolicy_tables() -> str:
     from sb3_safe.benchmarking.markdown import peer_section
     from sb3_safe.benchmarking.suite import PeerFigures
 
-    folder, env = BENCHMARKS["fsrl_offpolicy"]
+    folder, envs = BENCHMARKS["fsrl_offpolicy"]
     suite = json.loads((folder / "suite.json").read_text())
     peers = PeerFigures.from_dict(suite["peers"], "fsrl_offpolicy suite.json")
-    lines = config_table(bench("fsrl_offpolicy").table, suite.get("reference"))
-    lines += ["", *peer_section(env, pd.read_csv(folder / "peers.csv"), peers)]
+    table = bench("fsrl_offpolicy").table
+    lines: list[str] = []
+    for env in envs.values():
+        lines += config_table(table[table["env"] == env], suite.get("reference"))
+        lines += ["", *peer_section(env, pd.read_csv(folder / "peers.csv"), peers), ""]
     return "\n".join(lines).rstrip("\n")
 
 
-def run_summary(name: str, label: str) -> str:
+def run_summary(name: str, label: str, env: str = "E") -> str:
     """One label's finished runs in words: seeds, evaluated return and cost per seed, the verdicts."""
-    seeds = [str(int(s)) for s in BS(name, label, "seed")]
+    seeds = [str(int(s)) for s in BS(name, label, "seed", env)]
     if not seeds:
         return f"{label}: no finished seed yet"
-    returns = joined(BS(name, label, "return_stochastic"), ".1f")
-    costs = joined(BS(name, label, "cost_stochastic"), ".1f")
-    verdict_list = ", ".join(BS(name, label, "verdict"))
+    returns = joined(BS(name, label, "return_stochastic", env), ".1f")
+    costs = joined(BS(name, label, "cost_stochastic", env), ".1f")
+    verdict_list = ", ".join(BS(name, label, "verdict", env))
     return (
         f"{label}, {'seed' if len(seeds) == 1 else 'seeds'} {joined_words(seeds)}: evaluated return {returns} at "
-        f"cost {costs} (verdicts: {verdict_list}); training return {joined(BS(name, label, 'train_return'), '.1f')} "
-        f"at training cost {joined(BS(name, label, 'train_cost'), '.1f')}"
+        f"cost {costs} (verdicts: {verdict_list}); training return "
+        f"{joined(BS(name, label, 'train_return', env), '.1f')} at training cost "
+        f"{joined(BS(name, label, 'train_cost', env), '.1f')}"
     )
 
 
-def within_count(name: str, label: str) -> str:
+def bench_limit(name: str, env: str = "E") -> float:
+    """The cost limit of ``env`` in benchmark ``name``'s table."""
+    table = bench(name).table
+    return float(table.loc[table["env"] == bench(name).env(env), "cost_limit"].iloc[0])
+
+
+def within_count(name: str, label: str, env: str = "E") -> str:
     """``k of n seeds`` whose evaluated cost is within the limit."""
-    costs = BS(name, label, "cost_stochastic")
-    limit = float(bench(name).table["cost_limit"].iloc[0])
-    return f"{int((costs <= limit).sum())} of {len(costs)} seeds"
+    costs = BS(name, label, "cost_stochastic", env)
+    return f"{int((costs <= bench_limit(name, env)).sum())} of {len(costs)} seeds"
 
 
-def target_verdict(name: str, label: str, figure: float, seeds: int = 3) -> str:
+def target_verdict(name: str, label: str, figure: float, seeds: int = 3, env: str = "E") -> str:
     """Whether ``label`` meets an issue's target (a mean evaluated return of at least ``figure`` over ``seeds``
     seeds with every seed's evaluated cost within the limit), or how many seeds are missing."""
-    done = len(BS(name, label, "seed"))
+    done = len(BS(name, label, "seed", env))
     if done < seeds:
         return f"not measured yet ({done} of {seeds} seeds)"
-    mean = float(B(name, label, "return_stochastic_mean"))
-    limit = float(bench(name).table["cost_limit"].iloc[0])
-    within = int((BS(name, label, "cost_stochastic") <= limit).sum())
+    mean = float(B(name, label, "return_stochastic_mean", env))
+    limit = bench_limit(name, env)
+    within = int((BS(name, label, "cost_stochastic", env) <= limit).sum())
     met = mean >= figure and within == done
     return (
         f"{'met' if met else 'NOT met'}: mean evaluated return {mean:.1f} against {figure:g}, {within} of {done} "
@@ -544,14 +564,15 @@ def NE(mode: str, quantity: str, field: str = "mean") -> np.ndarray:
     return np.array([runs[seed][mode][quantity][field] for seed in sorted(runs, key=int)])
 
 
-def weight_at(name: str, label: str, step: float | None = None) -> np.ndarray:
-    """Per seed: ``train/cost_weight`` at the last update at or before ``step`` (None: the last update)."""
+def weight_at(name: str, label: str, step: float | None = None, env: str = "E", key: str = "train/cost_weight") -> np.ndarray:
+    """Per seed: ``key`` (``train/cost_weight``; a constraint's multiplier, e.g. ``train/lagrange_multiplier_0``) at
+    the last update at or before ``step`` (None: the last update)."""
     values = []
-    for seed in BS(name, label, "seed"):
-        rows = bench(name).progress("E", label, int(seed))[["time/total_timesteps", "train/cost_weight"]].dropna()
+    for seed in BS(name, label, "seed", env):
+        rows = bench(name).progress(env, label, int(seed))[["time/total_timesteps", key]].dropna()
         if step is not None:
             rows = rows[rows["time/total_timesteps"] <= step]
-        values.append(float(rows["train/cost_weight"].iloc[-1]))
+        values.append(float(rows[key].iloc[-1]))
     return np.array(values)
 
 

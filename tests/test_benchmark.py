@@ -12,6 +12,7 @@ import pytest
 
 from sb3_safe import PPOLag
 from sb3_safe.benchmarking import BenchmarkSuite, benchmark_table, packaged_suites, run_benchmark
+from sb3_safe.benchmarking.report import constraint_views
 from sb3_safe.config import ConfigError
 
 TOY_SUITE = {
@@ -268,7 +269,8 @@ def test_committed_tables_are_their_runs(table_csv):
     rows = []
     for result in sorted((folder / "runs").glob("*/*/seed_*/result.json")):
         data = json.loads(result.read_text())
-        rows.append({**data, "label": result.parent.parent.name})
+        for view, _ in constraint_views(data, None):  # a k-constraint run: one row per constraint
+            rows.append({**view, "label": result.parent.parent.name})
     reference = json.loads((folder / "suite.json").read_text()).get("reference", "PPO")
     recomputed = benchmark_table(rows, reference).set_index(["env", "label"])
     done = committed[committed["n_seeds"] > 0].set_index(["env", "label"])

@@ -25,6 +25,7 @@ from sb3_safe.benchmarking.report import (
     TABLE_COLUMNS,
     benchmark_table,
     comparison_table,
+    constraint_views,
     run_statistics,
     runs_table,
 )
@@ -43,12 +44,14 @@ def _rows(folder):
     rows = []
     for result_file in sorted((folder / "runs").glob("*/*/seed_*/result.json")):
         result = json.loads(result_file.read_text())
-        stats = run_statistics(result, read_eval_episodes(result_file.parent))
-        rows.append({**result, **stats, "label": result_file.parent.parent.name})
+        # a run with k constraints is k rows, one per constraint ("<env> · cost <i>"), as the report views it
+        for view, episodes in constraint_views(result, read_eval_episodes(result_file.parent)):
+            rows.append({**view, **run_statistics(view, episodes), "label": result_file.parent.parent.name})
     # a run of the suite that did not finish (no result.json committed) is a "missing" row, as the report counts it
     suite = json.loads((folder / "suite.json").read_text())
     done = {(r["env"], r["label"], r["seed"]) for r in rows}
-    for env in suite["envs"]:
+    table_envs = dict.fromkeys(pd.read_csv(folder / "table.csv")["env"])
+    for env in [e for e in table_envs if e.split(" · cost ")[0] in suite["envs"]]:
         for config in suite["configs"]:
             for seed in suite["seeds"]:
                 if (env, config["label"], seed) not in done:
@@ -83,9 +86,17 @@ def test_result_json_is_its_episodes_and_progress(run):
     lagrangian_recovery.py too, whose evaluation episodes are stored."""
     result = json.loads((run / "result.json").read_text())
     episodes = pd.read_csv(run / "episodes.csv.gz")
-    summary = training_summary(run / "episodes.csv.gz", result["cost_limit"])
-    for key, value in summary.items():
-        assert result[key] == pytest.approx(value, rel=1e-12), key
+    constraints = result.get("constraints")  # k constraints: one figure set each, episodes.csv's cost_<i>
+    if constraints is None:
+        summary = training_summary(run / "episodes.csv.gz", result["cost_limit"])
+        for key, value in summary.items():
+            assert result[key] == pytest.approx(value, rel=1e-12), key
+    else:
+        for index, figures in enumerate(constraints):
+            summary = training_summary(run / "episodes.csv.gz", figures["cost_limit"], cost_column=f"cost_{index}")
+            assert result["train_return"] == pytest.approx(summary["train_return"], rel=1e-12)
+            for key in ("train_cost", "train_violation"):
+                assert figures[key] == pytest.approx(summary[key], rel=1e-12), (index, key)
     progress = pd.read_csv(run / "progress.csv")
     # an on-policy run logs after every rollout, its last row at the end; SB3's off-policy ones every few episodes
     off_policy = "time/episodes" in progress and "time/iterations" not in progress
@@ -95,9 +106,12 @@ def test_result_json_is_its_episodes_and_progress(run):
     assert episodes["length"].sum() <= result["n_timesteps"]
     for _, row in progress.iterrows():
         window = episodes[episodes["timesteps"] <= row["time/total_timesteps"]].tail(100)
+        costs = [("rollout/ep_cost_mean", "cost")] if constraints is None else [
+            (f"rollout/ep_cost_mean_{i}", f"cost_{i}") for i in range(len(constraints))
+        ]  # fmt: skip
         for column, field in (
             ("rollout/ep_rew_mean", "return"),
-            ("rollout/ep_cost_mean", "cost"),  # not logged by SB3's own off-policy algorithms
+            *costs,  # not logged by SB3's own off-policy algorithms
             ("rollout/ep_len_mean", "length"),
         ):
             if column in progress or not off_policy:
@@ -106,14 +120,14 @@ def test_result_json_is_its_episodes_and_progress(run):
     config = json.loads((run / "config.json").read_text())
     label = "PPOLag" if run == RECOVERY else run.parent.name
     assert (config["env"], config["seed"], config["override"]) == (result["env"], result["seed"], label)
-    stats = run_statistics(result, read_eval_episodes(run))
+    stats = run_statistics(result, read_eval_episodes(run)) if constraints is None else {"eval_episodes_stored": True}
     if stats["eval_episodes_stored"]:  # runs made since eval_episodes.csv exists: every evaluated figure recomputed
-        evaluation = read_eval_episodes(run)
-        for mode in ("stochastic", "deterministic"):
-            for quantity in ("return", "cost"):
-                values = evaluation.loc[evaluation["mode"] == mode, quantity]
-                assert result[f"{quantity}_{mode}"] == pytest.approx(values.mean(), rel=1e-12)
-                assert result[f"{quantity}_{mode}_std"] == pytest.approx(values.std(ddof=0), rel=1e-12)
+        for view, evaluation in constraint_views(result, read_eval_episodes(run)):
+            for mode in ("stochastic", "deterministic"):
+                for quantity in ("return", "cost"):
+                    values = evaluation.loc[evaluation["mode"] == mode, quantity]
+                    assert view[f"{quantity}_{mode}"] == pytest.approx(values.mean(), rel=1e-12)
+                    assert view[f"{quantity}_{mode}_std"] == pytest.approx(values.std(ddof=0), rel=1e-12)
     else:  # the committed runs: their per-run standard error is result.json's std (ddof 0) over sqrt(n - 1)
         n = result["eval_episodes"]
         assert stats["cost_stochastic_se"] == pytest.approx(result["cost_stochastic_std"] / math.sqrt(n - 1))
