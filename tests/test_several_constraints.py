@@ -297,16 +297,18 @@ def test_sac_breaks_both_short_limits():
     assert np.all(result.mean_costs > 2 * np.asarray(OFF_LIMITS)), result.mean_costs
 
 
-@pytest.mark.parametrize("name, steps", [("SACLag", 1500), ("TD3Lag", 3000)])
-def test_off_policy_lagrangians_meet_both_limits(name, steps):
+# DDPGLag: with the multiplier rate 0.2 its actor stayed at full speed on x while λ_x grew past 10 (seen at 3 000 and
+# 5 000 steps; likely the tanh output saturated, where its gradient vanishes); with 0.5 it meets both limits
+@pytest.mark.parametrize("name, steps, rate", [("SACLag", 1500, 0.2), ("TD3Lag", 3000, 0.2), ("DDPGLag", 3000, 0.5)])
+def test_off_policy_lagrangians_meet_both_limits(name, steps, rate):
     from stable_baselines3.common.noise import NormalActionNoise
 
     from sb3_safe import evaluate_safe_policy
 
     algo = getattr(sb3_safe, name)
-    noise = NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)) if name == "TD3Lag" else None
+    noise = NormalActionNoise(np.zeros(2), 0.1 * np.ones(2)) if name in ("TD3Lag", "DDPGLag") else None
     model = algo(
-        "MlpPolicy", _short_env(0), cost_limit=OFF_LIMITS, multiplier_lr=0.2, action_noise=noise,
+        "MlpPolicy", _short_env(0), cost_limit=OFF_LIMITS, multiplier_lr=rate, action_noise=noise,
         policy_kwargs=dict(net_arch=[32, 32]), **OFF_SHARED,
     )  # fmt: skip
     model.learn(steps)
