@@ -220,18 +220,7 @@ class P3O(SafePPOBase):
         reward_loss = -clipped_surrogate(ratio, adv, clip_range)
         scale = resolve_violation_scale(self.violation_scale, self.gamma)
         violation = cost_surrogate(ratio, cost_adv, clip_range, self.cost_ratio_clip) + scale * self._limit_gap(jc)
-        if self.n_costs > 1:  # k constraints: Σ_i κ·ReLU(violation_i), each logged per constraint
-            cost_terms = self.kappa * F.relu(violation)
-            active = (violation > 0).float().detach()
-            extra = {
-                "violation": violation.detach(),
-                "cost_penalty_loss": cost_terms.detach(),
-                "reward_policy_loss": reward_loss.detach(),
-                "penalty_active_frac": active,
-                "cost_weight": self.kappa * active,
-            }
-            return reward_loss + cost_terms.sum(), extra
-        cost_loss = self.kappa * F.relu(violation)
+        cost_loss = self.kappa * F.relu(violation)  # k constraints: one term each (logged per constraint), summed
         active = (violation > 0).float().detach()
         extra = {
             "violation": violation.detach(),
@@ -240,4 +229,4 @@ class P3O(SafePPOBase):
             "penalty_active_frac": active,
             "cost_weight": self.kappa * active,
         }
-        return reward_loss + cost_loss, extra
+        return reward_loss + (cost_loss if self.n_costs == 1 else cost_loss.sum()), extra
