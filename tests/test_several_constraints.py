@@ -353,3 +353,11 @@ def test_enjoy_prints_each_episode_cost(capsys):
     printer.close()
     assert printer.episode_costs == [[100.0, 0.0], [100.0, 0.0]]
     assert "Episode Cost: 100.00, 0.00" in capsys.readouterr().out
+
+
+def test_the_cost_limit_schedule_refuses_several_limits():
+    from sb3_safe.callbacks import CostLimitScheduleCallback
+
+    model = PPOLag("MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, **tiny(PPOLag))
+    with pytest.raises(ValueError, match="schedules one limit"):
+        model.learn(64, callback=CostLimitScheduleCallback("lin_10"))

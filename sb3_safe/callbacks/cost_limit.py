@@ -47,6 +47,11 @@ class CostLimitScheduleCallback(BaseCallback):
             raise TypeError(
                 f"CostLimitScheduleCallback needs a safe algorithm with a cost_limit; {type(self.model).__name__} has none."
             )
+        if getattr(self.model, "n_costs", 1) > 1:
+            raise ValueError(
+                f"CostLimitScheduleCallback schedules one limit, but the model has {self.model.n_costs} "  # type: ignore[attr-defined]
+                "(docs/algorithms/constraints.rst): a schedule of several limits is not supported yet."
+            )
         limit = float(self.schedule(self._progress_remaining()))
         if not np.isfinite(limit):
             raise ValueError(f"the cost-limit schedule returned a non-finite limit {limit}.")
