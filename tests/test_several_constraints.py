@@ -361,3 +361,15 @@ def test_the_cost_limit_schedule_refuses_several_limits():
     model = PPOLag("MlpPolicy", two_costs_env(n_envs=1), cost_limit=LIMITS, **tiny(PPOLag))
     with pytest.raises(ValueError, match="schedules one limit"):
         model.learn(64, callback=CostLimitScheduleCallback("lin_10"))
+
+
+def test_a_replay_buffer_saved_before_several_constraints_loads(tmp_path):
+    """A buffer pickled by the previous release has no ``n_costs``: it is a one-constraint buffer (the resume of a
+    TD3Lag run from such a checkpoint crashed on sampling)."""
+    model = sb3_safe.SACLag("MlpPolicy", "SafeToySpeed-v0", learning_starts=20, batch_size=8, policy_kwargs=dict(net_arch=[8]))
+    model.learn(40)
+    del model.replay_buffer.__dict__["n_costs"]  # as unpickled from a file of the previous release
+    model.save_replay_buffer(tmp_path / "old")
+    model.load_replay_buffer(tmp_path / "old")
+    assert model.replay_buffer.sample(4).costs.shape == (4, 1)
+    model.learn(20, reset_num_timesteps=False)

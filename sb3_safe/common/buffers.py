@@ -111,6 +111,8 @@ class _CostBufferMixin:
     """Cost arrays and cost GAE; combined with ``RolloutBuffer`` or ``DictRolloutBuffer``."""
 
     _COST_TENSOR_NAMES = ("cost_values", "cost_advantages", "cost_returns", "costs", "raw_costs")
+    #: k, the number of constraints (the class default: a buffer pickled before several constraints has one)
+    n_costs: int = 1
 
     buffer_size: int
     n_envs: int

@@ -60,6 +60,8 @@ class CostReplayBufferMixin:
     """
 
     costs: np.ndarray
+    #: k, the number of constraints (the class default: a buffer pickled before several constraints has one)
+    n_costs: int = 1
     buffer_size: int
     n_envs: int
     pos: int
