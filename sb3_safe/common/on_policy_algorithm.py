@@ -300,7 +300,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
         if self.use_sde:
             self.policy.reset_noise(env.num_envs)
         self._rollout_ep_costs = []
-        cost_gamma = rollout_buffer.cost_gamma
+        cost_gamma, n_costs = rollout_buffer.cost_gamma, self.n_costs  # read once: the loop below is the hot path
         if self.std_schedule_fn is not None:
             # before any action of this rollout, so the update sees the std its samples were drawn with
             self.policy.set_std(self.std_schedule_fn(self._current_progress_remaining))
@@ -327,7 +327,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
 
             new_obs, rewards, dones, infos = env.step(clipped_actions)
             try:
-                costs = extract_costs(infos, self.cost_info_key, n_costs=self.n_costs)
+                costs = extract_costs(infos, self.cost_info_key, n_costs=n_costs)
             except (MissingCostError, NonFiniteCostError, CostCountError) as error:
                 raise type(error)(f"{describe_env(env)}: {error}") from None
 
