@@ -139,7 +139,7 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
     @property
     def lagrange_multiplier(self) -> float:
         """The current λ (>= 0); with k constraints the first λ (``penalty_state.values`` holds all k)."""
-        return self.penalty_state.value if self.n_costs == 1 else float(self.penalty_state.values[0])
+        return self.penalty_state.first
 
     @property
     def cost_discount(self) -> float:

@@ -66,6 +66,12 @@ class PenaltyState(nn.Module):
         """The k coefficients (one per constraint) as float64; ``[value]`` for one constraint."""
         return np.full(self.n_costs, self.value, dtype=np.float64)
 
+    @property
+    def first(self) -> float:
+        """:attr:`value`, or with k constraints the first of :attr:`values` (what a one-number view such as an
+        algorithm's ``lagrange_multiplier`` shows)."""
+        return self.value if self.n_costs == 1 else float(self.values[0])
+
     def update(self, jc: CostValue, cost_limit: CostValue) -> dict[str, float]:
         """Advance the state with this iteration's ``J_c``; returns values to log. No state: nothing."""
         return {}

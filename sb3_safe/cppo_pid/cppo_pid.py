@@ -273,7 +273,7 @@ class CPPOPID(SafePPOBase):
     @property
     def lagrange_multiplier(self) -> float:
         """The current λ (>= 0); with k constraints the first λ (``penalty_state.values`` holds all k)."""
-        return self.penalty_state.value if self.n_costs == 1 else float(self.penalty_state.values[0])
+        return self.penalty_state.first
 
     def _cost_weight(self, jc: CostValue) -> float | th.Tensor:
         lam = self._penalty_values()

@@ -336,7 +336,7 @@ class FOCOPS(LagrangianMixin, SafePPOBase):
     @property
     def lagrange_multiplier(self) -> float:
         """The current ν (>= 0); with k constraints the first ν (``penalty_state.values`` holds all k)."""
-        return self.penalty_state.value if self.n_costs == 1 else float(self.penalty_state.values[0])
+        return self.penalty_state.first
 
     def _record_penalty_logs(self, jc: CostValue) -> None:
         self._record_per_constraint("train/lagrange_multiplier", self.penalty_state.values)

@@ -282,7 +282,7 @@ class P2BPO(LagrangianMixin, SafePPOBase):
     @property
     def chi(self) -> float:
         """The current penalty parameter χ (>= 0); with k constraints the first (``penalty_state.values``: all k)."""
-        return self.penalty_state.value if self.n_costs == 1 else float(self.penalty_state.values[0])
+        return self.penalty_state.first
 
     def _actor_loss(
         self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: CostValue

@@ -217,7 +217,7 @@ class PPOLag(LagrangianMixin, SafePPOBase):
     @property
     def lagrange_multiplier(self) -> float:
         """The current λ (>= 0); with k constraints the first λ (``penalty_state.values`` holds all k)."""
-        return self.penalty_state.value if self.n_costs == 1 else float(self.penalty_state.values[0])
+        return self.penalty_state.first
 
     def _actor_loss(
         self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: CostValue

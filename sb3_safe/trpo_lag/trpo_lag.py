@@ -196,7 +196,7 @@ class TRPOLag(LagrangianMixin, SafeTrustRegionBase):
     @property
     def lagrange_multiplier(self) -> float:
         """The current λ (>= 0); with k constraints the first λ (``penalty_state.values`` holds all k)."""
-        return self.penalty_state.value if self.n_costs == 1 else float(self.penalty_state.values[0])
+        return self.penalty_state.first
 
     def _reward_advantages(self, advantages: th.Tensor, cost_advantages: th.Tensor) -> th.Tensor:
         if self.n_costs == 1:
