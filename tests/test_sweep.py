@@ -308,3 +308,54 @@ def test_sweep_dry_run_lists_runs(tmp_path, capsys):
     (tmp_path / "typo.yml").write_text("algos: [ppo_lag]\nenvs: [SafeToySpeed-v0]\nseed: [0]\n")
     assert main(["sweep", str(tmp_path / "typo.yml")]) == 1
     assert "unknown key 'seed'. Did you mean 'seeds'" in capsys.readouterr().err
+
+
+_ORPHAN_PARENT = """
+import multiprocessing as mp, sys, time
+from sb3_safe.sweep.local_backend import _exit_with_parent
+
+def child(parent, ready):
+    _exit_with_parent(parent, interval=60.0)  # the polling thread alone would take a minute to notice
+    open(ready, "w").close()
+    time.sleep(600)
+
+if __name__ == "__main__":
+    import os
+    process = mp.get_context("spawn").Process(target=child, args=(os.getpid(), sys.argv[1]))
+    process.start()
+    print(process.pid, flush=True)
+    time.sleep(600)
+"""
+
+
+def _alive(pid: int) -> bool:
+    """The process exists and is not a zombie waiting to be reaped."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_worker_ends_the_moment_its_sweep_dies(tmp_path):
+    """A sweep stopped with SIGTERM (a machine shutting down) or SIGKILL: its worker used to notice only at its next
+    poll of the parent's pid, and a run near its end could finish and mark itself done meanwhile (the resume test
+    after a SIGTERM failed so on a busy machine). The kernel now ends the worker with its parent."""
+    script = tmp_path / "parent.py"
+    script.write_text(_ORPHAN_PARENT)
+    ready = tmp_path / "ready"
+    parent = subprocess.Popen([sys.executable, str(script), str(ready)], stdout=subprocess.PIPE, text=True)
+    worker = int(parent.stdout.readline())
+    deadline = time.time() + 120
+    while time.time() < deadline and not ready.exists():
+        time.sleep(0.05)
+    assert ready.exists() and _alive(worker), "the worker did not start"
+    parent.send_signal(signal.SIGTERM)
+    parent.wait(timeout=30)
+    deadline = time.time() + 20
+    while time.time() < deadline and _alive(worker):
+        time.sleep(0.05)
+    gone = not _alive(worker)
+    if not gone:
+        os.kill(worker, signal.SIGKILL)
+    assert gone, "the worker outlived its sweep's process by 20 s"

@@ -10,9 +10,11 @@ fresh worker and goes on with the others. On Ctrl-C the workers mark their runs 
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing as mp
 import os
 import signal
+import sys
 import threading
 import time
 import traceback
@@ -31,6 +33,9 @@ from sb3_safe.sweep.runner import (
     run_one,
 )
 
+#: prctl(2) option: the signal this process gets when its parent dies
+_PR_SET_PDEATHSIG = 1
+
 
 def _interrupt_once(signum: int, frame: Any) -> None:
     """SIGINT handler of a worker: the first Ctrl-C interrupts the run, later ones (the parent forwards it) wait."""
@@ -39,9 +44,22 @@ def _interrupt_once(signum: int, frame: Any) -> None:
 
 
 def _exit_with_parent(parent: int, interval: float = 1.0) -> None:
-    """End this worker when the sweep's process is gone (killed with SIGKILL, say): an orphaned worker would go on
+    """End this worker when the sweep's process is gone (SIGTERM or SIGKILL, say): an orphaned worker would go on
     training a run that the same command, run again, resumes in another process. Its checkpoints are written
-    atomically, so ending it at any moment loses only the steps since the last one."""
+    atomically, so ending it at any moment loses only the steps since the last one.
+
+    On Linux the kernel kills the worker the moment the parent dies (``PR_SET_PDEATHSIG``); a worker left to notice
+    it by polling could finish and mark its run meanwhile. Elsewhere, and for a parent that died before the request
+    was made, a thread polls the parent's pid every ``interval`` seconds.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):  # no prctl in this libc: the thread below does it
+            pass
+    if os.getppid() != parent:
+        os._exit(1)
 
     def watch() -> None:
         while os.getppid() == parent:
