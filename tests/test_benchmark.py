@@ -182,7 +182,7 @@ def test_ctrl_c_writes_the_table_of_what_finished(tmp_path):
     import yaml
 
     suite = {**TOY_SUITE, "envs": ["SafeToySpeed-v0"], "seeds": 1, "n_timesteps": 1000}
-    suite["configs"] = [TOY_SUITE["configs"][0], {"label": "Long", "algo": "ppo_lag", "hyperparams": {"n_timesteps": 2000000}}]
+    suite["configs"] = [TOY_SUITE["configs"][0], {"label": "Long", "algo": "ppo_lag", "n_timesteps": 2000000}]
     suite_file = tmp_path / "suite.yml"
     suite_file.write_text(yaml.safe_dump(suite))
     out = tmp_path / "out"

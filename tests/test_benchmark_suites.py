@@ -94,6 +94,13 @@ def test_suite_cost_limit_reaches_safe_algorithms_and_judges_the_others():
         BenchmarkSuite.from_dict({**data, "cost_limit": "ten"}, name="t")
     with pytest.raises(ConfigError, match=r"PPO's n_timesteps must be a positive number or map every env to one"):
         BenchmarkSuite.from_dict({**data, "configs": [{"label": "PPO", "algo": "ppo", "n_timesteps": 0}]}, name="t")
+    # a budget under hyperparams used to be replaced by the suite's without a word (test_benchmark's Ctrl-C test ran
+    # its 2M-step config for the suite's 1 000 steps)
+    long = {"label": "Long", "algo": "ppo_lag", "hyperparams": {"n_timesteps": 2000000}}
+    with pytest.raises(ConfigError, match=r"configs\[0\] \(Long\) hyperparams set n_timesteps=2000000, which the suite"):
+        BenchmarkSuite.from_dict({**data, "configs": [long]}, name="t")
+    with pytest.raises(ConfigError, match=r"the suite's hyperparams set n_timesteps=5, .*the config key n_timesteps"):
+        BenchmarkSuite.from_dict({**data, "hyperparams": {"n_timesteps": 5}}, name="t")
 
 
 def test_robotics_suite_runs_sac_her_beside_the_ppo_loop():

@@ -155,6 +155,17 @@ class PeerFigures:
         return cls(name=str(data["name"]), what=str(data.get("what", "")), figures=figures)
 
 
+def _no_budget_in_hyperparams(hyperparams: Any, where: str) -> None:
+    """A budget under ``hyperparams`` would be overwritten by the suite's budget without a word (a config meant to run
+    2M steps ran the suite's 1 000): it is refused, naming the key that sets a budget."""
+    if isinstance(hyperparams, dict) and "n_timesteps" in hyperparams:
+        raise ConfigError(
+            f"{where} hyperparams set n_timesteps={hyperparams['n_timesteps']!r}, which the suite's budget replaces. "
+            "Give a config its own budget with the config key n_timesteps (e.g. {label: Long, algo: ppo_lag, "
+            "n_timesteps: 2000000}), or the whole suite's with the top-level n_timesteps."
+        )
+
+
 def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
@@ -233,6 +244,7 @@ class BenchmarkSuite:
             if not isinstance(entry, dict) or "algo" not in entry:
                 raise ConfigError(f"{where}: configs[{i}] must be a dict with at least 'algo', got {entry!r}.")
             _check_keys(entry, CONFIG_KEYS, f"{where}: configs[{i}]")
+            _no_budget_in_hyperparams(entry.get("hyperparams"), f"{where}: configs[{i}] ({entry.get('label', entry['algo'])})")
             configs.append(
                 SuiteConfig(
                     label=str(entry.get("label", entry["algo"])),
@@ -243,6 +255,7 @@ class BenchmarkSuite:
                     n_timesteps=entry.get("n_timesteps"),
                 )
             )
+        _no_budget_in_hyperparams(data.get("hyperparams"), f"{where}: the suite's")
         envs = data["envs"] if isinstance(data["envs"], list) else [data["envs"]]
         suite = cls(
             name=name,
