@@ -98,3 +98,31 @@ def test_interrupted_run_leaves_one_consistent_marked_folder(tmp_path):
     assert 0 < kept.num_timesteps < 200000 and f"model.zip is the model after {kept.num_timesteps} env steps" in error
     steps = [int(line.split(",")[0]) for line in (run / "episodes.csv").read_text().splitlines()[1:]]
     assert max(steps, default=0) < 200000
+
+
+def test_ctrl_c_that_only_the_worker_takes_is_an_interrupt(tmp_path):
+    """A Ctrl-C whose worker marks its run and ends before the job's own process takes the signal (a busy machine),
+    or that reaches only the worker (the job started with SIGINT ignored, as `cmd &` from a script does): the job
+    read the worker's "interrupted" row as a failed run and exited 1 ("a run failed"); it is an interrupt, exit 130."""
+    out = tmp_path / "R"
+    command = [sys.executable, "-m", "sb3_safe.cli", "run", "--env", "SafeToySpeed-v0", "--reference", "none"]
+    command += ["--out", str(out), "--no-picture", "--no-progress", "-n", "2000000"]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
+    job = subprocess.Popen(
+        command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+    )  # fmt: skip
+    started = out / "p2bpo" / "started.json"
+    deadline = time.time() + 120
+    while time.time() < deadline and job.poll() is None:
+        try:
+            if json.loads(started.read_text())["num_timesteps"] > 0:
+                break
+        except (OSError, ValueError, KeyError):
+            pass
+        time.sleep(0.2)
+    os.killpg(job.pid, signal.SIGINT)  # the job ignores it, its worker (which sets its own handler) takes it
+    stdout, stderr = job.communicate(timeout=60)
+    assert job.returncode == 130, stdout + stderr
+    assert "interrupted (Ctrl-C)" in stdout and "a run failed" not in stdout + stderr, stdout + stderr
+    assert "interrupted (Ctrl-C)" in (out / "p2bpo" / "error.txt").read_text()

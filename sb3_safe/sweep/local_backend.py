@@ -275,9 +275,11 @@ def run_local(
     except KeyboardInterrupt:
         interrupted = True
     rows = [results[i] if i in results else not_started_result(specs[i]) for i in range(len(specs))]
-    # len(results) < len(specs) without a KeyboardInterrupt here: a worker was interrupted while this process was
-    # not (its SIGINT ignored, as for a job started with `cmd &` from a script, or the signal sent to the worker
-    # alone), and the runs it left were never started
-    if interrupted or len(results) < len(specs):
+    # an interrupted run or len(results) < len(specs) without a KeyboardInterrupt here: a worker was interrupted while
+    # this process was not (its SIGINT ignored, as for a job started with `cmd &` from a script, the signal sent to
+    # the worker alone, or a Ctrl-C whose worker marked its run and ended before this process took the signal), and
+    # the runs it left were never started
+    stopped = any(row.get("status") == "interrupted" for row in results.values())
+    if interrupted or stopped or len(results) < len(specs):
         raise SweepInterrupted(rows) from None
     return rows
