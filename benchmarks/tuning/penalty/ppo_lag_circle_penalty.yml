@@ -1,0 +1,15 @@
+description: >-
+  PPOLag's multiplier step size on the tuned SafeBallCircle-v1 loop, at the fsrl suite's budget and limit (0.8M env
+  steps, cost limit 10), on tuning seeds the reports never use (100, 101). The fsrl benchmark of the tuned entry
+  (multiplier lr 0.128, Adam, chosen by a one-seed 300k-step search) showed its cost weight swinging between about
+  0.3 and 2.6 over the last 200k steps and the training cost per rollout with a spread of 6-12 about the limit;
+  TRPOLag's entry (lr 0.035) held its weight within 0.75-0.91. This compares the two step sizes on the PPO loop.
+envs: [SafeBallCircle-v1]
+seeds: [100, 101]
+n_timesteps: 800000
+eval_episodes: 20
+source: zoo
+cost_limit: 10.0
+configs:
+  - {label: PPOLag-lr0.128, algo: ppo_lag}
+  - {label: PPOLag-lr0.035, algo: ppo_lag, hyperparams: {multiplier_lr: 0.035}}
