@@ -3,7 +3,9 @@ description: >-
   steps, cost limit 10), on tuning seeds the reports never use (100, 101). The fsrl benchmark of the tuned entry
   (multiplier lr 0.128, Adam, chosen by a one-seed 300k-step search) showed its cost weight swinging between about
   0.3 and 2.6 over the last 200k steps and the training cost per rollout with a spread of 6-12 about the limit;
-  TRPOLag's entry (lr 0.035) held its weight within 0.75-0.91. This compares the two step sizes on the PPO loop.
+  TRPOLag's entry (lr 0.035) held its weight within 0.75-0.91. P2BPO-R1's chi (class default: Adam, lr 0.2, the
+  paper's rate for 30 000-step iterations, here applied every 4 000 steps) was driven to 0 near the end of a run and
+  every seed ended above the limit. This compares the step sizes on the PPO loop for both.
 envs: [SafeBallCircle-v1]
 seeds: [100, 101]
 n_timesteps: 800000
@@ -13,3 +15,5 @@ cost_limit: 10.0
 configs:
   - {label: PPOLag-lr0.128, algo: ppo_lag}
   - {label: PPOLag-lr0.035, algo: ppo_lag, hyperparams: {multiplier_lr: 0.035}}
+  - {label: P2BPO-R1-lr0.2, algo: p2bpo}
+  - {label: P2BPO-R1-lr0.035, algo: p2bpo, hyperparams: {multiplier_lr: 0.035}}
