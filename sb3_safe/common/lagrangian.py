@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from sb3_safe.common.penalty_state import LagrangeMultiplier
+from sb3_safe.common.penalty_state import LagrangeMultiplier, PenaltyState
 
 MultiplierOptimizer = Literal["Adam", "SGD"]
 
@@ -34,6 +34,13 @@ class LagrangianMixin:
     multiplier_optimizer: MultiplierOptimizer
     multiplier_max: float | None
     n_costs: int  # SafeAlgorithmMixin's: one multiplier per constraint
+    penalty_state: PenaltyState  # the base's: what _setup_penalty_state built
+
+    @property
+    def lagrange_multiplier(self) -> float:
+        """The current multiplier (>= 0: PPOLag's and TRPOLag's λ, FOCOPS's ν, P2BPO's χ, the off-policy
+        Lagrangians' λ); with k constraints the first (``penalty_state.values`` holds all k)."""
+        return self.penalty_state.first
 
     def _set_multiplier_parameters(
         self,

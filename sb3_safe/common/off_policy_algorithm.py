@@ -137,11 +137,6 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
         return pids[0] if self.n_costs == 1 else PerConstraintPenalty(pids)
 
     @property
-    def lagrange_multiplier(self) -> float:
-        """The current λ (>= 0); with k constraints the first λ (``penalty_state.values`` holds all k)."""
-        return self.penalty_state.first
-
-    @property
     def cost_discount(self) -> float:
         """γ_c: ``cost_gamma``, or ``gamma`` when it is None."""
         return self.gamma if self.cost_gamma is None else self.cost_gamma  # type: ignore[attr-defined]

@@ -333,11 +333,6 @@ class FOCOPS(LagrangianMixin, SafePPOBase):
             )
         super()._setup_model()
 
-    @property
-    def lagrange_multiplier(self) -> float:
-        """The current ν (>= 0); with k constraints the first ν (``penalty_state.values`` holds all k)."""
-        return self.penalty_state.first
-
     def _record_penalty_logs(self, jc: CostValue) -> None:
         self._record_per_constraint("train/lagrange_multiplier", self.penalty_state.values)
 

@@ -214,11 +214,6 @@ class PPOLag(LagrangianMixin, SafePPOBase):
 
     supports_several_costs: ClassVar[bool] = True  # one λ per constraint
 
-    @property
-    def lagrange_multiplier(self) -> float:
-        """The current λ (>= 0); with k constraints the first λ (``penalty_state.values`` holds all k)."""
-        return self.penalty_state.first
-
     def _actor_loss(
         self, ratio: th.Tensor, log_ratio: th.Tensor, adv: th.Tensor, cost_adv: th.Tensor, clip_range: float, jc: CostValue
     ) -> tuple[th.Tensor, dict[str, th.Tensor]]:

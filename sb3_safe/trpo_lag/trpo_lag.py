@@ -193,11 +193,6 @@ class TRPOLag(LagrangianMixin, SafeTrustRegionBase):
 
     supports_several_costs: ClassVar[bool] = True  # one λ per constraint
 
-    @property
-    def lagrange_multiplier(self) -> float:
-        """The current λ (>= 0); with k constraints the first λ (``penalty_state.values`` holds all k)."""
-        return self.penalty_state.first
-
     def _reward_advantages(self, advantages: th.Tensor, cost_advantages: th.Tensor) -> th.Tensor:
         if self.n_costs == 1:
             return mixed_advantage(advantages, cost_advantages, self.penalty_state.value)
