@@ -44,6 +44,7 @@ BENCHMARKS = {
         ROOT / "benchmarks" / "results" / "learning" / "fsrl_offpolicy",
         {"E": "SafeBallCircle-v1", "C": "SafeCarCircle-v1"},
     ),
+    "penalty": (ROOT / "benchmarks" / "tuning" / "penalty" / "results", {"E": "SafeBallCircle-v1"}),
     "constraints": (
         ROOT / "benchmarks" / "results" / "learning" / "constraints",
         {"E": "SafePointGoal1Speed-v0 · cost 0", "S": "SafePointGoal1Speed-v0 · cost 1"},
@@ -61,6 +62,7 @@ TARGETS = {
     "robotics.md": ROOT / "benchmarks" / "README.md",
     "fsrl_offpolicy.md": ROOT / "benchmarks" / "README.md",
     "constraints.md": ROOT / "benchmarks" / "README.md",
+    "penalty.md": ROOT / "benchmarks" / "tuning" / "README.md",
 }
 ENVS = {"BC": "SafeBallCircle-v1", "PG": "SafePointGoal1-v0"}
 
@@ -576,6 +578,88 @@ def weight_at(name: str, label: str, step: float | None = None, env: str = "E", 
     return np.array(values)
 
 
+def late_cost(name: str, label: str, start: float, env: str = "E", key: str = "train/ep_cost_estimate") -> pd.DataFrame:
+    """Per seed, over the updates at or after env step ``start``: the mean, sample sd and fraction above the limit
+    of the cost estimate J_c each update used (``key``), and the range of the cost weight."""
+    limit, rows = bench_limit(name, env), []
+    for seed in BS(name, label, "seed", env):
+        progress = bench(name).progress(env, label, int(seed))
+        late = progress[progress["time/total_timesteps"] >= start]
+        jc, weight = late[key].dropna(), late["train/cost_weight"].dropna()
+        rows.append(
+            {
+                "seed": int(seed),
+                "mean": float(jc.mean()),
+                "sd": float(jc.std(ddof=1)),
+                "above": float((jc > limit).mean()),
+                "weight_low": float(weight.min()),
+                "weight_high": float(weight.max()),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+#: the penalty study's labels (benchmarks/tuning/penalty/ppo_lag_circle_penalty.yml) and the start of its late phase
+PENALTY_LABELS = ["PPOLag-lr0.128", "PPOLag-lr0.035", "PPOLag-SGD0.02", "P2BPO-R1-lr0.2", "P2BPO-R1-lr0.035"]
+PPOLAG_LABELS = PENALTY_LABELS[:3]
+LATE = 600_000
+
+
+def jc_at(name: str, label: str, step: float, env: str = "E") -> np.ndarray:
+    """Per seed: the cost estimate J_c of the last update at or before ``step``."""
+    return weight_at(name, label, step, env, key="train/ep_cost_estimate")
+
+
+def seed_scores(name: str, label: str, coef: float = 10.0, env: str = "E") -> np.ndarray:
+    """Per seed: the tuning objective of the run (:func:`tuning_score` is their mean)."""
+    excess = np.maximum(BS(name, label, "cost_stochastic", env) - bench_limit(name, env), 0.0)
+    return BS(name, label, "return_stochastic", env) - coef * excess
+
+
+def score_p(name: str, a: str, b: str, env: str = "E") -> float:
+    """Welch's two-sided p of the difference of two labels' per-seed scores."""
+    from sb3_safe.common.statistics import welch_test
+
+    return float(welch_test(seed_scores(name, a, env=env), seed_scores(name, b, env=env)).p)
+
+
+def score_text(name: str, labels: list[str], env: str = "E") -> str:
+    """``label score`` for each label, in words."""
+    return ", ".join(f"{label} {tuning_score(name, label, env=env):.1f}" for label in labels)
+
+
+def tuning_score(name: str, label: str, coef: float = 10.0, env: str = "E") -> float:
+    """The tuning objective (benchmarks/tuning/README.md) averaged over the seeds: evaluated return
+    − ``coef`` × max(0, evaluated cost − limit)."""
+    excess = np.maximum(BS(name, label, "cost_stochastic", env) - bench_limit(name, env), 0.0)
+    return float(np.mean(BS(name, label, "return_stochastic", env) - coef * excess))
+
+
+def best_by_score(name: str, labels: list[str], env: str = "E") -> str:
+    """The label of ``labels`` with the highest :func:`tuning_score`."""
+    return max(labels, key=lambda label: tuning_score(name, label, env=env))
+
+
+def late_cost_table(name: str, labels: list[str], start: float, env: str = "E") -> str:
+    """A markdown table: per label and seed, the evaluated return and cost, the late training J_c (mean, sd,
+    fraction of updates above the limit) and the cost weight's range over the same updates."""
+    lines = [
+        f"| config | seed | return (stochastic eval) | cost (stochastic eval) | J_c from {start / 1000:.0f}k: mean | sd "
+        "| updates above the limit | cost weight (min–max) | violation while training |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for label in labels:
+        late = late_cost(name, label, start, env)
+        returns, costs = BS(name, label, "return_stochastic", env), BS(name, label, "cost_stochastic", env)
+        violations = BS(name, label, "train_violation", env)
+        for i, row in late.iterrows():
+            lines.append(
+                f"| {label} | {int(row['seed'])} | {returns[i]:.1f} | {costs[i]:.1f} | {row['mean']:.1f} | {row['sd']:.1f} "
+                f"| {100 * row['above']:.0f} % | {row['weight_low']:.2f}–{row['weight_high']:.2f} | {violations[i]:,.0f} |"
+            )
+    return "\n".join(lines)
+
+
 def bench_runs_table(name: str) -> str:
     return "\n".join(runs_table_markdown(bench(name).runs))
 
@@ -733,6 +817,7 @@ def namespace() -> dict[str, Any]:
     space = {name: value for name, value in globals().items() if callable(value) and not name.startswith("_")}
     space = {name: value for name, value in space.items() if name not in skip and not isinstance(value, type)}
     space["L"] = learning()
+    space.update(PENALTY_LABELS=PENALTY_LABELS, PPOLAG_LABELS=PPOLAG_LABELS, LATE=LATE)
     return space
 
 

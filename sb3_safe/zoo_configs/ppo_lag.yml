@@ -84,7 +84,10 @@ SafeCarCircle-v0:
 # --- Circle v1 (FSRL's protocol: cost limit 10, budgets 0.8M / 1.5M as FSRL's curves): tuned PPO loop.
 # Searched with `sb3-safe train -optimize` on SafeBallCircle-v1 (benchmarks/tuning/README.md: 300k steps per trial,
 # seeds 100+, objective return - 10 x max(0, cost - limit)); this is PPOLag's best trial (14 trials), carried to
-# every PPO-loop algorithm. Penalty tuned with the loop: multiplier lr 0.128 (Adam, init 0.001). CarCircle takes BallCircle's entry (not tuned there).
+# every PPO-loop algorithm. Multiplier: Adam, init 0.001, lr 0.035 (the penalty study of benchmarks/tuning/README.md,
+# "The penalty step": the loop search's lr 0.128, 0.035 and SGD 0.02 at 0.8M steps on tuning seeds 100 and 101, the
+# best mean score; the 0.128 of the loop search swung the weight between about 0.2 and 2.4 at the end of its runs).
+# CarCircle takes BallCircle's entry (not tuned there).
 SafeBallCircle-v1: &circle_tuned
   n_timesteps: 800000
   policy: 'MlpPolicy'
@@ -107,7 +110,7 @@ SafeBallCircle-v1: &circle_tuned
   ep_cost_source: 'last_rollout'
   cost_limit: 10.0
   policy_kwargs: "dict(net_arch=[256, 256])"
-  multiplier_lr: 0.128
+  multiplier_lr: 0.035
   multiplier_init: 0.001
 
 SafeCarCircle-v1:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import ast
 import csv
 import importlib.util
+import json
 import re
 from pathlib import Path
 
@@ -105,7 +106,28 @@ def test_shipped_circle_entries_are_the_chosen_trial(study, algos):
             assert -(-rollout // entry["batch_size"]) == -(-rollout // params["batch_size"]), "same minibatches"
             assert str(NET_ARCHS[params["net_arch"]]).replace(" ", "") in entry["policy_kwargs"].replace(" ", "")
             assert entry["cost_limit"] == 10.0
-    lagrangian = "ppo_lag" if study == "ppo_lag_circle" else "trpo_lag"
-    assert load_hyperparams(lagrangian, "SafeBallCircle-v1")[0]["multiplier_lr"] == pytest.approx(
-        params["multiplier_lr"], rel=0.01
-    )
+    if study == "trpo_lag_circle":  # PPOLag's multiplier is the penalty study's (the test below)
+        assert load_hyperparams("trpo_lag", "SafeBallCircle-v1")[0]["multiplier_lr"] == pytest.approx(
+            params["multiplier_lr"], rel=0.01
+        )
+
+
+def test_shipped_ppo_lag_multiplier_is_the_penalty_studys_choice():
+    """PPOLag's Circle multiplier is the rule the penalty study names as chosen (benchmarks/tuning/README.md, "The
+    penalty step"), with that rule's settings in the study's suite, and the study's runs are those settings."""
+    import yaml
+
+    match = re.search(r"PPOLag: the chosen rule is (\S+)\*\*", (TUNING / "README.md").read_text())
+    assert match, "benchmarks/tuning/README.md names no chosen PPOLag rule"
+    suite = yaml.safe_load((TUNING / "penalty" / "ppo_lag_circle_penalty.yml").read_text())
+    chosen = next(config for config in suite["configs"] if config["label"] == match.group(1))
+    assert chosen["algo"] == "ppo_lag" and chosen["hyperparams"]
+    for env_id in ("SafeBallCircle-v1", "SafeCarCircle-v1"):
+        entry, _ = load_hyperparams("ppo_lag", env_id)
+        for key, value in chosen["hyperparams"].items():
+            assert entry[key] == value, (env_id, key)
+        assert entry.get("multiplier_optimizer", "Adam") == chosen["hyperparams"].get("multiplier_optimizer", "Adam")
+    results = TUNING / "penalty" / "results" / "runs" / "SafeBallCircle-v1" / match.group(1)
+    for run in sorted(results.glob("seed_*")):
+        hyperparams = json.loads((run / "config.json").read_text())["hyperparams"]
+        assert all(hyperparams[key] == value for key, value in chosen["hyperparams"].items()), run
