@@ -423,12 +423,63 @@ def swing(label: str, seed: int) -> dict[str, float]:
     }
 
 
-def swing_text() -> str:
-    """For every finished run above the limit: its cost weight's last fall and where the run ended."""
+def steps_to_peer_text(label: str) -> str:
+    """Per seed, the env steps at which the training curve first reached FSRL's figure within the limit: ``128k``,
+    or ``never`` for a seed that did not."""
+    return joined_words([f"{v / 1000:.0f}k" if math.isfinite(v) else "never" for v in FP(label, "steps_to_peer")])
+
+
+def escape(label: str, seed: int) -> dict[str, float]:
+    """A run whose training cost left the limit for good: the first update from which J_c stayed above twice the
+    limit to the end, the cost weight there and at the end, its median rise per update since, and the run's J_c and
+    training return over that stretch (``first_steps`` NaN: no such stretch of at least a tenth of the updates)."""
+    weight, jc = FPR(label, seed, "train/cost_weight"), FPR(label, seed, "train/ep_cost_estimate")
+    stepped = FPR_steps(label, seed, "train/cost_weight")
+    rewards = FPR(label, seed, "rollout/ep_rew_mean")
+    first = len(jc)
+    while first > 0 and jc[first - 1] > 2 * fsrl_limit():
+        first -= 1
+    if len(jc) - first < max(len(jc) // 10, 2):
+        return {"first_steps": math.nan}
+    return {
+        "first_steps": float(stepped[first]),
+        "weight_first": float(weight[first]),
+        "weight_end": float(weight[-1]),
+        "rise_per_update": float(np.median(np.diff(weight[first:]))),
+        "jc_mean": float(np.mean(jc[first:])),
+        "return_mean": float(np.mean(rewards[-len(jc) + first :])),
+    }
+
+
+def escaped(label: str, seed: int) -> bool:
+    """The run's training cost left the limit for good (:func:`escape`)."""
+    return math.isfinite(escape(label, seed)["first_steps"])
+
+
+def escape_text() -> str:
+    """For every finished run whose training cost left the limit for good: when, and how its weight followed."""
     parts = []
     for label in fsrl_labels():
         for seed, cost in zip(FS(label, "seed"), FS(label, "cost_stochastic"), strict=True):
-            if cost <= fsrl_limit():
+            if not escaped(label, int(seed)):
+                continue
+            e = escape(label, int(seed))
+            parts.append(
+                f"{label} seed {int(seed)} (evaluated cost {cost:.1f}): its training J_c stayed above twice the limit "
+                f"from {e['first_steps'] / 1000:.0f}k steps to the end (mean {e['jc_mean']:.1f}, at a training return "
+                f"of {e['return_mean']:.0f}), while the cost weight rose from {e['weight_first']:.2f} to "
+                f"{e['weight_end']:.2f}, a median {e['rise_per_update']:.3f} per update"
+            )
+    return "; ".join(parts) if parts else "none"
+
+
+def swing_text() -> str:
+    """For every finished run above the limit that did not escape it for good: its cost weight's last fall and
+    where the run ended."""
+    parts = []
+    for label in fsrl_labels():
+        for seed, cost in zip(FS(label, "seed"), FS(label, "cost_stochastic"), strict=True):
+            if cost <= fsrl_limit() or escaped(label, int(seed)):
                 continue
             s = swing(label, int(seed))
             crossed = (
