@@ -14,6 +14,18 @@ from sb3_safe.cli import main
 from sb3_safe.sweep.runner import read_result
 
 
+def _wait_until_training(run_dir, process, timeout=120):
+    """Until the run in ``run_dir`` has trained a step (its ``started.json`` counts them) or ``process`` ended."""
+    deadline = time.time() + timeout
+    while time.time() < deadline and process.poll() is None:
+        try:
+            if json.loads((run_dir / "started.json").read_text())["num_timesteps"] > 0:
+                return
+        except (OSError, ValueError, KeyError):
+            pass
+        time.sleep(0.2)
+
+
 def test_main_job_on_the_real_task(tmp_path, capsys):
     """Issue 16: the code path of `make run` (P2BPO and the unconstrained reference on SafeBallCircle-v1, side by
     side), on a tiny budget: the stochastic verdict of both against the limit, the curves and the picture."""
@@ -69,15 +81,7 @@ def test_interrupted_run_leaves_one_consistent_marked_folder(tmp_path):
         [*base, "-n", "200000", "--no-progress"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         start_new_session=True,
     )  # fmt: skip
-    started = out / "p2bpo" / "started.json"
-    deadline = time.time() + 120
-    while time.time() < deadline and second.poll() is None:
-        try:
-            if json.loads(started.read_text())["num_timesteps"] > 0:
-                break
-        except (OSError, ValueError, KeyError):
-            pass
-        time.sleep(0.2)
+    _wait_until_training(out / "p2bpo", second)
     os.killpg(second.pid, signal.SIGINT)  # Ctrl-C in a terminal (`timeout -s INT` does the same)
     stdout, stderr = second.communicate(timeout=60)
     assert second.returncode == 130, stdout + stderr
@@ -112,15 +116,7 @@ def test_ctrl_c_that_only_the_worker_takes_is_an_interrupt(tmp_path):
         command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
     )  # fmt: skip
-    started = out / "p2bpo" / "started.json"
-    deadline = time.time() + 120
-    while time.time() < deadline and job.poll() is None:
-        try:
-            if json.loads(started.read_text())["num_timesteps"] > 0:
-                break
-        except (OSError, ValueError, KeyError):
-            pass
-        time.sleep(0.2)
+    _wait_until_training(out / "p2bpo", job)
     os.killpg(job.pid, signal.SIGINT)  # the job ignores it, its worker (which sets its own handler) takes it
     stdout, stderr = job.communicate(timeout=60)
     assert job.returncode == 130, stdout + stderr
