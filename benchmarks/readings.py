@@ -682,8 +682,7 @@ def score_text(name: str, labels: list[str], env: str = "E") -> str:
 def tuning_score(name: str, label: str, coef: float = 10.0, env: str = "E") -> float:
     """The tuning objective (benchmarks/tuning/README.md) averaged over the seeds: evaluated return
     − ``coef`` × max(0, evaluated cost − limit)."""
-    excess = np.maximum(BS(name, label, "cost_stochastic", env) - bench_limit(name, env), 0.0)
-    return float(np.mean(BS(name, label, "return_stochastic", env) - coef * excess))
+    return float(np.mean(seed_scores(name, label, coef, env)))
 
 
 def best_by_score(name: str, labels: list[str], env: str = "E") -> str:
