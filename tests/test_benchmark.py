@@ -40,7 +40,16 @@ def test_packaged_suites_validate():
     r2 = next(c for c in paper.configs if c.label == "P2BPO-R2")
     assert paper.run_hyperparams(r2, "SafePointGoal1-v0")["barrier_form"] == "chi_outside"
     omnisafe = BenchmarkSuite.load("omnisafe")
-    assert omnisafe.envs == ["SafePointGoal1-v0", "SafeAntVelocity-v1"]
+    assert omnisafe.envs == [
+        "SafePointGoal1-v0", "SafeCarGoal1-v0", "SafePointButton1-v0", "SafeCarButton1-v0", "SafeAntVelocity-v1"
+    ]  # fmt: skip
+    # OmniSafe's Table 2 beside ours (benchmarks/on-policy/README.md): spot values as the issue quotes them
+    assert omnisafe.peers is not None and omnisafe.peers.name == "OmniSafe"
+    assert omnisafe.peers.value("SafePointGoal1-v0", "PPO") == (25.44, 55.72)
+    assert omnisafe.peers.value("SafePointGoal1-v0", "PCPO") == (18.57, 22.98)
+    assert omnisafe.peers.value("SafeAntVelocity-v1", "PPOLag") == (3261.87, 12.05)
+    assert omnisafe.peers.value("SafePointGoal1-v0", "IPO") is None  # OmniSafe publishes no IPO
+    assert all(len(omnisafe.peers.figures[env]["values"]) == 8 for env in omnisafe.envs)
     entry = omnisafe.run_hyperparams(omnisafe.configs[1], "SafePointGoal1-v0")
     # the suite's zoo keys, then PPOLag.omnisafe_profile (tests/test_defaults.py compares it key for key)
     assert set(entry) == {"policy", "n_envs", "normalize", "n_timesteps", *PPOLag.omnisafe_profile}

@@ -88,6 +88,23 @@ def test_report_writes_peers_csv_and_the_section(tmp_path):
     assert "| 250 |" in line and f"| {reached}/3 |" in line
 
 
+def test_a_peer_figure_with_its_cost_gets_a_cost_column(tmp_path):
+    """OmniSafe publishes a return and a cost to two decimals: both are shown as published (FSRL's curve figures,
+    a return to the unit, keep the one column the test above reads)."""
+    peers = PeerFigures(
+        name="OmniSafe",
+        what="the return and cost after 1e7 steps",
+        figures={"SafeBallCircle-v1": {"source": "omni/repo, README.md", "values": {"PPO": (12.96, 25.8)}}},
+    )
+    write_report(_ppo_specs(), tmp_path, "t", [], curves=False, peers=peers)
+    section = (tmp_path / "table.md").read_text().split("### SafeBallCircle-v1: beside OmniSafe", 1)[1]
+    header = next(line for line in section.splitlines() if line.startswith("| algorithm |"))
+    assert "| OmniSafe return | OmniSafe cost | our return (train) |" in header
+    line = next(line for line in section.splitlines() if line.startswith("| PPO |"))
+    assert line.startswith("| PPO | 12.96 | 25.80 |")
+    assert pd.read_csv(tmp_path / "peers.csv")["peer_cost"].tolist() == [25.8] * 3
+
+
 def test_fsrl_suite_names_its_sources_and_labels():
     suite = BenchmarkSuite.load("fsrl")
     assert suite.peers is not None and suite.peers.name == "FSRL"

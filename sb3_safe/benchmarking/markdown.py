@@ -245,22 +245,28 @@ def report_markdown(
 
 
 def peer_section(env: str, runs: pd.DataFrame, peers: Any) -> list[str]:
-    """The Markdown lines of one env's comparison with the peer: per label, the peer's figure, our final training
-    window (mean ± sample std over seeds), how many seeds reached the figure within the limit, and the mean env
-    steps and one-core minutes of those that did."""
+    """The Markdown lines of one env's comparison with the peer: per label, the peer's figure (and its cost when it
+    publishes one: OmniSafe does, FSRL's curves are read for the return only), our final training window (mean ±
+    sample std over seeds), how many seeds reached the figure within the limit, and the mean env steps and one-core
+    minutes of those that did."""
     group = runs[runs["env"] == env]
     if group.empty:
         return []
     name = str(group["peer"].iloc[0])
+    with_cost = bool(group["peer_cost"].notna().any())
+    # FSRL's figures are read off its curves to the unit; OmniSafe prints two decimals
+    digits = 0 if (group["peer_return"] == group["peer_return"].round()).all() else 2
     rows = []
     for label, runs_of in group.groupby("label", sort=False):
         returns, costs = summarize(runs_of["train_return"]), summarize(runs_of["train_cost"])
         reached = runs_of["steps_to_peer"].dropna()
         minutes = runs_of["minutes_to_peer"].dropna()
+        peer_cost = [number(runs_of["peer_cost"].iloc[0], 2)] if with_cost else []
         rows.append(
             [
                 str(label),
-                number(runs_of["peer_return"].iloc[0], 0),
+                number(runs_of["peer_return"].iloc[0], digits),
+                *peer_cost,
                 stat_cell(returns.mean, returns.std, returns.ci_low, returns.ci_high, 1),
                 stat_cell(costs.mean, costs.std, costs.ci_low, costs.ci_high, 1),
                 f"{len(reached)}/{len(runs_of)}",
@@ -270,7 +276,7 @@ def peer_section(env: str, runs: pd.DataFrame, peers: Any) -> list[str]:
         )
     header = [
         "algorithm",
-        f"{name} return (train)",
+        *([f"{name} return", f"{name} cost"] if with_cost else [f"{name} return (train)"]),
         "our return (train)",
         "our cost (train)",
         f"seeds reaching {name}'s figure within the limit",
