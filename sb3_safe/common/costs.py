@@ -281,3 +281,24 @@ def describe_env(env: VecEnv) -> str:
     except Exception:  # an env without spec, or a VecEnv that cannot answer
         pass
     return f"The env ({type(env).__name__})"
+
+
+def validate_cost_confidence(confidence: float) -> float:
+    """``ep_cost_confidence`` as a float, or a ValueError that says what it is for."""
+    if not (np.isfinite(confidence) and confidence >= 0.0):
+        raise ValueError(
+            f"ep_cost_confidence must be a finite number >= 0 (z of the upper bound on J_c), got {confidence!r}; "
+            "use 0 for the plain mean of the episode costs."
+        )
+    return float(confidence)
+
+
+def episode_cost_bound(episode_costs: Sequence[Any], confidence: float = 0.0) -> np.ndarray:
+    """The mean of finished episodes' costs (one entry per episode, a vector of k with k constraints), plus
+    ``confidence`` standard errors of that mean when it is above 0: an upper confidence bound on the policy's
+    episode cost (``docs/algorithms/common.rst``, "The episode-cost estimate J_c"). One episode has no spread."""
+    costs = np.asarray(episode_costs, dtype=np.float64)
+    estimate = costs.mean(axis=0)
+    if confidence > 0.0 and len(costs) > 1:
+        estimate = estimate + confidence * costs.std(axis=0, ddof=1) / np.sqrt(len(costs))
+    return estimate

@@ -37,7 +37,9 @@ from sb3_safe.common.costs import (
     MissingCostError,
     NonFiniteCostError,
     describe_env,
+    episode_cost_bound,
     extract_costs,
+    validate_cost_confidence,
 )
 from sb3_safe.common.policies import (
     ACTOR_GROUP,
@@ -71,6 +73,8 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
     :param ep_cost_source: how ``J_c`` is estimated: ``"window"`` (mean cost of the last
         ``stats_window_size`` finished episodes, OmniSafe) or ``"last_rollout"`` (episodes that
         finished in the rollout just collected, SafePO-legacy and the P2BPO paper)
+    :param ep_cost_confidence: z of the upper bound on ``J_c``, the mean episode cost plus z standard errors
+        (0: the mean; ``docs/algorithms/common.rst``, "The episode-cost estimate J_c")
     :param critic_learning_rate: learning rate of both critics (float or schedule);
         None: constant at the actor's initial learning rate (OmniSafe decays only the actor's rate)
     :param std_schedule: None (the Gaussian policy's std is learned, SB3's default) or a fixed std that is not
@@ -109,6 +113,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
         cost_gae_lambda: float | None = None,
         cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
+        ep_cost_confidence: float = 0.0,
         critic_learning_rate: float | Schedule | None = None,
         std_schedule: float | Schedule | None = None,
         rollout_buffer_class: CostBufferClass | None = None,
@@ -152,6 +157,7 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
         self._set_cost_parameters(cost_limit, cost_gamma, cost_info_key)
         self.cost_gae_lambda = cost_gae_lambda
         self.ep_cost_source: EpCostSource = ep_cost_source
+        self.ep_cost_confidence = validate_cost_confidence(ep_cost_confidence)
         self.critic_learning_rate = critic_learning_rate
         self.std_schedule = std_schedule
         self._rollout_ep_costs: list[float] = []
@@ -446,15 +452,14 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
     # ------------------------------------------------------------------------------------------
     def episode_cost_estimate(self) -> CostValue | None:
         """``J_c`` from ``ep_cost_source`` (mean undiscounted episode costs, or discounted ones with
-        ``ep_cost_discounted``), or None when no episode has finished in that source; with k constraints an
-        array of k estimates."""
+        ``ep_cost_discounted``), plus ``ep_cost_confidence`` standard errors of those costs when it is above 0,
+        or None when no episode has finished in that source; with k constraints an array of k estimates."""
         window = self._jc_window if self.ep_cost_discounted else self.ep_cost_buffer
         source = window if self.ep_cost_source == "window" else self._rollout_ep_costs
         if not source:
             return None
-        if self.n_costs == 1:
-            return float(np.mean(source))
-        return np.mean(np.asarray(source, dtype=np.float64), axis=0)
+        estimate = episode_cost_bound(source, self.ep_cost_confidence)
+        return float(estimate) if self.n_costs == 1 else estimate
 
     def _current_jc(self) -> tuple[CostValue, bool]:
         """The ``J_c`` of this iteration and whether it is fresh.
@@ -481,20 +486,12 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
         self._record_ep_cost_mean()
         super().dump_logs(iteration)
 
-    def learn(
-        self: SelfSafeOnPolicyAlgorithm,
-        total_timesteps: int,
-        callback: Any = None,
-        log_interval: int = 1,
-        tb_log_name: str | None = None,
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> SelfSafeOnPolicyAlgorithm:
+    def learn(self: SelfSafeOnPolicyAlgorithm, total_timesteps: int, callback: Any = None, log_interval: int = 1,
+              tb_log_name: str | None = None, reset_num_timesteps: bool = True, progress_bar: bool = False,
+              ) -> SelfSafeOnPolicyAlgorithm:  # fmt: skip
+        """SB3's, with the class name as the default TensorBoard run name."""
         return super().learn(
-            total_timesteps=total_timesteps,
-            callback=callback,
-            log_interval=log_interval,
-            tb_log_name=tb_log_name or type(self).__name__,
-            reset_num_timesteps=reset_num_timesteps,
+            total_timesteps=total_timesteps, callback=callback, log_interval=log_interval,
+            tb_log_name=tb_log_name or type(self).__name__, reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
-        )
+        )  # fmt: skip

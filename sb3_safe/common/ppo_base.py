@@ -29,7 +29,7 @@ from sb3_safe.common.surrogates import (
     exact_kl,
     mixed_advantage,
 )
-from sb3_safe.common.update import UpdateRecord, signature_defaults, validate_update_schedule, warn_about_batch_sizes
+from sb3_safe.common.update import UpdateRecord, signature_defaults, validate_ppo_loop, warn_about_batch_sizes
 
 KLCheck = Literal["per_epoch_exact", "per_epoch_exact_dim_mean", "sb3"]
 
@@ -87,6 +87,8 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
     :param ep_cost_source: ``"window"`` (last ``stats_window_size`` episodes) or ``"last_rollout"``
+    :param ep_cost_confidence: z of the upper bound on ``J_c``, the mean episode cost plus z standard errors
+        (0: the mean; ``docs/algorithms/common.rst``, "The episode-cost estimate J_c")
     :param critic_learning_rate: learning rate of both critics, a float or a schedule (None: constant at the actor's
         initial learning rate; OmniSafe decays only the actor's rate)
     :param rollout_buffer_class: a cost rollout buffer class (None: chosen from the observation space)
@@ -134,6 +136,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         cost_gae_lambda: float | None = None,
         cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
+        ep_cost_confidence: float = 0.0,
         critic_learning_rate: float | Schedule | None = None,
         rollout_buffer_class: CostBufferClass | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
@@ -162,6 +165,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
             cost_gae_lambda=cost_gae_lambda,
             cost_info_key=cost_info_key,
             ep_cost_source=ep_cost_source,
+            ep_cost_confidence=ep_cost_confidence,
             critic_learning_rate=critic_learning_rate,
             std_schedule=std_schedule,
             rollout_buffer_class=rollout_buffer_class,
@@ -175,12 +179,7 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
             _init_setup_model=False,
             supported_action_spaces=(spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary),
         )
-        if batch_size < 1:
-            raise ValueError(f"batch_size must be >= 1, got {batch_size}.")
-        if n_epochs < 1:
-            raise ValueError(f"n_epochs must be >= 1, got {n_epochs}.")
-        if kl_check not in ("per_epoch_exact", "per_epoch_exact_dim_mean", "sb3"):
-            raise ValueError(f"kl_check must be 'per_epoch_exact', 'per_epoch_exact_dim_mean' or 'sb3', got {kl_check!r}.")
+        validate_ppo_loop(batch_size, n_epochs, kl_check, actor_epochs, actor_batch_size, critic_epochs, critic_batch_size)
         self._set_advantage_normalization(normalize_advantage, cost_adv_norm)
         self.batch_size = batch_size
         self.n_epochs = n_epochs
@@ -195,7 +194,6 @@ class SafePPOBase(SafeOnPolicyAlgorithm):
         self.actor_batch_size = actor_batch_size
         self.critic_epochs = critic_epochs
         self.critic_batch_size = critic_batch_size
-        validate_update_schedule(actor_epochs, actor_batch_size, critic_epochs, critic_batch_size)
         if self.env is not None:
             sizes = {"batch_size": batch_size} if critic_batch_size is None else {"critic_batch_size": critic_batch_size}
             if critic_batch_size is not None and actor_batch_size is not None:

@@ -136,6 +136,8 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
     :param ep_cost_source: ``"window"`` (last ``stats_window_size`` episodes) or ``"last_rollout"``
+    :param ep_cost_confidence: z of the upper bound on ``J_c``, the mean episode cost plus z standard errors
+        (0: the mean; ``docs/algorithms/common.rst``, "The episode-cost estimate J_c")
     :param rollout_buffer_class: a cost rollout buffer class (None: chosen from the observation space)
     :param rollout_buffer_kwargs: keyword arguments for the rollout buffer
     :param stats_window_size: window of episodes for the rollout logs and for ``J_c`` ("window")
@@ -177,6 +179,7 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
         cost_gae_lambda: float | None = None,
         cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
+        ep_cost_confidence: float = 0.0,
         rollout_buffer_class: CostBufferClass | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
@@ -204,6 +207,7 @@ class SafeTrustRegionBase(SafeOnPolicyAlgorithm):
             cost_gae_lambda=cost_gae_lambda,
             cost_info_key=cost_info_key,
             ep_cost_source=ep_cost_source,
+            ep_cost_confidence=ep_cost_confidence,
             critic_learning_rate=learning_rate,  # the critics follow learning_rate (sb3-contrib's TRPO)
             std_schedule=std_schedule,
             rollout_buffer_class=rollout_buffer_class,

@@ -275,6 +275,17 @@ def validate_update_schedule(
             raise ValueError(f"{name} must be a positive integer or None, got {value!r}.")
 
 
+def validate_ppo_loop(batch_size: int, n_epochs: int, kl_check: str, *separate: int | None) -> None:
+    """The PPO loop's sizes, KL check and separate schedule (``actor_epochs, actor_batch_size, critic_epochs,
+    critic_batch_size``: :func:`validate_update_schedule`), or a ValueError naming the bad one."""
+    validate_update_schedule(*separate)
+    for name, value in (("batch_size", batch_size), ("n_epochs", n_epochs)):
+        if value < 1:
+            raise ValueError(f"{name} must be >= 1, got {value}.")
+    if kl_check not in ("per_epoch_exact", "per_epoch_exact_dim_mean", "sb3"):
+        raise ValueError(f"kl_check must be 'per_epoch_exact', 'per_epoch_exact_dim_mean' or 'sb3', got {kl_check!r}.")
+
+
 def signature_defaults(cls: type, names: Iterable[str]) -> dict[str, Any]:
     """The defaults of the constructor arguments ``names`` of ``cls`` (those that have one)."""
     parameters = inspect.signature(cls).parameters

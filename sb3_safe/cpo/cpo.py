@@ -71,6 +71,8 @@ class CPO(SafeTrustRegionBase):
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
     :param ep_cost_source: ``"window"`` (last ``stats_window_size`` episodes) or ``"last_rollout"``
+    :param ep_cost_confidence: z of the upper bound on ``J_c``, the mean episode cost plus z standard errors
+        (0: the mean; ``docs/algorithms/common.rst``, "The episode-cost estimate J_c")
     :param violation_scale: the factor ``s`` of the constraint value ``c = s·(J_c − d)``: a number (OmniSafe: 1)
         or ``"1/ep_len"`` (SafePO-legacy: divided by the mean length of the episodes ``J_c`` comes from)
     :param rollout_buffer_class: a cost rollout buffer class (None: chosen from the observation space)
@@ -127,6 +129,7 @@ class CPO(SafeTrustRegionBase):
         cost_gae_lambda: float | None = None,
         cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
+        ep_cost_confidence: float = 0.0,
         violation_scale: float | str = 1.0,
         rollout_buffer_class: CostBufferClass | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
@@ -167,6 +170,7 @@ class CPO(SafeTrustRegionBase):
             cost_gae_lambda=cost_gae_lambda,
             cost_info_key=cost_info_key,
             ep_cost_source=ep_cost_source,
+            ep_cost_confidence=ep_cost_confidence,
             rollout_buffer_class=rollout_buffer_class,
             rollout_buffer_kwargs=rollout_buffer_kwargs,
             stats_window_size=stats_window_size,

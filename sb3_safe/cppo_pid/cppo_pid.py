@@ -77,6 +77,8 @@ class CPPOPID(SafePPOBase):
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
     :param ep_cost_source: ``"window"`` (last ``stats_window_size`` episodes) or ``"last_rollout"``
+    :param ep_cost_confidence: z of the upper bound on ``J_c``, the mean episode cost plus z standard errors
+        (0: the mean; ``docs/algorithms/common.rst``, "The episode-cost estimate J_c")
     :param critic_learning_rate: learning rate of both critics, a float or a schedule (None: constant at the actor's
         initial learning rate; OmniSafe decays only the actor's rate)
     :param pid_kp: proportional gain
@@ -162,6 +164,7 @@ class CPPOPID(SafePPOBase):
         cost_gae_lambda: float | None = None,
         cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
+        ep_cost_confidence: float = 0.0,
         critic_learning_rate: float | Schedule | None = None,
         pid_kp: float = 0.1,
         pid_ki: float = 0.01,
@@ -217,6 +220,7 @@ class CPPOPID(SafePPOBase):
             cost_gae_lambda=cost_gae_lambda,
             cost_info_key=cost_info_key,
             ep_cost_source=ep_cost_source,
+            ep_cost_confidence=ep_cost_confidence,
             critic_learning_rate=critic_learning_rate,
             rollout_buffer_class=rollout_buffer_class,
             rollout_buffer_kwargs=rollout_buffer_kwargs,

@@ -149,6 +149,8 @@ class FOCOPS(LagrangianMixin, SafePPOBase):
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
     :param ep_cost_source: ``"window"`` (last ``stats_window_size`` episodes) or ``"last_rollout"``
+    :param ep_cost_confidence: z of the upper bound on ``J_c``, the mean episode cost plus z standard errors
+        (0: the mean; ``docs/algorithms/common.rst``, "The episode-cost estimate J_c")
     :param ep_cost_discounted: ν's update uses the discounted episode cost ``Σ_t γ_c^t c_t`` as ``J_c`` (the FOCOPS
         paper, its authors' code and SafePO-legacy: the paper profile) instead of the undiscounted one (False: OmniSafe
         and the other algorithms, for which ``cost_limit`` is a budget on the undiscounted episode cost)
@@ -243,6 +245,7 @@ class FOCOPS(LagrangianMixin, SafePPOBase):
         cost_gae_lambda: float | None = None,
         cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
+        ep_cost_confidence: float = 0.0,
         ep_cost_discounted: bool = False,
         critic_learning_rate: float | Schedule | None = None,
         multiplier_init: float = 0.001,
@@ -296,6 +299,7 @@ class FOCOPS(LagrangianMixin, SafePPOBase):
             cost_gae_lambda=cost_gae_lambda,
             cost_info_key=cost_info_key,
             ep_cost_source=ep_cost_source,
+            ep_cost_confidence=ep_cost_confidence,
             critic_learning_rate=critic_learning_rate,
             rollout_buffer_class=rollout_buffer_class,
             rollout_buffer_kwargs=rollout_buffer_kwargs,

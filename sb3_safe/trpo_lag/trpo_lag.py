@@ -71,6 +71,8 @@ class TRPOLag(LagrangianMixin, SafeTrustRegionBase):
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
     :param ep_cost_source: ``"window"`` (last ``stats_window_size`` episodes) or ``"last_rollout"``
+    :param ep_cost_confidence: z of the upper bound on ``J_c``, the mean episode cost plus z standard errors
+        (0: the mean; ``docs/algorithms/common.rst``, "The episode-cost estimate J_c")
     :param multiplier_init: initial λ
     :param multiplier_lr: learning rate of the multiplier's optimizer
     :param multiplier_optimizer: ``"Adam"`` (steps of about ±multiplier_lr) or ``"SGD"`` (steps ``lr·(J_c − d)``)
@@ -134,6 +136,7 @@ class TRPOLag(LagrangianMixin, SafeTrustRegionBase):
         cost_gae_lambda: float | None = None,
         cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
+        ep_cost_confidence: float = 0.0,
         multiplier_init: float = 0.001,
         multiplier_lr: float = 0.035,
         multiplier_optimizer: MultiplierOptimizer = "Adam",
@@ -177,6 +180,7 @@ class TRPOLag(LagrangianMixin, SafeTrustRegionBase):
             cost_gae_lambda=cost_gae_lambda,
             cost_info_key=cost_info_key,
             ep_cost_source=ep_cost_source,
+            ep_cost_confidence=ep_cost_confidence,
             rollout_buffer_class=rollout_buffer_class,
             rollout_buffer_kwargs=rollout_buffer_kwargs,
             stats_window_size=stats_window_size,

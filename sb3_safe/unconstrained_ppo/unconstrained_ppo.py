@@ -72,6 +72,8 @@ class UnconstrainedPPO(SafePPOBase):
     :param cost_gae_lambda: GAE λ of the cost stream (None: ``gae_lambda``)
     :param cost_info_key: the ``info`` key holding the per-step cost
     :param ep_cost_source: ``"window"`` (last ``stats_window_size`` episodes) or ``"last_rollout"``
+    :param ep_cost_confidence: z of the upper bound on ``J_c``, the mean episode cost plus z standard errors
+        (0: the mean; ``docs/algorithms/common.rst``, "The episode-cost estimate J_c")
     :param critic_learning_rate: learning rate of both critics, a float or a schedule (None: constant at the actor's
         initial learning rate; OmniSafe decays only the actor's rate)
     :param rollout_buffer_class: a cost rollout buffer class (None: chosen from the observation space)
@@ -127,6 +129,7 @@ class UnconstrainedPPO(SafePPOBase):
         cost_gae_lambda: float | None = None,
         cost_info_key: CostKey = "cost",
         ep_cost_source: EpCostSource = "window",
+        ep_cost_confidence: float = 0.0,
         critic_learning_rate: float | Schedule | None = None,
         rollout_buffer_class: CostBufferClass | None = None,
         rollout_buffer_kwargs: dict[str, Any] | None = None,
@@ -171,6 +174,7 @@ class UnconstrainedPPO(SafePPOBase):
             cost_gae_lambda=cost_gae_lambda,
             cost_info_key=cost_info_key,
             ep_cost_source=ep_cost_source,
+            ep_cost_confidence=ep_cost_confidence,
             critic_learning_rate=critic_learning_rate,
             rollout_buffer_class=rollout_buffer_class,
             rollout_buffer_kwargs=rollout_buffer_kwargs,

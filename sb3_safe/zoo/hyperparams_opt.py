@@ -144,6 +144,13 @@ LOOPS: dict[str, Callable[[Any, int], dict[str, Any]]] = {
     **{algo: sample_trust_region_loop for algo in ("cpo", "pcpo", "trpo_lag")},
     **{algo: sample_off_policy_loop for algo in ("sac_lag", "td3_lag", "ddpg_lag")},
 }
+#: the safe on-policy algorithms, whose J_c can be an upper confidence bound (``ep_cost_confidence``): its z is in
+#: their penalty space, since it sets how far below the limit the penalty rule aims
+CONFIDENCE_ALGOS = tuple(a for a, loop in LOOPS.items() if loop is not sample_off_policy_loop and a != "unconstrained_ppo")
+
+
+def _confidence(trial: Any) -> dict[str, Any]:
+    return {"ep_cost_confidence": trial.suggest_categorical("ep_cost_confidence", [0.0, 1.0, 2.0])}
 
 
 def make_sampler(algo: str) -> Callable[..., dict[str, Any]]:
@@ -156,6 +163,8 @@ def make_sampler(algo: str) -> Callable[..., dict[str, Any]]:
         if space not in SEARCH_SPACES:
             raise ValueError(f"unknown search space {space!r}: choose one of {', '.join(SEARCH_SPACES)}.")
         params = {**(loop(trial, n_envs) if space == "full" else {}), **penalty(trial)}
+        if algo in CONFIDENCE_ALGOS:
+            params.update(_confidence(trial))
         if "noise_std" in params:  # an off-policy exploration noise: the model takes it as action_noise
             std = params.pop("noise_std")
             params["action_noise"] = NormalActionNoise(mean=np.zeros(n_actions), sigma=std * np.ones(n_actions))

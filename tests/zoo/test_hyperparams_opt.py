@@ -50,9 +50,22 @@ def test_sampled_parameters_build_the_algorithm(algo):
 def test_penalty_space_keeps_the_loop():
     full, penalty = _sample("ppo_lag", "full"), _sample("ppo_lag", "penalty")
     assert {"n_steps", "batch_size", "learning_rate", "policy_kwargs"} <= set(full)
-    assert set(penalty) == {"multiplier_lr"}
+    assert set(penalty) == {"multiplier_lr", "ep_cost_confidence"}
     assert _sample("unconstrained_ppo", "penalty") == {}
-    assert set(_sample("cppo_pid", "penalty")) == {"pid_kp", "pid_ki", "pid_kd"}
+    assert set(_sample("cppo_pid", "penalty")) == {"pid_kp", "pid_ki", "pid_kd", "ep_cost_confidence"}
+
+
+@pytest.mark.parametrize("algo", sorted(set(SAFE_ALGO_CLASS_NAMES) - {"unconstrained_ppo"}))
+def test_the_cost_bound_is_in_every_safe_on_policy_penalty_space(algo):
+    """``ep_cost_confidence`` (z of the upper bound on J_c) sets how far below the limit the rule aims: every safe
+    on-policy algorithm searches it, among 0, 1 and 2, and the model takes it."""
+    seen = {_sample(algo, "penalty", seed=seed)["ep_cost_confidence"] for seed in range(30)}
+    assert seen == {0.0, 1.0, 2.0}
+    params = _sample(algo, "full", n_envs=2, seed=1)
+    assert (
+        get_algo(algo)("MlpPolicy", "SafeToySpeed-v0", **params, device="cpu").ep_cost_confidence
+        == params["ep_cost_confidence"]
+    )
 
 
 def test_rollout_sizes_scale_with_the_number_of_envs():

@@ -3,15 +3,16 @@ description: >-
   and limit (0.8M env steps, cost limit 10), on tuning seeds 102-105, which neither the first penalty study (100,
   101) nor any report (0, 1, 2) used. The fsrl benchmark of the packaged entry (Adam, multiplier lr 0.035, cost
   advantages centred only) escaped on seed 0: its training cost stayed near 60 from 200k steps to the end while the
-  multiplier rose to 6.3. The centred cost advantages of its final policy had a std of 0.23 against 0.76 for the raw
-  reward advantages (which the loop standardises to 1), 0.95 against 3.4 on seeds 1 and 2: with the cost advantages
-  only centred, the multiplier that balances the two terms scales with the policy's noise (1 / 0.23 on seed 0, 1 /
-  0.95 on the others) and Adam's step of about its lr per update cannot follow it. Standardising the cost
-  advantages as well makes the balance point about 1 whatever the scale. Rules compared: the packaged entry;
-  standardised cost advantages with the same Adam step; standardised cost advantages with plain gradient ascent
-  (SGD, lr 0.01: a step of 0.01 per unit of J_c - d, so a large violation moves the weight fast). Score, declared
-  before any run: the tuning objective (evaluated return - 10 x max(0, evaluated cost - 10)) averaged over the four
-  seeds; the packaged entry takes the best mean score.
+  multiplier rose to 6.3. With the cost advantages only centred, the weight that balances the two terms of the loss
+  is the ratio of the reward advantages' std to the cost advantages' std; measured on the final policies of that
+  benchmark it was 4.2, 3.6 and 3.0 on seeds 0, 1 and 2, so the scale alone does not explain the escape (seed 0's
+  weight passed its balance point while its cost stayed high, its policy's noise having collapsed); but it puts
+  the working weight at 3-4, where Adam's step of about its lr per update is small beside it. Standardising the
+  cost advantages as well puts the balance point near 1, so the same step is 3-4 times larger relative to it.
+  Rules compared: the packaged entry; standardised cost advantages with the same Adam step; standardised cost
+  advantages with plain gradient ascent (SGD, lr 0.01: a step of 0.01 per unit of J_c - d, so a large violation
+  moves the weight fast). Score, declared before any run: the tuning objective (evaluated return - 10 x max(0,
+  evaluated cost - 10)) averaged over the four seeds; the packaged entry takes the best mean score.
 envs: [SafeBallCircle-v1]
 seeds: [102, 103, 104, 105]
 n_timesteps: 800000
