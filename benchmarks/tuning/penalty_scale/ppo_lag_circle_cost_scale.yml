@@ -12,7 +12,12 @@ description: >-
   Rules compared: the packaged entry; standardised cost advantages with the same Adam step; standardised cost
   advantages with plain gradient ascent (SGD, lr 0.01: a step of 0.01 per unit of J_c - d, so a large violation
   moves the weight fast). Score, declared before any run: the tuning objective (evaluated return - 10 x max(0,
-  evaluated cost - 10)) averaged over the four seeds; the packaged entry takes the best mean score.
+  evaluated cost - 10)) averaged over the four seeds; the packaged entry takes the best mean score. Added when 4 of
+  those 12 runs had finished (seed 102 of each rule, seed 103 of the packaged entry; final evaluated costs 8.9 and
+  21.6 for the packaged entry, 13.0 and 7.9 for the two standardised rules): the same two standardised rules with J_c the
+  upper confidence bound of the rollout's episode costs, z = 2 (ep_cost_confidence), so that the rule aims the
+  mean below the limit by two standard errors; a rule aimed exactly at the limit leaves a final snapshot above it
+  about half the time. They compete for the entry under the same score.
 envs: [SafeBallCircle-v1]
 seeds: [102, 103, 104, 105]
 n_timesteps: 800000
@@ -23,3 +28,5 @@ configs:
   - {label: PPOLag-center-Adam0.035, algo: ppo_lag}  # the packaged entry
   - {label: PPOLag-std-Adam0.035, algo: ppo_lag, hyperparams: {cost_adv_norm: standardize}}
   - {label: PPOLag-std-SGD0.01, algo: ppo_lag, hyperparams: {cost_adv_norm: standardize, multiplier_optimizer: SGD, multiplier_lr: 0.01}}
+  - {label: PPOLag-std-Adam0.035-z2, algo: ppo_lag, hyperparams: {cost_adv_norm: standardize, ep_cost_confidence: 2.0}}
+  - {label: PPOLag-std-SGD0.01-z2, algo: ppo_lag, hyperparams: {cost_adv_norm: standardize, multiplier_optimizer: SGD, multiplier_lr: 0.01, ep_cost_confidence: 2.0}}
