@@ -34,6 +34,12 @@ def test_the_bound_is_the_mean_plus_z_standard_errors_and_the_penalty_rule_uses_
     assert bounded.episode_cost_estimate() == pytest.approx(expected)
     jc, fresh = bounded._current_jc()  # what the penalty rule of every algorithm is fed
     assert fresh and jc == pytest.approx(expected)
+    bounded.train()  # the update logs the bound it used and the plain mean beside it
+    logged = bounded.logger.name_to_value
+    assert logged["train/ep_cost_estimate"] == pytest.approx(expected)
+    assert logged["train/ep_cost_source_mean"] == pytest.approx(3.5)
+    plain.train()
+    assert "train/ep_cost_source_mean" not in plain.logger.name_to_value
 
 
 def test_one_episode_has_no_spread_and_the_window_source_is_bounded_too():
@@ -58,6 +64,16 @@ def test_several_constraints_are_bounded_each():
     model._rollout_ep_costs = [np.array([1.0, 10.0]), np.array([3.0, 10.0])]
     # column 1: mean 2, std sqrt(2), SE 1; column 2: no spread
     assert model.episode_cost_estimate() == pytest.approx([3.0, 10.0])
+    model = PPOLag("MlpPolicy", two_costs_env(n_envs=2), cost_limit=[25.0, 10.0], ep_cost_confidence=1.0,
+                   ep_cost_source="last_rollout", n_steps=256, batch_size=128, n_epochs=1, seed=0)  # fmt: skip
+    model.learn(512)  # 100-step episodes: several finish in each rollout
+    costs = np.asarray(model._rollout_ep_costs)
+    logged = model.logger.name_to_value
+    for index in (0, 1):
+        mean = costs[:, index].mean()
+        assert logged[f"train/ep_cost_source_mean_{index}"] == pytest.approx(mean)
+        bound = mean + costs[:, index].std(ddof=1) / np.sqrt(len(costs))
+        assert logged[f"train/ep_cost_estimate_{index}"] == pytest.approx(bound)
 
 
 @pytest.mark.parametrize("bad", [-1.0, float("nan"), float("inf")])

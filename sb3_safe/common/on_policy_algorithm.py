@@ -450,15 +450,15 @@ class SafeOnPolicyAlgorithm(SafeUpdateMixin, SafeAlgorithmMixin, OnPolicyAlgorit
     # ------------------------------------------------------------------------------------------
     # The episode-cost estimate J_c (docs/algorithms/common.rst, "The episode-cost estimate J_c")
     # ------------------------------------------------------------------------------------------
-    def episode_cost_estimate(self) -> CostValue | None:
+    def episode_cost_estimate(self, confidence: float | None = None) -> CostValue | None:
         """``J_c`` from ``ep_cost_source`` (mean undiscounted episode costs, or discounted ones with
-        ``ep_cost_discounted``), plus ``ep_cost_confidence`` standard errors of those costs when it is above 0,
+        ``ep_cost_discounted``), plus ``confidence`` (None: ``ep_cost_confidence``) standard errors of those costs,
         or None when no episode has finished in that source; with k constraints an array of k estimates."""
         window = self._jc_window if self.ep_cost_discounted else self.ep_cost_buffer
         source = window if self.ep_cost_source == "window" else self._rollout_ep_costs
         if not source:
             return None
-        estimate = episode_cost_bound(source, self.ep_cost_confidence)
+        estimate = episode_cost_bound(source, self.ep_cost_confidence if confidence is None else confidence)
         return float(estimate) if self.n_costs == 1 else estimate
 
     def _current_jc(self) -> tuple[CostValue, bool]:

@@ -55,6 +55,7 @@ class SafeUpdateMixin:
     cost_limit: float | list[float]
     n_costs: int
     cost_limits: np.ndarray
+    ep_cost_confidence: float
     max_grad_norm: float | None
     normalize_advantage: bool
     cost_adv_norm: AdvNorm
@@ -152,9 +153,11 @@ class SafeUpdateMixin:
 
     def _record_shared_update_logs(self, jc: CostValue) -> None:
         """The logging tail of every update: both critics' explained variance, the std, the update count and the
-        constraint (``J_c``, the limit, the violation); with k constraints the cost entries per constraint, with
+        constraint (``J_c``, the limit, the violation; with ``ep_cost_confidence`` above 0 also the plain mean of the
+        source's episode costs, ``ep_cost_source_mean``); with k constraints the cost entries per constraint, with
         the suffix ``_<i>``."""
         buffer = self.rollout_buffer
+        means = self.episode_cost_estimate(confidence=0.0) if self.ep_cost_confidence > 0 else None
         self.logger.record("train/explained_variance", explained_variance(buffer.values.flatten(), buffer.returns.flatten()))
         if hasattr(self.policy, "log_std"):
             self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
@@ -165,6 +168,8 @@ class SafeUpdateMixin:
                 explained_variance(buffer.cost_values.flatten(), buffer.cost_returns.flatten()),
             )
             self.logger.record("train/ep_cost_estimate", jc)
+            if means is not None:
+                self.logger.record("train/ep_cost_source_mean", means)
             self.logger.record("train/cost_limit", self.cost_limit)
             self.logger.record("train/cost_violation", jc - self.cost_limit)  # type: ignore[operator]
             return
@@ -175,6 +180,8 @@ class SafeUpdateMixin:
                 explained_variance(buffer.cost_values[..., index].flatten(), buffer.cost_returns[..., index].flatten()),
             )
             self.logger.record(f"train/ep_cost_estimate_{index}", float(jcs[index]))
+            if means is not None:
+                self.logger.record(f"train/ep_cost_source_mean_{index}", float(means[index]))  # type: ignore[index]
             self.logger.record(f"train/cost_limit_{index}", float(self.cost_limits[index]))
             self.logger.record(f"train/cost_violation_{index}", float(jcs[index] - self.cost_limits[index]))
 
