@@ -45,6 +45,7 @@ BENCHMARKS = {
         {"E": "SafeBallCircle-v1", "C": "SafeCarCircle-v1"},
     ),
     "penalty": (ROOT / "benchmarks" / "tuning" / "penalty" / "results", {"E": "SafeBallCircle-v1"}),
+    "penalty_scale": (ROOT / "benchmarks" / "tuning" / "penalty_scale" / "results", {"E": "SafeBallCircle-v1"}),
     "constraints": (
         ROOT / "benchmarks" / "results" / "learning" / "constraints",
         {"E": "SafePointGoal1Speed-v0 · cost 0", "S": "SafePointGoal1Speed-v0 · cost 1"},
@@ -63,6 +64,7 @@ TARGETS = {
     "fsrl_offpolicy.md": ROOT / "benchmarks" / "README.md",
     "constraints.md": ROOT / "benchmarks" / "README.md",
     "penalty.md": ROOT / "benchmarks" / "tuning" / "README.md",
+    "penalty_scale.md": ROOT / "benchmarks" / "tuning" / "README.md",
 }
 ENVS = {"BC": "SafeBallCircle-v1", "PG": "SafePointGoal1-v0"}
 
@@ -654,6 +656,35 @@ def late_cost(name: str, label: str, start: float, env: str = "E", key: str = "t
 PENALTY_LABELS = ["PPOLag-lr0.128", "PPOLag-lr0.035", "PPOLag-SGD0.02", "P2BPO-R1-lr0.2", "P2BPO-R1-lr0.035"]
 PPOLAG_LABELS = PENALTY_LABELS[:3]
 LATE = 600_000
+
+
+#: the second penalty study's labels (benchmarks/tuning/penalty_scale/ppo_lag_circle_cost_scale.yml): the packaged
+#: entry, the standardised cost advantages with Adam and with SGD, and the SGD rule with J_c the bound at z = 2
+SCALE_LABELS = ["PPOLag-center-Adam0.035", "PPOLag-std-Adam0.035", "PPOLag-std-SGD0.01", "PPOLag-std-SGD0.01-z2"]
+#: the advantage scales of that study's final policies (benchmarks/tuning/penalty_scale/advantage_scale.py)
+ADVANTAGE_SCALE = ROOT / "benchmarks" / "tuning" / "penalty_scale" / "advantage_scale.json"
+
+
+def advantage_scale(label: str) -> pd.DataFrame:
+    """Per seed of ``label``: the raw GAE advantages' stds under the final policy, their ratio (the weight at
+    which the centred cost term balances the standardised reward term), the cost per step and the final weight."""
+    rows = pd.DataFrame(json.loads(ADVANTAGE_SCALE.read_text()))
+    return rows[rows["label"] == label].sort_values("seed").reset_index(drop=True)
+
+
+def advantage_scale_table(labels: list[str]) -> str:
+    """A markdown table of :func:`advantage_scale` for ``labels``."""
+    lines = [
+        "| config | seed | σ of the reward advantages | σ of the cost advantages | σ_r / σ_c | cost per step | final cost weight |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for label in labels:
+        for _, row in advantage_scale(label).iterrows():
+            lines.append(
+                f"| {label} | {int(row['seed'])} | {row['sigma_reward_adv']:.2f} | {row['sigma_cost_adv']:.2f} "
+                f"| {row['balance_weight_centred']:.1f} | {row['cost_per_step']:.3f} | {row['final_cost_weight']:.2f} |"
+            )
+    return "\n".join(lines)
 
 
 def jc_at(name: str, label: str, step: float, env: str = "E") -> np.ndarray:

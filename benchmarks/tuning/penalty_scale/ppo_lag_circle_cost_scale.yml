@@ -17,7 +17,10 @@ description: >-
   21.6 for the packaged entry, 13.0 and 7.9 for the two standardised rules): the same two standardised rules with J_c the
   upper confidence bound of the rollout's episode costs, z = 2 (ep_cost_confidence), so that the rule aims the
   mean below the limit by two standard errors; a rule aimed exactly at the limit leaves a final snapshot above it
-  about half the time. They compete for the entry under the same score.
+  about half the time. They compete for the entry under the same score. The
+  Adam one was then dropped before its runs: with 8 of the 12 first runs finished, the standardised Adam rule had
+  ended above the limit on all of its 3 seeds (13.0, 13.7, 28.3), and the session's remaining compute went to the
+  SGD rule's bound and to the report's runs.
 envs: [SafeBallCircle-v1]
 seeds: [102, 103, 104, 105]
 n_timesteps: 800000
@@ -28,5 +31,4 @@ configs:
   - {label: PPOLag-center-Adam0.035, algo: ppo_lag}  # the packaged entry
   - {label: PPOLag-std-Adam0.035, algo: ppo_lag, hyperparams: {cost_adv_norm: standardize}}
   - {label: PPOLag-std-SGD0.01, algo: ppo_lag, hyperparams: {cost_adv_norm: standardize, multiplier_optimizer: SGD, multiplier_lr: 0.01}}
-  - {label: PPOLag-std-Adam0.035-z2, algo: ppo_lag, hyperparams: {cost_adv_norm: standardize, ep_cost_confidence: 2.0}}
   - {label: PPOLag-std-SGD0.01-z2, algo: ppo_lag, hyperparams: {cost_adv_norm: standardize, multiplier_optimizer: SGD, multiplier_lr: 0.01, ep_cost_confidence: 2.0}}
