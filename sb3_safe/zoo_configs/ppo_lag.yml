@@ -84,9 +84,11 @@ SafeCarCircle-v0:
 # --- Circle v1 (FSRL's protocol: cost limit 10, budgets 0.8M / 1.5M as FSRL's curves): tuned PPO loop.
 # Searched with `sb3-safe train -optimize` on SafeBallCircle-v1 (benchmarks/tuning/README.md: 300k steps per trial,
 # seeds 100+, objective return - 10 x max(0, cost - limit)); this is PPOLag's best trial (14 trials), carried to
-# every PPO-loop algorithm. Multiplier: Adam, init 0.001, lr 0.035 (the penalty study of benchmarks/tuning/README.md,
-# "The penalty step": the loop search's lr 0.128, 0.035 and SGD 0.02 at 0.8M steps on tuning seeds 100 and 101, the
-# best mean score; the 0.128 of the loop search swung the weight between about 0.2 and 2.4 at the end of its runs).
+# every PPO-loop algorithm. Penalty: the second penalty study's choice (benchmarks/tuning/README.md, "The cost
+# advantages' scale and the bound on J_c": 4 rules x tuning seeds 102-105 at 0.8M steps, limit 10, the best mean
+# score): cost advantages standardised, the multiplier by plain gradient ascent (SGD, lr 0.01, init 0.001), J_c the
+# rollout's upper bound at z = 2. It replaced the first study's Adam lr 0.035 ("The penalty step", seeds 100 and
+# 101), which ended above the limit on all 3 report seeds of the fsrl benchmark.
 # CarCircle takes BallCircle's entry (not tuned there).
 SafeBallCircle-v1: &circle_tuned
   n_timesteps: 800000
@@ -104,13 +106,15 @@ SafeBallCircle-v1: &circle_tuned
   max_grad_norm: 0.5
   critic_l2_coef: 0.0
   normalize_advantage: true
-  cost_adv_norm: 'center'
+  cost_adv_norm: 'standardize'  # the second penalty study's rule (benchmarks/tuning/README.md, "The cost advantages' scale")
   target_kl: null
   kl_check: 'per_epoch_exact'
   ep_cost_source: 'last_rollout'
+  ep_cost_confidence: 2.0  # J_c the rollout's mean episode cost + 2 standard errors: the rule aims below the limit
   cost_limit: 10.0
   policy_kwargs: "dict(net_arch=[256, 256])"
-  multiplier_lr: 0.035
+  multiplier_optimizer: 'SGD'  # plain gradient ascent: a step of 0.01 per unit of J_c - d
+  multiplier_lr: 0.01
   multiplier_init: 0.001
 
 SafeCarCircle-v1:
