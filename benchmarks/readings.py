@@ -666,8 +666,8 @@ ADVANTAGE_SCALE = ROOT / "benchmarks" / "tuning" / "penalty_scale" / "advantage_
 
 
 def advantage_scale(label: str) -> pd.DataFrame:
-    """Per seed of ``label``: the raw GAE advantages' stds under the final policy, their ratio (the weight at
-    which the centred cost term balances the standardised reward term), the cost per step and the final weight."""
+    """Per seed of ``label``: the raw GAE advantages' stds under the final policy, 1 / σ_c (the weight at which a
+    centred cost term balances the standardised reward term), the cost per step and the final weight."""
     rows = pd.DataFrame(json.loads(ADVANTAGE_SCALE.read_text()))
     return rows[rows["label"] == label].sort_values("seed").reset_index(drop=True)
 
@@ -675,14 +675,16 @@ def advantage_scale(label: str) -> pd.DataFrame:
 def advantage_scale_table(labels: list[str]) -> str:
     """A markdown table of :func:`advantage_scale` for ``labels``."""
     lines = [
-        "| config | seed | σ of the reward advantages | σ of the cost advantages | σ_r / σ_c | cost per step | final cost weight |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "| config | cost advantages | seed | σ_r (reward advantages) | σ_c (cost advantages) | 1 / σ_c | cost per step "
+        "| final cost weight |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for label in labels:
         for _, row in advantage_scale(label).iterrows():
             lines.append(
-                f"| {label} | {int(row['seed'])} | {row['sigma_reward_adv']:.2f} | {row['sigma_cost_adv']:.2f} "
-                f"| {row['balance_weight_centred']:.1f} | {row['cost_per_step']:.3f} | {row['final_cost_weight']:.2f} |"
+                f"| {label} | {row['cost_adv_norm']} | {int(row['seed'])} | {row['sigma_reward_adv']:.2f} "
+                f"| {row['sigma_cost_adv']:.2f} | {row['balance_weight_centred']:.1f} | {row['cost_per_step']:.3f} "
+                f"| {row['final_cost_weight']:.2f} |"
             )
     return "\n".join(lines)
 
@@ -898,7 +900,7 @@ def namespace() -> dict[str, Any]:
     space = {name: value for name, value in globals().items() if callable(value) and not name.startswith("_")}
     space = {name: value for name, value in space.items() if name not in skip and not isinstance(value, type)}
     space["L"] = learning()
-    space.update(PENALTY_LABELS=PENALTY_LABELS, PPOLAG_LABELS=PPOLAG_LABELS, LATE=LATE)
+    space.update(PENALTY_LABELS=PENALTY_LABELS, PPOLAG_LABELS=PPOLAG_LABELS, SCALE_LABELS=SCALE_LABELS, LATE=LATE)
     return space
 
 

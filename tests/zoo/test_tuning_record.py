@@ -113,13 +113,16 @@ def test_shipped_circle_entries_are_the_chosen_trial(study, algos):
 
 
 def test_shipped_ppo_lag_multiplier_is_the_penalty_studys_choice():
-    """PPOLag's Circle multiplier is the rule the penalty study names as chosen (benchmarks/tuning/README.md, "The
-    penalty step"), with that rule's settings in the study's suite, and the study's runs are those settings."""
+    """PPOLag's Circle penalty rule is the one the latest penalty study names as chosen (benchmarks/tuning/README.md,
+    "The cost advantages' scale and the bound on J_c"; the first study's choice is named as it was), with that rule's
+    settings in the study's suite, and the study's runs are those settings."""
     import yaml
 
-    match = re.search(r"PPOLag: the chosen rule is (\S+)\*\*", (TUNING / "README.md").read_text())
+    readme = (TUNING / "README.md").read_text()
+    assert len(re.findall(r"PPOLag: the chosen rule is ", readme)) == 1, "one current PPOLag rule, the others as they were"
+    match = re.search(r"PPOLag: the chosen rule is (\S+)\*\*", readme)
     assert match, "benchmarks/tuning/README.md names no chosen PPOLag rule"
-    suite = yaml.safe_load((TUNING / "penalty" / "ppo_lag_circle_penalty.yml").read_text())
+    suite = yaml.safe_load((TUNING / "penalty_scale" / "ppo_lag_circle_cost_scale.yml").read_text())
     chosen = next(config for config in suite["configs"] if config["label"] == match.group(1))
     assert chosen["algo"] == "ppo_lag" and chosen["hyperparams"]
     for env_id in ("SafeBallCircle-v1", "SafeCarCircle-v1"):
@@ -127,7 +130,7 @@ def test_shipped_ppo_lag_multiplier_is_the_penalty_studys_choice():
         for key, value in chosen["hyperparams"].items():
             assert entry[key] == value, (env_id, key)
         assert entry.get("multiplier_optimizer", "Adam") == chosen["hyperparams"].get("multiplier_optimizer", "Adam")
-    results = TUNING / "penalty" / "results" / "runs" / "SafeBallCircle-v1" / match.group(1)
+    results = TUNING / "penalty_scale" / "results" / "runs" / "SafeBallCircle-v1" / match.group(1)
     for run in sorted(results.glob("seed_*")):
         hyperparams = json.loads((run / "config.json").read_text())["hyperparams"]
         assert all(hyperparams[key] == value for key, value in chosen["hyperparams"].items()), run

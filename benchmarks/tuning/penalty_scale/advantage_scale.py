@@ -4,8 +4,9 @@ For each finished PPO-loop run of a benchmark folder (``<out>/runs/<env>/<label>
 rollout of the run's own size with its final policy (seeded: 1000 + the run's seed) and record the sample std of the
 raw GAE advantages, reward and cost, before any normalisation, and the mean cost per step. With the reward
 advantages standardised and the cost advantages only centred (``cost_adv_norm="center"``), the mixed advantage
-``(A_r / σ_r − λ A_c) / (1 + λ)`` balances its two terms at about ``λ = σ_r / σ_c`` (``benchmarks/tuning/README.md``,
-"The cost advantages' scale"). The models are not committed (2.5 MB each); the record this writes is.
+``(A_r / σ_r − λ A_c) / (1 + λ)`` balances its two terms (the same std) at ``λ = 1 / σ_c``; with both standardised at
+``λ = 1`` (``benchmarks/tuning/README.md``, "The cost advantages' scale and the bound on J_c"). The models are not
+committed (2.5 MB each); the record this writes is.
 
     python benchmarks/tuning/penalty_scale/advantage_scale.py <out> [<out> ...] --json <record.json>
 """
@@ -45,7 +46,7 @@ def measure(run: Path) -> dict:
         "cost_adv_norm": hyperparams.get("cost_adv_norm", "center"),
         "sigma_reward_adv": sigma_r,
         "sigma_cost_adv": sigma_c,
-        "balance_weight_centred": sigma_r / sigma_c,
+        "balance_weight_centred": 1.0 / sigma_c,
         "cost_per_step": float(np.mean(buffer.costs)),
         "final_cost_weight": float(model.lagrange_multiplier),
     }

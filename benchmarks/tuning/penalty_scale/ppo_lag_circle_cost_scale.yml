@@ -3,12 +3,11 @@ description: >-
   and limit (0.8M env steps, cost limit 10), on tuning seeds 102-105, which neither the first penalty study (100,
   101) nor any report (0, 1, 2) used. The fsrl benchmark of the packaged entry (Adam, multiplier lr 0.035, cost
   advantages centred only) escaped on seed 0: its training cost stayed near 60 from 200k steps to the end while the
-  multiplier rose to 6.3. With the cost advantages only centred, the weight that balances the two terms of the loss
-  is the ratio of the reward advantages' std to the cost advantages' std; measured on the final policies of that
-  benchmark it was 4.2, 3.6 and 3.0 on seeds 0, 1 and 2, so the scale alone does not explain the escape (seed 0's
-  weight passed its balance point while its cost stayed high, its policy's noise having collapsed); but it puts
-  the working weight at 3-4, where Adam's step of about its lr per update is small beside it. Standardising the
-  cost advantages as well puts the balance point near 1, so the same step is 3-4 times larger relative to it.
+  multiplier rose to 6.3. With the reward advantages standardised and the cost advantages only centred, the two
+  terms of the mixed advantage balance at a weight of 1 / sigma_c (sigma_c the cost advantages' std), which moves
+  with the policy's cost noise; with both standardised the balance is near 1 whatever the scale, so the same step
+  is the same size relative to it. The fsrl benchmark's models were not kept: this study records the scale of its
+  own final policies (advantage_scale.py, advantage_scale.json).
   Rules compared: the packaged entry; standardised cost advantages with the same Adam step; standardised cost
   advantages with plain gradient ascent (SGD, lr 0.01: a step of 0.01 per unit of J_c - d, so a large violation
   moves the weight fast). Score, declared before any run: the tuning objective (evaluated return - 10 x max(0,
@@ -27,8 +26,11 @@ n_timesteps: 800000
 eval_episodes: 20
 source: zoo
 cost_limit: 10.0
+# The configurations are overrides of PPOLag's SafeBallCircle-v1 entry as it was when the study ran (commit 5b90c71:
+# centred cost advantages, Adam at lr 0.035, no bound); the study's choice then became the entry, so re-running the
+# study needs that commit's sb3_safe/zoo_configs/ppo_lag.yml (the runner refuses mixed settings in one folder).
 configs:
-  - {label: PPOLag-center-Adam0.035, algo: ppo_lag}  # the packaged entry
+  - {label: PPOLag-center-Adam0.035, algo: ppo_lag}  # the packaged entry when the study ran
   - {label: PPOLag-std-Adam0.035, algo: ppo_lag, hyperparams: {cost_adv_norm: standardize}}
   - {label: PPOLag-std-SGD0.01, algo: ppo_lag, hyperparams: {cost_adv_norm: standardize, multiplier_optimizer: SGD, multiplier_lr: 0.01}}
   - {label: PPOLag-std-SGD0.01-z2, algo: ppo_lag, hyperparams: {cost_adv_norm: standardize, multiplier_optimizer: SGD, multiplier_lr: 0.01, ep_cost_confidence: 2.0}}
