@@ -157,7 +157,7 @@ class SafeUpdateMixin:
         source's episode costs, ``ep_cost_source_mean``); with k constraints the cost entries per constraint, with
         the suffix ``_<i>``."""
         buffer = self.rollout_buffer
-        means = self.episode_cost_estimate(confidence=0.0) if self.ep_cost_confidence > 0 else None
+        means = self.episode_cost_estimate(confidence=0.0) if self.ep_cost_confidence > 0 else None  # type: ignore[attr-defined]
         self.logger.record("train/explained_variance", explained_variance(buffer.values.flatten(), buffer.returns.flatten()))
         if hasattr(self.policy, "log_std"):
             self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
