@@ -324,6 +324,12 @@ def seed_list(label: str) -> str:
     return "seeds " + ", ".join(seeds[:-1]) + " and " + seeds[-1]
 
 
+@cache
+def acceptance(name: str = "ppo_lag_SafeBallCircle-v1_seed3") -> dict[str, Any]:
+    """A recorded run of the tuned-configs issue's acceptance command (benchmarks/results/acceptance/record.py)."""
+    return json.loads((ROOT / "benchmarks" / "results" / "acceptance" / f"{name}.json").read_text())
+
+
 def fsrl_status() -> str:
     """Which runs finished, per label."""
     return "; ".join(f"{label}: {seed_list(label)}" for label in fsrl_labels())
