@@ -24,7 +24,14 @@ from stable_baselines3.common.utils import get_parameters_by_name, polyak_update
 from torch.nn import functional as F
 
 from sb3_safe.common.base_class import SafeAlgorithmMixin
-from sb3_safe.common.costs import CostCountError, CostKey, MissingCostError, NonFiniteCostError, describe_env
+from sb3_safe.common.costs import (
+    CostCountError,
+    CostKey,
+    MissingCostError,
+    NonFiniteCostError,
+    describe_env,
+    episode_cost_bound,
+)
 from sb3_safe.common.lagrangian import LagrangianMixin, MultiplierOptimizer
 from sb3_safe.common.penalty_state import PenaltyState, PerConstraintPenalty, PIDLagrangeMultiplier
 from sb3_safe.common.replay_buffers import CostReplayBufferMixin, cost_replay_buffer_class
@@ -221,7 +228,7 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
         if self.n_costs > 1:
             return self._update_multipliers()
         if self._recent_ep_costs:
-            jc = float(np.mean(self._recent_ep_costs))
+            jc = float(episode_cost_bound(self._recent_ep_costs))
             self._recent_ep_costs = []
             self.penalty_state.record_jc(jc)
             for key, value in self.penalty_state.update(jc, self._single_cost_limit).items():
@@ -237,7 +244,7 @@ class SafeOffPolicyMixin(LagrangianMixin, SafeAlgorithmMixin):
         """:meth:`_update_multiplier` with k constraints: ``J_c`` per constraint, one multiplier each, logged with
         the suffix ``_<i>`` (``train/cost_weight`` is their sum)."""
         if self._recent_ep_costs:
-            jc = np.mean(np.asarray(self._recent_ep_costs, dtype=np.float64), axis=0)
+            jc = episode_cost_bound(self._recent_ep_costs)
             self._recent_ep_costs = []
             self.penalty_state.record_jc(jc)
             for key, value in self.penalty_state.update(jc, self.cost_limits).items():

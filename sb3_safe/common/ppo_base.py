@@ -29,9 +29,7 @@ from sb3_safe.common.surrogates import (
     exact_kl,
     mixed_advantage,
 )
-from sb3_safe.common.update import UpdateRecord, signature_defaults, validate_ppo_loop, warn_about_batch_sizes
-
-KLCheck = Literal["per_epoch_exact", "per_epoch_exact_dim_mean", "sb3"]
+from sb3_safe.common.update import KLCheck, UpdateRecord, signature_defaults, validate_ppo_loop, warn_about_batch_sizes
 
 
 class SafePPOBase(SafeOnPolicyAlgorithm):

@@ -12,7 +12,7 @@ from __future__ import annotations
 import inspect
 import warnings
 from collections.abc import Iterable, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal, get_args
 
 import numpy as np
 import torch as th
@@ -282,6 +282,10 @@ def validate_update_schedule(
             raise ValueError(f"{name} must be a positive integer or None, got {value!r}.")
 
 
+#: how the PPO loop checks ``target_kl`` (``SafePPOBase``'s ``kl_check``)
+KLCheck = Literal["per_epoch_exact", "per_epoch_exact_dim_mean", "sb3"]
+
+
 def validate_ppo_loop(batch_size: int, n_epochs: int, kl_check: str, *separate: int | None) -> None:
     """The PPO loop's sizes, KL check and separate schedule (``actor_epochs, actor_batch_size, critic_epochs,
     critic_batch_size``: :func:`validate_update_schedule`), or a ValueError naming the bad one."""
@@ -289,7 +293,7 @@ def validate_ppo_loop(batch_size: int, n_epochs: int, kl_check: str, *separate: 
     for name, value in (("batch_size", batch_size), ("n_epochs", n_epochs)):
         if value < 1:
             raise ValueError(f"{name} must be >= 1, got {value}.")
-    if kl_check not in ("per_epoch_exact", "per_epoch_exact_dim_mean", "sb3"):
+    if kl_check not in get_args(KLCheck):
         raise ValueError(f"kl_check must be 'per_epoch_exact', 'per_epoch_exact_dim_mean' or 'sb3', got {kl_check!r}.")
 
 
